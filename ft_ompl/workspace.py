@@ -83,8 +83,14 @@ __all__ = [
     "BoundaryPiece",
     "BoundaryWorkspace",
     "boundary_workspace",
+    "boundary_area",
     "CrossCheck",
     "cross_check",
+    "OptimizeOptions",
+    "OptimizationRun",
+    "WorkspaceSlice",
+    "WorkspaceOptimum",
+    "optimize_workspace",
 ]
 
 log = logging.getLogger(__name__)
@@ -525,10 +531,13 @@ class PointClassification:
     wf: np.ndarray
 
 
-def classify_points(design: WorkspaceDesign, points: np.ndarray, *, samples: int = 64) -> PointClassification:
+def classify_points(design: WorkspaceDesign, points: np.ndarray, *, samples: int = 64,
+                    wf_only: bool = False) -> PointClassification:
     """The pointwise test (Conditions 1 and 2) at task points `points` (N, 2), in the links' unit.
 
-    `samples`: samples per piece of preimage curve (4 pieces per point)."""
+    `samples`: samples per piece of preimage curve (4 pieces per point). With `wf_only` each
+    Condition 2 is only evaluated where the earlier conditions hold (then `wi` is only meaningful
+    there), which is all W_F needs."""
     pts = np.atleast_2d(np.asarray(points, dtype=float))
     rho = np.hypot(pts[:, 0], pts[:, 1])
     theta = np.arctan2(pts[:, 1], pts[:, 0])
@@ -537,18 +546,27 @@ def classify_points(design: WorkspaceDesign, points: np.ndarray, *, samples: int
     wi = np.ones((n, 3), dtype=bool)
     for chunk in _chunks(n, max(1, 400_000 // (4 * samples))):
         rs = _ring_sets(design, rho[chunk], samples)
-        rows = np.arange(len(rho[chunk]))
         th = theta[chunk]
-        w0[chunk] = (rs.c1_ok & _in_circular(th[:, None], rs.c1_lo, rs.c1_hi)).any(axis=1)
-        if 0 in design.failure_prone:
-            wi[chunk, 0] = _joint1_coverage(design, rs, th, rows)
-        for i in (1, 2):
-            if i in design.failure_prone:
-                if rs.lock_ok is not None:
-                    wi[chunk, i] = rs.lock_ok[:, i]
-                else:
-                    wi[chunk, i] = _lock_coverage(design, rs.segments, i, th, rows)
-    return PointClassification(w0=w0, wi=wi, wf=w0 & wi.all(axis=1))
+        c1 = (rs.c1_ok & _in_circular(th[:, None], rs.c1_lo, rs.c1_hi)).any(axis=1)
+        w0[chunk] = c1
+        alive = c1.copy() if wf_only else np.ones(len(th), dtype=bool)
+        out = np.ones((len(th), 3), dtype=bool)
+        for i in design.failure_prone:
+            rows = np.nonzero(alive)[0]
+            if not len(rows):
+                break
+            if i == 0:
+                ok = _joint1_coverage(design, rs, th[rows], rows)
+            elif rs.lock_ok is not None:
+                ok = rs.lock_ok[rows, i]
+            else:
+                ok = _lock_coverage(design, rs.segments, i, th[rows], rows)
+            out[rows, i] = ok
+            if wf_only:
+                alive[rows[~ok]] = False
+        wi[chunk] = out
+    wf = w0 & wi.all(axis=1)
+    return PointClassification(w0=w0, wi=wi, wf=wf)
 
 
 def _chunks(n: int, size: int) -> list[slice]:
@@ -942,6 +960,26 @@ def _arc_spec(design: WorkspaceDesign, fixed: dict[int, float], free: int, overs
     return centre, radius, base + B[free, 0] - widen, base + B[free, 1] + widen
 
 
+def _circle_meets(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float, scale: float) -> list[np.ndarray]:
+    """Crossing points of two circles; one point where they touch (within 1e-9·scale)."""
+    dvec = c2 - c1
+    d = float(np.hypot(*dvec))
+    tiny = 1e-9 * scale
+    if d < tiny:
+        return []
+    a = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
+    h2 = r1 * r1 - a * a
+    e = dvec / d
+    base = c1 + a * e
+    if h2 < -2 * tiny * max(r1, r2):
+        return []
+    if h2 <= (tiny * 1e3) ** 2:  # touching (or crossing at a hair's breadth): one shared point
+        return [base]
+    h = math.sqrt(h2)
+    perp = np.array([-e[1], e[0]])
+    return [base + h * perp, base - h * perp]
+
+
 def _merge_angles(intervals: list[tuple[float, float]]) -> list[tuple[float, float]]:
     """Union of angular intervals on the circle; [(a, a + 2π)] when they cover it."""
     iv = sorted((float(_wrap(a0)), float(_wrap(a0)) + (a1 - a0)) for a0, a1 in intervals)
@@ -1015,17 +1053,43 @@ def candidate_curves(design: WorkspaceDesign, *, step: float = math.radians(0.5)
             partner, free, values = _singular_partner(design.links, j, np.array(vj))
             for vp in values:
                 add(f"{tj} tangent", {j: vj, partner: float(vp)}, free)
+    # Concentric boundary arcs of a post-failure reach set that swap order as the lock value varies
+    # (the inner limit of one elbow branch overtakes the other's): the circle where their radii
+    # are equal bounds W_i, like a crossing of non-concentric arcs.
+    for fixed in _equal_radius_locks(design, crossing_step):
+        add("crossing", fixed, 0)
+    # Where two circles cross or touch, both polylines get a vertex at the very same point, so that
+    # noding finds the crossing even when it is nearly tangent (chords of two tangent circles
+    # would otherwise miss each other and join the faces on both sides of the tangency).
+    shared: list[list[tuple[float, np.ndarray]]] = [[] for _ in circles]
+    for a in range(len(circles)):
+        for b in range(a + 1, len(circles)):
+            for pt in _circle_meets(circles[a][0], circles[a][1], circles[b][0], circles[b][1], design.reach):
+                for k in (a, b):
+                    cc = circles[k][0]
+                    shared[k].append((math.atan2(pt[1] - cc[1], pt[0] - cc[0]), pt))
     out: list[CandidateCurve] = []
-    for centre, radius, members in circles:
+    for (centre, radius, members), extra in zip(circles, shared):
         kind = min((m[0] for m in members), key=KINDS.index)
         for a0, a1 in _merge_angles([(m[1], m[2]) for m in members]):
-            if a1 - a0 >= TWO_PI:
-                ang = np.arange(0, int(round(TWO_PI / step))) * (TWO_PI / int(round(TWO_PI / step)))
-                ang = np.append(ang, ang[0])
+            closed = a1 - a0 >= TWO_PI
+            if closed:
+                count = int(round(TWO_PI / step))
+                ang = a0 + np.arange(count) * (TWO_PI / count)
             else:
                 k0, k1 = math.floor(a0 / step) + 1, math.ceil(a1 / step) - 1
                 ang = np.concatenate([[a0], np.arange(k0, k1 + 1) * step, [a1]])
             xy = centre[None, :] + radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+            if extra:
+                ea = np.array([e[0] for e in extra])
+                ea = a0 + np.mod(ea - a0, TWO_PI)  # into [a0, a0 + 2π)
+                keep = ea < a1 if not closed else np.ones(len(ea), bool)
+                ang = np.concatenate([ang, ea[keep]])
+                xy = np.vstack([xy, np.array([e[1] for e in extra])[keep]])
+                order = np.argsort(ang, kind="stable")
+                ang, xy = ang[order], xy[order]
+            if closed:
+                xy = np.vstack([xy, xy[:1]])
             out.append(CandidateCurve(kind=kind, xy=xy, centre=centre, radius=radius, members=tuple(members)))
     tol = 1e-7 * design.reach
     for path in _crossing_paths(design, crossing_step):
@@ -1081,6 +1145,46 @@ def _family_circles(design: WorkspaceDesign, i: int) -> list[tuple[str, Callable
         fams.append(("singular", circle(
             lambda c, b=branch: {i: c, partner: _singular_partner(links, i, c)[2][b]}, free)))
     return fams
+
+
+def _equal_radius_locks(design: WorkspaceDesign, step: float) -> list[dict[int, float]]:
+    """For locks of joint 2 or 3 (0-based 1, 2): the lock values c where two boundary arcs of the
+    post-failure reach set that are circles about the base have equal radii (sign changes of the
+    difference, located by bisection), as the fixed joint values of the circle there."""
+    A = design.artificial_limits
+    out: list[dict[int, float]] = []
+    for i in design.failure_prone:
+        if i == 0:
+            continue  # its concentric arcs (about joint 2) have constant radii
+        lo, hi = (A[i] if np.isfinite(A[i, 0]) else (-math.pi, math.pi))
+        c = np.linspace(lo, hi, max(3, int(math.ceil((hi - lo) / step)) + 1))
+        fams = [f for _, f in _family_circles(design, i) if f(np.zeros(1))[2] == 0]
+
+        def radius(f: Callable, cc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            _, v0, _, ok, _ = f(cc)
+            return np.hypot(v0[..., 0], v0[..., 1]), ok
+
+        for a in range(len(fams)):
+            for b in range(a + 1, len(fams)):
+                ra, oka = radius(fams[a], c)
+                rb, okb = radius(fams[b], c)
+                dr = ra - rb
+                roots = list(c[(dr == 0) & oka & okb])
+                for k in np.nonzero((dr[:-1] * dr[1:] < 0) & oka[:-1] & okb[:-1] & oka[1:] & okb[1:])[0]:
+                    x0, x1 = c[k], c[k + 1]
+                    s0 = dr[k]
+                    for _ in range(60):
+                        xm = 0.5 * (x0 + x1)
+                        sm = radius(fams[a], np.array([xm]))[0][0] - radius(fams[b], np.array([xm]))[0][0]
+                        if (sm > 0) == (s0 > 0):
+                            x0 = xm
+                        else:
+                            x1 = xm
+                    roots.append(0.5 * (x0 + x1))
+                for r in roots:
+                    q = fams[a](np.array([r]))[4]
+                    out.append({j: float(np.asarray(q[j]).ravel()[0]) for j in (1, 2)})
+    return out
 
 
 def _crossings(f: Callable, g: Callable, c: np.ndarray, sign: float, B: np.ndarray, scale: float
@@ -1151,42 +1255,40 @@ def _crossing_paths(design: WorkspaceDesign, step: float) -> list[CandidateCurve
 
 def _runs_to_paths(f: Callable, g: Callable, c: np.ndarray, sign: float, B: np.ndarray,
                    valid: np.ndarray, p: np.ndarray, ext: float, scale: float) -> list[CandidateCurve]:
+    """Polylines of the runs of valid samples, with both ends located by bisection in c."""
     v = valid.astype(np.int8)
     edges = np.diff(np.concatenate([[0], v, [0]]))
     starts = np.nonzero(edges == 1)[0]
     stops = np.nonzero(edges == -1)[0]  # exclusive
+    # Every run end that is not the end of the sampled range: (valid sample, invalid neighbour).
+    inside = np.concatenate([starts, stops - 1])
+    outside = np.concatenate([starts - 1, stops])
+    real = (outside >= 0) & (outside < len(c))
+    ci = c[inside[real]].astype(float)
+    co = c[np.clip(outside[real], 0, len(c) - 1)].astype(float)
+    for _ in range(30):
+        cm = 0.5 * (ci + co)
+        ok = _crossings(f, g, cm, sign, B, scale)[0]
+        ci = np.where(ok, cm, ci)
+        co = np.where(ok, co, cm)
+    _, p_in, _ = _crossings(f, g, ci, sign, B, scale)
+    _, p_touch, _ = _crossings(f, g, ci, 0.0, B, scale)
+    apart = _crossings(f, g, co, sign, B, scale)[2]
+    # Where the arcs stop crossing, end exactly at their tangency point (h = 0): the other sign's
+    # path ends there too. Elsewhere the end is open and gets extended.
+    end_pt = np.where(apart[:, None], p_touch, p_in)
+    end_of: dict[int, tuple[np.ndarray, bool]] = {}
+    for k, idx in enumerate(np.nonzero(real)[0]):
+        end_of[int(idx)] = (end_pt[k], not bool(apart[k]))
+    n_runs = len(starts)
     paths = []
-    for s0, s1 in zip(starts, stops):
-        pts = [p[s0:s1]]
-        # Refine the start (between s0 − 1 invalid and s0 valid) and the end (s1 − 1 valid, s1 invalid).
-        ends = []
-        for inside, outside in ((s0, s0 - 1), (s1 - 1, s1)):
-            if outside < 0 or outside >= len(c):
-                ends.append(None)
-                continue
-            ci, co = c[inside], c[outside]
-            for _ in range(50):
-                cm = 0.5 * (ci + co)
-                ok, _, _ = _crossings(f, g, np.array([cm]), sign, B, scale)
-                if ok[0]:
-                    ci = cm
-                else:
-                    co = cm
-            ok, pi, _ = _crossings(f, g, np.array([ci]), sign, B, scale)
-            _, _, apart_o = _crossings(f, g, np.array([co]), sign, B, scale)
-            if apart_o[0]:
-                # The arcs stop crossing: end exactly at the tangency point (h = 0), where the
-                # other sign's path ends too.
-                _, p0, _ = _crossings(f, g, np.array([ci]), 0.0, B, scale)
-                ends.append((p0[0], False))
-            else:
-                ends.append((pi[0], True))
-        body = p[s0:s1]
-        head, tail = ends
+    for r, (s0, s1) in enumerate(zip(starts, stops)):
+        head = end_of.get(r)
+        tail = end_of.get(n_runs + r)
         seq = []
         if head is not None:
             seq.append(head[0][None, :])
-        seq.append(body)
+        seq.append(p[s0:s1])
         if tail is not None:
             seq.append(tail[0][None, :])
         xy = np.concatenate(seq, axis=0)
@@ -1252,6 +1354,29 @@ class BoundaryWorkspace:
         return "boundary"
 
 
+def _boundary_faces(design: WorkspaceDesign, opts: BoundaryOptions, wf_only: bool
+                    ) -> tuple[list[CandidateCurve], object, np.ndarray, PointClassification, np.ndarray]:
+    """Candidates, their noded union, the faces of the arrangement, the classification of one
+    interior point of each face, and the face areas."""
+    import shapely
+
+    curves = candidate_curves(design, step=opts.arc_step, crossing_step=opts.crossing_step)
+    noded = shapely.unary_union([shapely.LineString(c.xy) for c in curves])
+    faces = np.array(list(shapely.get_parts(shapely.polygonize(list(shapely.get_parts(noded))))), dtype=object)
+    if not len(faces):
+        empty = PointClassification(w0=np.zeros(0, bool), wi=np.zeros((0, 3), bool), wf=np.zeros(0, bool))
+        return curves, noded, faces, empty, np.zeros(0)
+    pts = shapely.get_coordinates(shapely.point_on_surface(faces))
+    cls = classify_points(design, pts, samples=opts.samples, wf_only=wf_only)
+    return curves, noded, faces, cls, shapely.area(faces)
+
+
+def boundary_area(design: WorkspaceDesign, options: BoundaryOptions | None = None) -> float:
+    """A_WF by the boundary method, without building the region polygons."""
+    _, _, _, cls, areas = _boundary_faces(design, options or BoundaryOptions(), True)
+    return float(areas[cls.wf].sum())
+
+
 def boundary_workspace(design: WorkspaceDesign, options: BoundaryOptions | None = None) -> BoundaryWorkspace:
     """W_0, W_i and W_F as polygons by the boundary method: candidates noded into an arrangement,
     one pointwise test per face (at a point inside it), regions as unions of faces."""
@@ -1259,18 +1384,7 @@ def boundary_workspace(design: WorkspaceDesign, options: BoundaryOptions | None 
 
     opts = options or BoundaryOptions()
     t0 = time.perf_counter()
-    curves = candidate_curves(design, step=opts.arc_step, crossing_step=opts.crossing_step)
-    lines = [shapely.LineString(c.xy) for c in curves]
-    noded = shapely.unary_union(lines)
-    faces = np.array(list(shapely.get_parts(shapely.polygonize(list(shapely.get_parts(noded))))), dtype=object)
-    if len(faces):
-        inner = shapely.point_on_surface(faces)
-        pts = shapely.get_coordinates(inner)
-        cls = classify_points(design, pts, samples=opts.samples)
-        areas = shapely.area(faces)
-    else:
-        cls = PointClassification(w0=np.zeros(0, bool), wi=np.zeros((0, 3), bool), wf=np.zeros(0, bool))
-        areas = np.zeros(0)
+    curves, noded, faces, cls, areas = _boundary_faces(design, opts, False)
 
     def region(mask: np.ndarray) -> object:
         return shapely.union_all(faces[mask]) if mask.any() else shapely.Polygon()
@@ -1380,3 +1494,212 @@ def cross_check(design: WorkspaceDesign, grid: GridOptions | None = None, bounda
     return CrossCheck(grid=g, boundary=b, area_difference=diff, relative_difference=rel,
                       disagreeing_cells=int(bad.sum()), max_disagreement_distance=dist,
                       cell_size=g.cell_size, agrees=agrees)
+
+
+# --- optimisation --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class OptimizeOptions:
+    """Options of `optimize_workspace`.
+
+    `design_links`: also choose the link lengths, at the fixed `total_length` (default: the sum of
+    the given links), each at least `min_link_fraction` of it. The global search is scipy's
+    differential evolution (`popsize`, `maxiter`, `tol`), run `restarts` times from independent
+    seeds; every run's best point is then polished by Nelder–Mead (derivative-free, so the ridges
+    where the active boundary switches do not stall it) on the accurate evaluator. `search`: the
+    evaluator of the global search — "boundary" (exact, the default when there are no physical
+    limits) or "grid" (coarse `search_grid`, faster when physical limits make the boundary method
+    slow); "auto" picks. `slice_points`: samples per slice of A_WF through the optimum."""
+
+    design_links: bool = False
+    total_length: float | None = None
+    min_link_fraction: float = 0.05
+    popsize: int = 15
+    maxiter: int = 80
+    tol: float = 1e-4
+    restarts: int = 2
+    search: str = "auto"
+    search_grid: GridOptions = field(default_factory=lambda: GridOptions(
+        rings=150, angle_bins=720, samples=48, error_estimate=False, per_joint=False))
+    search_boundary: BoundaryOptions = field(default_factory=lambda: BoundaryOptions(
+        arc_step=math.radians(1.0), crossing_step=math.radians(0.5)))
+    final_boundary: BoundaryOptions = field(default_factory=BoundaryOptions)
+    polish: bool = True
+    polish_maxfev: int = 400
+    slice_points: int = 37
+
+    def __post_init__(self) -> None:
+        if self.search not in ("auto", "grid", "boundary"):
+            raise WorkspaceError(f"search must be auto, grid or boundary, got {self.search!r}")
+        if not 0 < self.min_link_fraction < 1 / 3:
+            raise WorkspaceError("min_link_fraction must be in (0, 1/3)")
+        if self.restarts < 1 or self.popsize < 2 or self.maxiter < 1:
+            raise WorkspaceError("restarts >= 1, popsize >= 2 and maxiter >= 1 are needed")
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class OptimizationRun:
+    """One global search + polish: its best variables, area, and evaluations spent."""
+
+    seed: int
+    x: np.ndarray
+    area: float
+    search_area: float
+    evaluations: int
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class WorkspaceSlice:
+    """A_WF along one variable through the optimum: `values` (rad for limits, the links' unit for
+    lengths) and `areas`, with the other variables at the optimum."""
+
+    name: str
+    values: np.ndarray
+    areas: np.ndarray
+    optimum: float
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class WorkspaceOptimum:
+    """Result of `optimize_workspace`: the best `design` (its artificial limits and links are the
+    answer) and its area by the boundary method (`area`) and a fine grid (`grid_area` ±
+    `grid_error`); `runs`: every restart, so their agreement can be judged; `slices` of A_WF
+    through the optimum; `evaluations` and `elapsed_s` in all."""
+
+    design: WorkspaceDesign
+    area: float
+    grid_area: float
+    grid_error: float
+    variables: tuple[str, ...]
+    x: np.ndarray
+    runs: tuple[OptimizationRun, ...]
+    slices: tuple[WorkspaceSlice, ...]
+    evaluations: int
+    elapsed_s: float
+
+    @property
+    def spread(self) -> float:
+        """Largest minus smallest polished area over the restarts (0 when they agree)."""
+        areas = [r.area for r in self.runs]
+        return float(max(areas) - min(areas))
+
+
+class _Problem:
+    """Maps the optimisation variables to designs: the symmetric artificial half-range of each
+    failure-prone joint (joints outside F keep A_i = B_i, which only enlarges W_0), then,
+    with `design_links`, two coordinates in [0, 1]² of the link simplex."""
+
+    def __init__(self, base: WorkspaceDesign, opts: OptimizeOptions) -> None:
+        self.base = base
+        self.opts = opts
+        B = base.physical_limits
+        self.half_b = np.where(np.isfinite(B[:, 0]), np.minimum(-B[:, 0], B[:, 1]), math.pi)
+        if (self.half_b < 0).any():
+            raise WorkspaceError("symmetric artificial limits need 0 inside every physical range")
+        self.joints = list(base.failure_prone)
+        self.total = float(opts.total_length if opts.total_length is not None else sum(base.links))
+        if not (math.isfinite(self.total) and self.total > 0):
+            raise WorkspaceError(f"total length must be positive, got {self.total}")
+        self.names = tuple(f"a{j + 1}" for j in self.joints) + (("s1", "s2") if opts.design_links else ())
+        self.bounds = [(0.0, float(self.half_b[j])) for j in self.joints]
+        if opts.design_links:
+            self.bounds += [(0.0, 1.0), (0.0, 1.0)]
+
+    def links(self, x: np.ndarray) -> tuple[float, float, float]:
+        if not self.opts.design_links:
+            return self.base.links
+        s1, s2 = float(x[-2]), float(x[-1])
+        f = self.opts.min_link_fraction
+        share = np.array([s1, (1 - s1) * s2, (1 - s1) * (1 - s2)])
+        return tuple(float(v) for v in self.total * (f + (1 - 3 * f) * share))  # type: ignore[return-value]
+
+    def link_coordinates(self, links: Sequence[float]) -> tuple[float, float]:
+        """Inverse of `links` for the simplex part."""
+        f = self.opts.min_link_fraction
+        share = (np.asarray(links, dtype=float) / self.total - f) / (1 - 3 * f)
+        s1 = float(np.clip(share[0], 0, 1))
+        s2 = float(np.clip(share[1] / (1 - s1), 0, 1)) if s1 < 1 else 0.5
+        return s1, s2
+
+    def design(self, x: np.ndarray) -> WorkspaceDesign:
+        half = [None if not np.isfinite(self.base.physical_limits[k, 0]) else float(self.half_b[k]) for k in range(3)]
+        for v, j in zip(x[: len(self.joints)], self.joints):
+            half[j] = float(np.clip(v, 0.0, self.half_b[j]))
+        return self.base.with_links(self.links(x)).with_artificial(half)
+
+
+def _search_method(base: WorkspaceDesign, opts: OptimizeOptions) -> str:
+    if opts.search != "auto":
+        return opts.search
+    return "grid" if np.isfinite(base.physical_limits[:, 0]).any() else "boundary"
+
+
+def optimize_workspace(base: WorkspaceDesign, options: OptimizeOptions | None = None, *,
+                       rng: np.random.Generator | None = None) -> WorkspaceOptimum:
+    """Maximise A_WF over symmetric artificial limits A_i = [−a_i, a_i] ⊆ B_i of the failure-prone
+    joints (and the link lengths, with `design_links`), for the arm, physical limits and F of `base`
+    (its artificial limits are ignored).
+
+    Global search: differential evolution, `restarts` times from seeds drawn from `rng`; each
+    run's best point is polished with Nelder–Mead on the boundary method. The best polished point
+    is reported with its area by the boundary method and by a fine grid, and slices of A_WF
+    through it (every variable over its whole range, the others held)."""
+    from scipy.optimize import differential_evolution, minimize
+
+    opts = options or OptimizeOptions()
+    rng = rng if rng is not None else np.random.default_rng(0)
+    prob = _Problem(base, opts)
+    t0 = time.perf_counter()
+    method = _search_method(base, opts)
+    count = {"n": 0}
+
+    def search_area(x: np.ndarray) -> float:
+        count["n"] += 1
+        d = prob.design(x)
+        if method == "grid":
+            return grid_workspace(d, opts.search_grid).area
+        return boundary_area(d, opts.search_boundary)
+
+    def fine_area(x: np.ndarray) -> float:
+        count["n"] += 1
+        return boundary_area(prob.design(x), opts.final_boundary)
+
+    runs = []
+    for _ in range(opts.restarts):
+        seed = int(rng.integers(2**31 - 1))
+        n0 = count["n"]
+        res = differential_evolution(lambda x: -search_area(x), prob.bounds, popsize=opts.popsize,
+                                     maxiter=opts.maxiter, tol=opts.tol, seed=seed, polish=False,
+                                     init="sobol", updating="immediate")
+        x = np.asarray(res.x, dtype=float)
+        best = fine_area(x)
+        if opts.polish:
+            span = np.array([hi - lo for lo, hi in prob.bounds])
+            simplex = np.vstack([x] + [np.clip(x + 0.05 * span * np.eye(len(x))[k], *np.array(prob.bounds).T)
+                                       for k in range(len(x))])
+            pol = minimize(lambda v: -fine_area(v), x, method="Nelder-Mead", bounds=prob.bounds,
+                           options={"maxfev": opts.polish_maxfev, "xatol": 1e-4, "fatol": 1e-7,
+                                    "initial_simplex": simplex})
+            if -pol.fun > best:
+                x, best = np.asarray(pol.x, dtype=float), float(-pol.fun)
+        log.info("workspace optimisation run seed %d: area %.6g at %s", seed, best, np.round(x, 5))
+        runs.append(OptimizationRun(seed=seed, x=x, area=best, search_area=-float(res.fun),
+                                    evaluations=count["n"] - n0))
+    top = max(runs, key=lambda r: r.area)
+    design = prob.design(top.x)
+    area = boundary_area(design, opts.final_boundary)
+    g = grid_workspace(design, GridOptions(per_joint=False))
+    slices = []
+    for k, name in enumerate(prob.names):
+        lo, hi = prob.bounds[k]
+        vals = np.linspace(lo, hi, opts.slice_points)
+        areas = []
+        for v in vals:
+            x = top.x.copy()
+            x[k] = v
+            areas.append(search_area(x))
+        slices.append(WorkspaceSlice(name=name, values=vals, areas=np.array(areas), optimum=float(top.x[k])))
+    return WorkspaceOptimum(design=design, area=area, grid_area=g.area, grid_error=g.area_error,
+                            variables=prob.names, x=top.x, runs=tuple(runs), slices=tuple(slices),
+                            evaluations=count["n"], elapsed_s=time.perf_counter() - t0)
