@@ -74,9 +74,64 @@ def bench_kinematics(*, seed: int = 0, repeats: int = 5, count: int = 5000) -> d
     }
 
 
+def bench_workspace(*, seed: int = 0, repeats: int = 3) -> dict:
+    """A_WF of one design to 0.5 % accuracy (target ≤ 2 s), by the boundary method and by the polar
+    grid, for the unit-link 3R near its optimum and for the PA-10 planar 3R (physical limits ±90,
+    ±135, ±160°; joint 1 limited, so the grid tests the post-failure conditions cell by cell).
+    Accuracy: each method's own error estimate and the relative difference of the two."""
+    from ft_ompl.workspace import GridOptions, WorkspaceDesign, boundary_area, grid_workspace
+
+    del seed  # deterministic
+    deg = np.pi / 180
+    designs = {
+        "unit3r": WorkspaceDesign.symmetric([1, 1, 1], [18.2 * deg, 111.3 * deg, 111.3 * deg]),
+        "pa10": WorkspaceDesign.symmetric([0.45, 0.50, 0.45], [10 * deg, 88 * deg, 93 * deg],
+                                          [90 * deg, 135 * deg, 160 * deg]),
+    }
+    grid_opts = GridOptions(rings=300, angle_bins=1440, per_joint=False)
+    out: dict[str, float] = {}
+    for name, design in designs.items():
+        area = {}
+        t_b = _median_time(lambda: area.__setitem__("b", boundary_area(design)), repeats)
+        t_g = _median_time(lambda: area.__setitem__("g", grid_workspace(design, grid_opts)), repeats)
+        g = area["g"]
+        out[f"{name}_boundary_s"] = t_b
+        out[f"{name}_boundary_area"] = area["b"]
+        out[f"{name}_grid_s"] = t_g
+        out[f"{name}_grid_area"] = g.area
+        out[f"{name}_grid_error_estimate_rel"] = g.area_error / g.area if g.area else 0.0
+        out[f"{name}_relative_difference"] = abs(g.area - area["b"]) / max(g.area, area["b"])
+    return out
+
+
+def bench_workspace_optimize(*, seed: int = 0) -> dict:
+    """The full optimisation of the symmetric artificial limits of the unit-link 3R (target ≤ 5 min):
+    two differential-evolution restarts, each polished by Nelder–Mead on the boundary method."""
+    from ft_ompl.workspace import OptimizeOptions, WorkspaceDesign, optimize_workspace
+
+    t0 = time.perf_counter()
+    best = optimize_workspace(WorkspaceDesign.symmetric([1, 1, 1], [None] * 3), OptimizeOptions(),
+                              rng=np.random.default_rng(seed))
+    elapsed = time.perf_counter() - t0
+    a = np.degrees(best.x)
+    return {
+        "seconds": elapsed,
+        "area": best.area,
+        "grid_area": best.grid_area,
+        "a1_deg": float(a[0]),
+        "a2_deg": float(a[1]),
+        "a3_deg": float(a[2]),
+        "restart_spread": best.spread,
+        "evaluations": best.evaluations,
+    }
+
+
 BENCHMARKS: dict[str, Callable[..., dict]] = {
     "collision": bench_collision,
     "kinematics": bench_kinematics,
+    "workspace": bench_workspace,
+    # Minutes: a whole optimisation, kept apart from the quick benchmarks.
+    "workspace-optimize": bench_workspace_optimize,
 }
 
 

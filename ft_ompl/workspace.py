@@ -196,22 +196,30 @@ class WorkspaceDesign:
         failure_prone: Sequence[int] | None = None,
     ) -> WorkspaceDesign:
         """Design with symmetric limits A_i = [−a_i, a_i], B_i = [−b_i, b_i] from half-ranges in
-        radians; None (or ≥ π) means no limit. `physical=None`: no physical limits at all."""
+        radians. A physical half-range None (or ≥ π) means no physical limit (`physical=None`: none
+        at all); an artificial half-range None means no artificial limit: A_i = B_i."""
+        phys = _symmetric_rows(physical, "physical")
+        art = _symmetric_rows(artificial, "artificial")
+        for k, a in enumerate(artificial):
+            if a is None:
+                art[k] = phys[k]
         return cls(
             links=tuple(links),
-            physical_limits=_symmetric_rows(physical, "physical"),
-            artificial_limits=_symmetric_rows(artificial, "artificial"),
+            physical_limits=phys,
+            artificial_limits=art,
             failure_prone=(0, 1, 2) if failure_prone is None else tuple(failure_prone),
         )
 
     @classmethod
     def from_robot(cls, robot: Robot, artificial: Sequence[float | None]) -> WorkspaceDesign:
         """Design from a planar `Robot` (its links, physical limits and failure-prone joints) and
-        symmetric artificial half-ranges in radians (None: as wide as the physical limits allow)."""
+        symmetric artificial half-ranges in radians (None: A_i = B_i)."""
         if not robot.is_planar or robot.link_lengths is None:
             raise WorkspaceError(f"robot {robot.name!r} is not a planar arm")
         if robot.n != 3:
             raise WorkspaceError(f"the workspace methods handle planar arms of 3 joints; {robot.name!r} has {robot.n}")
+        if len(artificial) != 3:
+            raise WorkspaceError(f"artificial half-ranges: need 3 values, got {len(artificial)}")
         art = np.array(robot.limits, dtype=float).copy()
         for k, a in enumerate(artificial):
             if a is not None:
@@ -220,12 +228,16 @@ class WorkspaceDesign:
                    failure_prone=robot.failure_prone)
 
     def with_artificial(self, artificial: Sequence[float | None]) -> WorkspaceDesign:
-        """Same arm, other symmetric artificial half-ranges (radians; None: no artificial limit)."""
+        """Same arm, other symmetric artificial half-ranges (radians; None: A_i = B_i)."""
+        art = _symmetric_rows(artificial, "artificial")
+        for k, a in enumerate(artificial):
+            if a is None:
+                art[k] = self.physical_limits[k]
         return WorkspaceDesign(links=self.links, physical_limits=self.physical_limits,
-                               artificial_limits=_symmetric_rows(artificial, "artificial"),
-                               failure_prone=self.failure_prone)
+                               artificial_limits=art, failure_prone=self.failure_prone)
 
     def with_links(self, links: Sequence[float]) -> WorkspaceDesign:
+        """Same limits and failure-prone joints, other link lengths."""
         return WorkspaceDesign(links=tuple(links), physical_limits=self.physical_limits,
                                artificial_limits=self.artificial_limits, failure_prone=self.failure_prone)
 
@@ -298,7 +310,7 @@ class _Segments:
 def _piece_samples(links: tuple[float, float, float], rho: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sample values u ∈ [u_lo, u_hi] of the last link's angle φ (relative to the direction of the
     point, here the +x axis) with the wrist in the two-link annulus, clustered at both ends, plus
-    the values where q1 or q3 is extremal along the preimage. Returns (u (N, m + 4), u_lo, reachable)."""
+    the values where q1 or q3 is extremal along the preimage. Returns (u (N, m + 8), u_lo, reachable)."""
     l1, l2, l3 = links
     # cos φ bounds: |w|² = ρ² + l3² − 2 l3 ρ cos φ between (l1 − l2)² and (l1 + l2)².
     c_lo = (rho**2 + l3**2 - (l1 - l2) ** 2) / (2 * l3 * rho)
@@ -319,7 +331,14 @@ def _piece_samples(links: tuple[float, float, float], rho: np.ndarray, m: int) -
             ((rho + l1) ** 2 + l3**2 - l2**2) / (2 * l3 * (rho + l1)),
         ]
         special = np.arccos(np.stack(cands, axis=1))  # NaN where |cos| > 1 or undefined
-    inside = (special > u_lo[:, None]) & (special < u_hi[:, None])
+    # Where the wrist passes close to the base (ρ ≈ l3) the angle of w, hence q1 and q3, swings
+    # over a range of φ about |ρ − l3| / l3 wide: resolve it.
+    delta = np.abs(rho - l3) / l3
+    swing = delta[:, None] * np.array([0.3, 1.0, 3.0, 10.0])[None, :]
+    swing = np.where(delta[:, None] < 0.05, swing, np.nan)
+    special = np.concatenate([special, swing], axis=1)
+    with np.errstate(invalid="ignore"):
+        inside = (special > u_lo[:, None]) & (special < u_hi[:, None])
     special = np.where(inside, special, u_lo[:, None])
     return np.sort(np.concatenate([reg, special], axis=1), axis=1), u_lo, reachable
 
@@ -350,9 +369,20 @@ def _ring_segments(links: tuple[float, float, float], rho: np.ndarray, samples: 
                 qw = _wrap(q) if j != 1 else q
                 starts[j].append(qw[:, :-1])
                 deltas[j].append(_wrap(q[:, 1:] - q[:, :-1]))
+    oks = [np.broadcast_to(reachable[:, None], (len(rho), 4 * (u.shape[1] - 1)))]
+    # With l1 = l2 and ρ = l3 the wrist can sit on the base, folded (q2 = π), and q1 turns freely
+    # there: a whole circle of the preimage that no value of φ resolves. Add it as its own piece.
+    degenerate = (abs(l1 - l2) <= 1e-12 * (l1 + l2)) & (np.abs(rho - l3) <= 1e-12 * l3)
+    if degenerate.any():
+        t = np.linspace(-math.pi, math.pi, samples + 1)[None, :].repeat(len(rho), axis=0)
+        circle = (t, np.full_like(t, math.pi), -t - math.pi)
+        for j, q in enumerate(circle):
+            starts[j].append(_wrap(q[:, :-1]) if j != 1 else q[:, :-1])
+            deltas[j].append(_wrap(q[:, 1:] - q[:, :-1]))
+        oks.append(np.broadcast_to(degenerate[:, None], (len(rho), samples)))
     start = tuple(np.concatenate(s, axis=1) for s in starts)
     delta = tuple(np.concatenate(d, axis=1) for d in deltas)
-    ok = np.broadcast_to(reachable[:, None], start[0].shape).copy()
+    ok = np.concatenate(oks, axis=1)
     return _Segments(start=start, delta=delta, ok=ok, reachable=reachable)  # type: ignore[arg-type]
 
 
@@ -1515,8 +1545,8 @@ class OptimizeOptions:
     design_links: bool = False
     total_length: float | None = None
     min_link_fraction: float = 0.05
-    popsize: int = 15
-    maxiter: int = 80
+    popsize: int = 10
+    maxiter: int = 50
     tol: float = 1e-4
     restarts: int = 2
     search: str = "auto"
@@ -1534,15 +1564,17 @@ class OptimizeOptions:
             raise WorkspaceError(f"search must be auto, grid or boundary, got {self.search!r}")
         if not 0 < self.min_link_fraction < 1 / 3:
             raise WorkspaceError("min_link_fraction must be in (0, 1/3)")
-        if self.restarts < 1 or self.popsize < 2 or self.maxiter < 1:
-            raise WorkspaceError("restarts >= 1, popsize >= 2 and maxiter >= 1 are needed")
+        if self.restarts < 1 or self.popsize < 2 or self.maxiter < 1 or self.slice_points < 2:
+            raise WorkspaceError("restarts >= 1, popsize >= 2, maxiter >= 1 and slice_points >= 2 are needed")
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class OptimizationRun:
-    """One global search + polish: its best variables, area, and evaluations spent."""
+    """One global search + polish: its best variables and design, its area by the boundary method
+    (`area`; `search_area` by the search evaluator before polishing) and evaluations spent."""
 
     seed: int
+    design: WorkspaceDesign
     x: np.ndarray
     area: float
     search_area: float
@@ -1684,7 +1716,7 @@ def optimize_workspace(base: WorkspaceDesign, options: OptimizeOptions | None = 
             if -pol.fun > best:
                 x, best = np.asarray(pol.x, dtype=float), float(-pol.fun)
         log.info("workspace optimisation run seed %d: area %.6g at %s", seed, best, np.round(x, 5))
-        runs.append(OptimizationRun(seed=seed, x=x, area=best, search_area=-float(res.fun),
+        runs.append(OptimizationRun(seed=seed, design=prob.design(x), x=x, area=best, search_area=-float(res.fun),
                                     evaluations=count["n"] - n0))
     top = max(runs, key=lambda r: r.area)
     design = prob.design(top.x)
