@@ -857,7 +857,7 @@ def grid_workspace(design: WorkspaceDesign, options: GridOptions | None = None) 
         w0_area=float((w0 * cell).sum()),
         per_joint_area=per_joint,
         area_error=err,
-        cell_size=max(design.reach / opts.rings, design.reach * TWO_PI / opts.angle_bins),
+        cell_size=float(max(np.diff(edges).max(), design.reach * TWO_PI / opts.angle_bins)),
         elapsed_s=elapsed,
     )
 
@@ -865,10 +865,10 @@ def grid_workspace(design: WorkspaceDesign, options: GridOptions | None = None) 
 # --- boundary method -----------------------------------------------------------------------------
 
 # Kinds of candidate boundary, for labels and plots. "edge": two joints at limits while the third
-# turns; "tangent": one joint at a limit and the other two forming a singular sub-arm (the
-# self-motion is tangent to that limit, n_J = 0 in the joint that turns... see _singular_partner);
-# "singular": the whole arm stretched or folded (det J Jᵀ = 0); "crossing": where two boundary
-# arcs of the post-failure reach set cross, traced as the lock value varies.
+# turns; "tangent": one joint j at a limit and the other two forming a singular sub-arm, where the
+# self-motion is tangent to that limit (n_J,j = 0, see _singular_partner); "singular": the whole
+# arm stretched or folded (det J Jᵀ = 0); "crossing": where two boundary arcs of the post-failure
+# reach set cross (or, when concentric, have equal radii), traced as the lock value varies.
 KINDS = (
     "singular",
     "artificial edge",
@@ -1488,9 +1488,9 @@ class CrossCheck:
     area (0 when both are 0). `disagreeing_cells`: grid cells (of W_F) whose centre the polygons
     classify differently; `max_disagreement_distance`: the farthest such centre from the polygon
     boundary (the methods agree on the boundary to this distance); `cell_size`: the grid's
-    resolution. `agrees` applies the acceptance test: relative difference ≤ `area_tolerance` (or
-    absolute difference ≤ the grid's area error estimate plus one cell per ring) and every
-    disagreement within one cell size of the boundary."""
+    resolution. `agrees` applies the acceptance test: relative difference ≤ `area_tolerance` (or,
+    for regions too small for the grid, absolute difference ≤ twice the grid's area error
+    estimate) and every disagreement within one cell size of the boundary."""
 
     grid: GridWorkspace
     boundary: BoundaryWorkspace
@@ -1519,7 +1519,7 @@ def cross_check(design: WorkspaceDesign, grid: GridOptions | None = None, bounda
     if bad.any():
         pts = shapely.points(xy[bad])
         dist = float(shapely.distance(b.wf.boundary, pts).max()) if not b.wf.is_empty else math.inf
-    floor = g.area_error + design.reach * g.cell_size * 1e-2
+    floor = 2 * g.area_error
     agrees = (rel <= area_tolerance or abs(diff) <= floor) and dist <= g.cell_size
     return CrossCheck(grid=g, boundary=b, area_difference=diff, relative_difference=rel,
                       disagreeing_cells=int(bad.sum()), max_disagreement_distance=dist,
