@@ -1661,6 +1661,23 @@ class _Problem:
         return self.base.with_links(self.links(x)).with_artificial(half)
 
 
+def _snap_to_bounds(x: np.ndarray, area: float, bounds: list[tuple[float, float]],
+                    evaluate: Callable[[np.ndarray], float], near: float = 0.02) -> tuple[np.ndarray, float]:
+    """Optima often sit on the box (a joint held still before a failure, a_i = 0, or left free,
+    a_i = b_i), which a search only approaches: move each variable within `near` of its span from
+    a bound onto the bound when that does not lose area."""
+    x = x.copy()
+    for k, (lo, hi) in enumerate(bounds):
+        for bound in (lo, hi):
+            if abs(x[k] - bound) <= near * (hi - lo) and x[k] != bound:
+                trial = x.copy()
+                trial[k] = bound
+                value = evaluate(trial)
+                if value >= area:
+                    x, area = trial, value
+    return x, area
+
+
 def _search_method(base: WorkspaceDesign, opts: OptimizeOptions) -> str:
     if opts.search != "auto":
         return opts.search
@@ -1674,7 +1691,8 @@ def optimize_workspace(base: WorkspaceDesign, options: OptimizeOptions | None = 
     (its artificial limits are ignored).
 
     Global search: differential evolution, `restarts` times from seeds drawn from `rng`; each
-    run's best point is polished with Nelder–Mead on the boundary method. The best polished point
+    run's best point is polished with Nelder–Mead on the boundary method, then variables close to
+    a bound are tried on it (optima often have a joint held still or left free). The best point
     is reported with its area by the boundary method and by a fine grid, and slices of A_WF
     through it (every variable over its whole range, the others held)."""
     from scipy.optimize import differential_evolution, minimize
@@ -1715,6 +1733,7 @@ def optimize_workspace(base: WorkspaceDesign, options: OptimizeOptions | None = 
                                     "initial_simplex": simplex})
             if -pol.fun > best:
                 x, best = np.asarray(pol.x, dtype=float), float(-pol.fun)
+        x, best = _snap_to_bounds(x, best, prob.bounds, fine_area)
         log.info("workspace optimisation run seed %d: area %.6g at %s", seed, best, np.round(x, 5))
         runs.append(OptimizationRun(seed=seed, design=prob.design(x), x=x, area=best, search_area=-float(res.fun),
                                     evaluations=count["n"] - n0))
