@@ -230,8 +230,8 @@ def cmd_workspace(args: argparse.Namespace) -> tuple[dict, str]:
 def _add_workspace_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--links", type=float, nargs="+", required=True, metavar="L", help="link lengths (3 values)")
     p.add_argument("--physical-deg", nargs="+", metavar="B",
-                   help="physical limits as symmetric half-ranges in degrees, one per joint ('none': no limit); "
-                        "omit for no physical limits")
+                   help="physical limits as symmetric half-ranges in degrees, one per joint ('none' or 180: no "
+                        "limit); omit for no physical limits")
     p.add_argument("--failure-prone", type=int, nargs="*", metavar="I",
                    help="joints that may fail, 1-based (default: all; give none for F empty)")
 
@@ -252,6 +252,8 @@ def cmd_optimize_workspace(args: argparse.Namespace) -> tuple[dict, str]:
 
     if args.total_length is not None and not args.design_links:
         raise InputError("--total-length only applies with --design-links")
+    if args.total_length is not None and not (math.isfinite(args.total_length) and args.total_length > 0):
+        raise InputError(f"--total-length must be positive, got {args.total_length:g}")
     base = _workspace_base(args, None)
     try:
         opts = OptimizeOptions(design_links=args.design_links, total_length=args.total_length,
@@ -260,23 +262,19 @@ def cmd_optimize_workspace(args: argparse.Namespace) -> tuple[dict, str]:
                                slice_points=args.slice_points)
     except WorkspaceError as exc:
         raise InputError(str(exc)) from None
-    if args.total_length is not None and not (math.isfinite(args.total_length) and args.total_length > 0):
-        raise InputError(f"--total-length must be positive, got {args.total_length:g}")
     best = optimize_workspace(base, opts, rng=np.random.default_rng(args.seed))
-    half = np.degrees(best.design.artificial_half_ranges())
-    art = [None if best.design.artificial_wraps[k] else float(half[k]) for k in range(3)]
+    art = [float(v) for v in np.degrees(best.design.artificial_half_ranges())]  # 180: no limit
     runs = []
     for r in best.runs:
         d = r.design
         runs.append({"seed": r.seed, "area": r.area, "search_area": r.search_area, "evaluations": r.evaluations,
-                     "artificial_deg": [None if d.artificial_wraps[k] else float(np.degrees(d.artificial_half_ranges()[k]))
-                                        for k in range(3)],
+                     "artificial_deg": [float(v) for v in np.degrees(d.artificial_half_ranges())],
                      "links": list(d.links)})
     out = {
         "area": best.area,
         "artificial_deg": art,
         "links": list(best.design.links),
-        "physical_deg": best.design.to_json()["physical_deg"],
+        "physical_limits_deg": best.design.to_json()["physical_limits_deg"],
         "failure_prone": [j + 1 for j in best.design.failure_prone],
         "grid_area": best.grid_area,
         "grid_error": best.grid_error,
@@ -304,7 +302,7 @@ def cmd_optimize_workspace(args: argparse.Namespace) -> tuple[dict, str]:
     lines = [
         f"best A_WF {best.area:.6g} (grid {best.grid_area:.6g} ± {best.grid_error:.2g}) in {best.elapsed_s:.1f} s, "
         f"{best.evaluations} evaluations",
-        "  artificial half-ranges (deg): " + ", ".join("none" if a is None else f"{a:.3f}" for a in art),
+        "  artificial half-ranges (deg): " + ", ".join(f"{a:.3f}" for a in art),
         "  links: " + ", ".join(f"{v:.5g}" for v in best.design.links),
         f"  restarts: " + "; ".join(f"{r['area']:.6g}" for r in runs) + f" (spread {best.spread:.2g})",
     ]

@@ -263,13 +263,15 @@ class WorkspaceDesign:
         return np.where(self.artificial_wraps, math.pi, (a[:, 1] - a[:, 0]) / 2)
 
     def to_json(self) -> dict:
+        """Links, limits as [lo, hi] rows in degrees (None: no limit), 1-based failure-prone joints."""
+
         def rows(lim: np.ndarray) -> list:
             return [None if not np.isfinite(r).all() else [math.degrees(r[0]), math.degrees(r[1])] for r in lim]
 
         return {
             "links": list(self.links),
-            "artificial_deg": rows(self.artificial_limits),
-            "physical_deg": rows(self.physical_limits),
+            "artificial_limits_deg": rows(self.artificial_limits),
+            "physical_limits_deg": rows(self.physical_limits),
             "failure_prone": [j + 1 for j in self.failure_prone],
         }
 
