@@ -1,0 +1,269 @@
+"""The pointwise method on a polar task-space grid: areas of W_0, W_i, W_F with an error estimate."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ft_ompl.workspace.boundary import _base_circle_radii
+from ft_ompl.workspace.design import TWO_PI, _TOL, WorkspaceDesign, WorkspaceError
+from ft_ompl.workspace.preimage import _chunks, _lock_coverage, _ring_sets, _Segments
+
+
+def _rasterise(lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, bins: int) -> np.ndarray:
+    """(N, bins) bool: angle bins (centres −π + (k + ½)·2π/bins) inside the union, on the circle,
+    of the intervals [lo, hi] of each row (where `ok`)."""
+    n = lo.shape[0]
+    width = TWO_PI / bins
+    with np.errstate(invalid="ignore"):
+        ka = np.ceil((lo + math.pi) / width - 0.5)
+        kb = np.floor((hi + math.pi) / width - 0.5)
+    count = np.where(ok, kb - ka + 1, 0)
+    count = np.nan_to_num(count, nan=0.0)
+    full = (count >= bins).any(axis=1)
+    use = ok & (count > 0) & (count < bins)
+    rows = np.broadcast_to(np.arange(n)[:, None], lo.shape)[use]
+    start = np.mod(ka[use], bins).astype(np.int64)
+    stop = start + count[use].astype(np.int64)
+    stride = bins + 1
+    first = np.minimum(stop, bins)
+    wrapped = stop > bins
+    idx = np.concatenate([rows * stride + start, rows * stride + first,
+                          rows[wrapped] * stride, rows[wrapped] * stride + stop[wrapped] - bins])
+    wts = np.concatenate([np.ones(len(start)), -np.ones(len(start)),
+                          np.ones(wrapped.sum()), -np.ones(wrapped.sum())])
+    diff = np.bincount(idx, weights=wts, minlength=n * stride).reshape(n, stride)
+    out = np.cumsum(diff[:, :bins], axis=1) > 0.5
+    out[full] = True
+    return out
+
+
+def _merge_circular(lo: np.ndarray, hi: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Connected components, on the circle, of the union of the intervals of each row: (N, K)
+    arrays (u, v, is_component) with one component per flagged entry, u ∈ [−π, π), v ≥ u; a
+    component with v − u ≥ 2π is the whole circle. Intervals touching within _TOL merge."""
+    shift = TWO_PI * np.floor((np.nan_to_num(lo) + math.pi) / TWO_PI)
+    lo = np.where(ok, lo - shift, np.inf)
+    hi = np.where(ok, hi - shift, -np.inf)
+    # A copy 2π higher merges components across the seam at π.
+    lo = np.concatenate([lo, lo + TWO_PI], axis=1)
+    hi = np.concatenate([hi, hi + TWO_PI], axis=1)
+    order = np.argsort(lo, axis=1)
+    lo = np.take_along_axis(lo, order, axis=1)
+    hi = np.take_along_axis(hi, order, axis=1)
+    reach = np.maximum.accumulate(hi, axis=1)
+    prev = np.concatenate([np.full((lo.shape[0], 1), -np.inf), reach[:, :-1]], axis=1)
+    starts = ~(lo <= prev + _TOL)  # also True for the unused (inf) tail, which ends the last component
+    k = lo.shape[1]
+    pos = np.where(starts, np.arange(k)[None, :], k)
+    nxt = np.minimum.accumulate(pos[:, ::-1], axis=1)[:, ::-1]
+    nxt = np.concatenate([nxt[:, 1:], np.full((lo.shape[0], 1), k)], axis=1)  # next start after each entry
+    v = np.take_along_axis(reach, nxt - 1, axis=1)
+    comp = starts & np.isfinite(lo) & (lo < math.pi)  # keep the copy's components only as merged tails
+    return lo, v, comp
+
+
+@dataclass(frozen=True, kw_only=True)
+class GridOptions:
+    """Resolution of the polar grid: `rings` radii over [0, reach], `angle_bins` angles over the
+    circle, `samples` per preimage piece; `error_estimate`: also evaluate at half the rings and half
+    the angle bins and report the differences; `per_joint`: W_i for every i ∈ F over the whole disk
+    (when joint 1 has a physical limit this is the slow cell-by-cell test; W_F alone only needs it
+    where the other conditions hold)."""
+
+    rings: int = 600
+    angle_bins: int = 2880
+    samples: int = 64
+    error_estimate: bool = True
+    per_joint: bool = True
+
+    def __post_init__(self) -> None:
+        if self.rings < 4 or self.angle_bins < 8 or self.samples < 4:
+            raise WorkspaceError("grid options: need rings >= 4, angle_bins >= 8, samples >= 4")
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class GridWorkspace:
+    """Result of the pointwise method on a polar grid.
+
+    `w0`, `wf` (rings, angle_bins) and `wi` (3, rings, angle_bins) are memberships of the cell
+    centres (ρ_j, θ_k); rows of `wi` for joints outside F (or not computed) are None. Areas in the
+    links' unit squared; `per_joint_area[i]` is the area of W_i (NaN when not computed).
+    `area_error` estimates the error of `area` (the change when the rings or the angle bins are
+    halved); `cell_size` is the largest cell extent (radial or tangential), the resolution to which
+    boundaries are located.
+    """
+
+    design: WorkspaceDesign
+    options: GridOptions
+    rho_edges: np.ndarray
+    theta_edges: np.ndarray
+    w0: np.ndarray
+    wi: tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]
+    wf: np.ndarray
+    area: float
+    w0_area: float
+    per_joint_area: np.ndarray
+    area_error: float
+    cell_size: float
+    elapsed_s: float
+
+    @property
+    def method(self) -> str:
+        return "grid"
+
+    def cell_areas(self) -> np.ndarray:
+        """(rings, 1) area of one cell of each ring."""
+        r = self.rho_edges
+        return ((r[1:] ** 2 - r[:-1] ** 2) / 2 * (TWO_PI / self.options.angle_bins))[:, None]
+
+    def cell_centres(self) -> np.ndarray:
+        """(rings, angle_bins, 2) task-space centres of the cells."""
+        rc = 0.5 * (self.rho_edges[1:] + self.rho_edges[:-1])
+        tc = 0.5 * (self.theta_edges[1:] + self.theta_edges[:-1])
+        return np.stack([rc[:, None] * np.cos(tc)[None, :], rc[:, None] * np.sin(tc)[None, :]], axis=-1)
+
+
+def _ring_edges(design: WorkspaceDesign, rings: int) -> np.ndarray:
+    """Ring edges: uniform over [0, reach], moved onto the radii of the candidate boundaries that
+    are circles about the base (where the measure of a ring's angle set jumps), so that the
+    midpoint rule across rings stays second order."""
+    edges = np.linspace(0.0, design.reach, rings + 1)
+    radii = np.array(_base_circle_radii(design))
+    radii = radii[(radii > 0) & (radii < design.reach)]
+    if not len(radii):
+        return edges
+    width = design.reach / rings
+    k = np.clip(np.rint(radii / width).astype(int), 1, rings - 1)
+    edges[k] = radii  # each special radius replaces its nearest inner edge
+    return np.unique(edges)
+
+
+def _grid_masks(design: WorkspaceDesign, rings: int, bins: int, samples: int, per_joint: bool
+                ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray | None], np.ndarray, np.ndarray]:
+    """Memberships on a polar grid: (rho_edges, w0, wi list, wf, theta centres)."""
+    edges = _ring_edges(design, rings)
+    rho = 0.5 * (edges[1:] + edges[:-1])
+    theta = -math.pi + (np.arange(bins) + 0.5) * (TWO_PI / bins)
+    rs = _ring_sets(design, rho, samples)
+    A = design.artificial_limits
+    w0 = _rasterise(rs.c1_lo, rs.c1_hi, rs.c1_ok, bins)
+    wi: list[np.ndarray | None] = [None, None, None]
+    if 0 in design.failure_prone:
+        u, v, comp = _merge_circular(rs.u_lo, rs.u_hi, rs.u_ok)
+        if np.isfinite(A[0, 0]):
+            width = A[0, 1] - A[0, 0]
+            fits = comp & (v - u >= width - _TOL)
+            lo, hi = A[0, 1] - v, A[0, 0] - u
+            hi = np.where(v - u >= TWO_PI - _TOL, lo + TWO_PI, hi)
+        else:
+            fits = comp & (v - u >= TWO_PI - _TOL)
+            lo, hi = np.full(u.shape, -math.pi), np.full(u.shape, math.pi)
+        wi[0] = _rasterise(lo, hi, fits, bins)
+    wf = w0.copy()
+    if wi[0] is not None:
+        wf &= wi[0]
+    locks = [i for i in (1, 2) if i in design.failure_prone]
+    if rs.lock_ok is not None:
+        for i in locks:
+            wi[i] = np.broadcast_to(rs.lock_ok[:, i][:, None], w0.shape).copy()
+            wf &= wi[i]
+    else:
+        # Joint 1 is limited: Conditions 2 of joints 2 and 3 depend on θ; scan the rings that matter.
+        for i in locks:
+            need = (np.ones_like(wf) if per_joint else wf) & rs.segments.reachable[:, None]
+            mask = _scan_lock_coverage(design, rs.segments, i, theta, need)
+            wi[i] = mask if per_joint else None
+            wf &= mask
+    return edges, w0, wi, wf, theta
+
+
+_SCAN_STEP = 8  # angle bins between the samples of the θ-dependent lock test (then bisected)
+
+
+def _lock_cells(design: WorkspaceDesign, seg: _Segments, i: int, theta: np.ndarray,
+                rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    out = np.zeros(len(rows), dtype=bool)
+    for ch in _chunks(len(rows), max(1, 300_000 // seg.ok.shape[1])):
+        out[ch] = _lock_coverage(design, seg, i, theta[cols[ch]], rows[ch])
+    return out
+
+
+def _scan_lock_coverage(design: WorkspaceDesign, seg: _Segments, i: int, theta: np.ndarray,
+                        need: np.ndarray) -> np.ndarray:
+    """Condition 2 of joint i on the bins where `need` (rings × bins) is True (False elsewhere), for
+    a limited joint 1: test every _SCAN_STEP-th bin near a needed one, then bisect each gap whose
+    ends differ to find the bin where the answer changes (features narrower than the step may be
+    missed)."""
+    rings_n, bins = need.shape
+    step = _SCAN_STEP if bins % _SCAN_STEP == 0 else 1
+    out = np.zeros((rings_n, bins), dtype=bool)
+    coarse = np.arange(0, bins, step)
+    # Gap k covers bins coarse[k] .. coarse[k] + step − 1; a coarse sample is needed when a gap on
+    # either side of it holds a needed bin.
+    gap_need = need.reshape(rings_n, bins // step, step).any(axis=2)
+    sample_need = gap_need | np.roll(gap_need, 1, axis=1)
+    rr, kk = np.nonzero(sample_need)
+    if not len(rr):
+        return out
+    val = np.zeros(sample_need.shape, dtype=bool)
+    val[rr, kk] = _lock_cells(design, seg, i, theta, rr, coarse[kk])
+    full = np.repeat(val, step, axis=1)
+    if step > 1:
+        right = np.roll(val, -1, axis=1)
+        gr, gk = np.nonzero(gap_need & (val != right))
+        lo = coarse[gk].astype(np.int64)
+        hi = lo + step
+        left_val = val[gr, gk]
+        while len(lo) and (hi - lo > 1).any():
+            mid = (lo + hi) // 2
+            m = _lock_cells(design, seg, i, theta, gr, mid % bins)
+            same = m == left_val
+            lo = np.where(same, mid, lo)
+            hi = np.where(same, hi, mid)
+        for off in range(1, step):
+            idx = coarse[gk] + off
+            flip = idx >= hi
+            full[gr[flip], idx[flip] % bins] = ~left_val[flip]
+    out[:] = full[:, :bins]
+    return out & need
+
+
+def grid_workspace(design: WorkspaceDesign, options: GridOptions | None = None) -> GridWorkspace:
+    """W_0, W_i (i ∈ F) and W_F by the pointwise test on a polar grid, with A_WF and an error estimate."""
+    opts = options or GridOptions()
+    t0 = time.perf_counter()
+    edges, w0, wi, wf, _ = _grid_masks(design, opts.rings, opts.angle_bins, opts.samples, opts.per_joint)
+    cell = ((edges[1:] ** 2 - edges[:-1] ** 2) / 2 * (TWO_PI / opts.angle_bins))[:, None]
+    area = float((wf * cell).sum())
+    per_joint = np.full(3, np.nan)
+    for i in range(3):
+        if wi[i] is not None:
+            per_joint[i] = float((wi[i] * cell).sum())
+    err = 0.0
+    if opts.error_estimate:
+        e2, _, _, wf_r, _ = _grid_masks(design, opts.rings // 2, opts.angle_bins, opts.samples, False)
+        c2 = ((e2[1:] ** 2 - e2[:-1] ** 2) / 2 * (TWO_PI / opts.angle_bins))[:, None]
+        err += abs(float((wf_r * c2).sum()) - area)
+        # Halving the angle bins: merge neighbouring bins, counting a merged bin by its first half.
+        half = wf[:, 0::2] if opts.angle_bins % 2 == 0 else wf
+        err += abs(float((half * cell * 2).sum()) - area) if opts.angle_bins % 2 == 0 else 0.0
+    elapsed = time.perf_counter() - t0
+    return GridWorkspace(
+        design=design,
+        options=opts,
+        rho_edges=edges,
+        theta_edges=np.linspace(-math.pi, math.pi, opts.angle_bins + 1),
+        w0=w0,
+        wi=tuple(wi),  # type: ignore[arg-type]
+        wf=wf,
+        area=area,
+        w0_area=float((w0 * cell).sum()),
+        per_joint_area=per_joint,
+        area_error=err,
+        cell_size=float(max(np.diff(edges).max(), design.reach * TWO_PI / opts.angle_bins)),
+        elapsed_s=elapsed,
+    )

@@ -1,0 +1,245 @@
+"""Maximising A_WF over symmetric artificial limits (and link lengths at a fixed total length):
+a global search plus a local polish, robust to the ridges where the active boundary switches."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ft_ompl.workspace.boundary import BoundaryOptions, boundary_area
+from ft_ompl.workspace.design import WorkspaceDesign, WorkspaceError
+from ft_ompl.workspace.grid import GridOptions, grid_workspace
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, kw_only=True)
+class OptimizeOptions:
+    """Options of `optimize_workspace`.
+
+    `design_links`: also choose the link lengths, at the fixed `total_length` (default: the sum of
+    the given links), each at least `min_link_fraction` of it. The global search is scipy's
+    differential evolution (`popsize`, `maxiter`, `tol`), run `restarts` times from independent
+    seeds; every run's best point is then polished by Nelder–Mead (derivative-free, so the ridges
+    where the active boundary switches do not stall it) on the accurate evaluator. `search`: the
+    evaluator of the global search — "boundary" (exact, the default when there are no physical
+    limits) or "grid" (coarse `search_grid`, faster when physical limits make the boundary method
+    slow); "auto" picks. `slice_points`: samples per slice of A_WF through the optimum."""
+
+    design_links: bool = False
+    total_length: float | None = None
+    min_link_fraction: float = 0.05
+    popsize: int = 10
+    maxiter: int = 50
+    tol: float = 1e-4
+    restarts: int = 2
+    search: str = "auto"
+    search_grid: GridOptions = field(default_factory=lambda: GridOptions(
+        rings=150, angle_bins=720, samples=48, error_estimate=False, per_joint=False))
+    search_boundary: BoundaryOptions = field(default_factory=lambda: BoundaryOptions(
+        arc_step=math.radians(1.0), crossing_step=math.radians(0.5)))
+    final_boundary: BoundaryOptions = field(default_factory=BoundaryOptions)
+    polish: bool = True
+    polish_maxfev: int = 400
+    slice_points: int = 37
+
+    def __post_init__(self) -> None:
+        if self.search not in ("auto", "grid", "boundary"):
+            raise WorkspaceError(f"search must be auto, grid or boundary, got {self.search!r}")
+        if not 0 < self.min_link_fraction < 1 / 3:
+            raise WorkspaceError("min_link_fraction must be in (0, 1/3)")
+        if self.restarts < 1 or self.popsize < 2 or self.maxiter < 1 or self.slice_points < 2:
+            raise WorkspaceError("restarts >= 1, popsize >= 2, maxiter >= 1 and slice_points >= 2 are needed")
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class OptimizationRun:
+    """One global search + polish: its best variables and design, its area by the boundary method
+    (`area`; `search_area` by the search evaluator before polishing) and evaluations spent."""
+
+    seed: int
+    design: WorkspaceDesign
+    x: np.ndarray
+    area: float
+    search_area: float
+    evaluations: int
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class WorkspaceSlice:
+    """A_WF along one variable through the optimum: `values` (rad for limits, the links' unit for
+    lengths) and `areas`, with the other variables at the optimum."""
+
+    name: str
+    values: np.ndarray
+    areas: np.ndarray
+    optimum: float
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class WorkspaceOptimum:
+    """Result of `optimize_workspace`: the best `design` (its artificial limits and links are the
+    answer) and its area by the boundary method (`area`) and a fine grid (`grid_area` ±
+    `grid_error`); `runs`: every restart, so their agreement can be judged; `slices` of A_WF
+    through the optimum; `evaluations` and `elapsed_s` in all."""
+
+    design: WorkspaceDesign
+    area: float
+    grid_area: float
+    grid_error: float
+    variables: tuple[str, ...]
+    x: np.ndarray
+    runs: tuple[OptimizationRun, ...]
+    slices: tuple[WorkspaceSlice, ...]
+    evaluations: int
+    elapsed_s: float
+
+    @property
+    def spread(self) -> float:
+        """Largest minus smallest polished area over the restarts (0 when they agree)."""
+        areas = [r.area for r in self.runs]
+        return float(max(areas) - min(areas))
+
+
+class _Problem:
+    """Maps the optimisation variables to designs: the symmetric artificial half-range of each
+    failure-prone joint (joints outside F keep A_i = B_i, which only enlarges W_0), then,
+    with `design_links`, two coordinates in [0, 1]² of the link simplex."""
+
+    def __init__(self, base: WorkspaceDesign, opts: OptimizeOptions) -> None:
+        self.base = base
+        self.opts = opts
+        B = base.physical_limits
+        self.half_b = np.where(np.isfinite(B[:, 0]), np.minimum(-B[:, 0], B[:, 1]), math.pi)
+        if (self.half_b < 0).any():
+            raise WorkspaceError("symmetric artificial limits need 0 inside every physical range")
+        self.joints = list(base.failure_prone)
+        self.total = float(opts.total_length if opts.total_length is not None else sum(base.links))
+        if not (math.isfinite(self.total) and self.total > 0):
+            raise WorkspaceError(f"total length must be positive, got {self.total}")
+        self.names = tuple(f"a{j + 1}" for j in self.joints) + (("s1", "s2") if opts.design_links else ())
+        self.bounds = [(0.0, float(self.half_b[j])) for j in self.joints]
+        if opts.design_links:
+            self.bounds += [(0.0, 1.0), (0.0, 1.0)]
+
+    def links(self, x: np.ndarray) -> tuple[float, float, float]:
+        if not self.opts.design_links:
+            return self.base.links
+        s1, s2 = float(x[-2]), float(x[-1])
+        f = self.opts.min_link_fraction
+        share = np.array([s1, (1 - s1) * s2, (1 - s1) * (1 - s2)])
+        return tuple(float(v) for v in self.total * (f + (1 - 3 * f) * share))  # type: ignore[return-value]
+
+    def link_coordinates(self, links: Sequence[float]) -> tuple[float, float]:
+        """Inverse of `links` for the simplex part."""
+        f = self.opts.min_link_fraction
+        share = (np.asarray(links, dtype=float) / self.total - f) / (1 - 3 * f)
+        s1 = float(np.clip(share[0], 0, 1))
+        s2 = float(np.clip(share[1] / (1 - s1), 0, 1)) if s1 < 1 else 0.5
+        return s1, s2
+
+    def design(self, x: np.ndarray) -> WorkspaceDesign:
+        half = [None if not np.isfinite(self.base.physical_limits[k, 0]) else float(self.half_b[k]) for k in range(3)]
+        for v, j in zip(x[: len(self.joints)], self.joints):
+            half[j] = float(np.clip(v, 0.0, self.half_b[j]))
+        return self.base.with_links(self.links(x)).with_artificial(half)
+
+
+def _snap_to_bounds(x: np.ndarray, area: float, bounds: list[tuple[float, float]],
+                    evaluate: Callable[[np.ndarray], float], near: float = 0.02) -> tuple[np.ndarray, float]:
+    """Optima often sit on the box (a joint held still before a failure, a_i = 0, or left free,
+    a_i = b_i), which a search only approaches: move each variable within `near` of its span from
+    a bound onto the bound when that does not lose area."""
+    x = x.copy()
+    for k, (lo, hi) in enumerate(bounds):
+        for bound in (lo, hi):
+            if abs(x[k] - bound) <= near * (hi - lo) and x[k] != bound:
+                trial = x.copy()
+                trial[k] = bound
+                value = evaluate(trial)
+                if value >= area:
+                    x, area = trial, value
+    return x, area
+
+
+def _search_method(base: WorkspaceDesign, opts: OptimizeOptions) -> str:
+    if opts.search != "auto":
+        return opts.search
+    return "grid" if np.isfinite(base.physical_limits[:, 0]).any() else "boundary"
+
+
+def optimize_workspace(base: WorkspaceDesign, options: OptimizeOptions | None = None, *,
+                       rng: np.random.Generator | None = None) -> WorkspaceOptimum:
+    """Maximise A_WF over symmetric artificial limits A_i = [−a_i, a_i] ⊆ B_i of the failure-prone
+    joints (and the link lengths, with `design_links`), for the arm, physical limits and F of `base`
+    (its artificial limits are ignored).
+
+    Global search: differential evolution, `restarts` times from seeds drawn from `rng`; each
+    run's best point is polished with Nelder–Mead on the boundary method, then variables close to
+    a bound are tried on it (optima often have a joint held still or left free). The best point
+    is reported with its area by the boundary method and by a fine grid, and slices of A_WF
+    through it (every variable over its whole range, the others held)."""
+    from scipy.optimize import differential_evolution, minimize
+
+    opts = options or OptimizeOptions()
+    rng = rng if rng is not None else np.random.default_rng(0)
+    prob = _Problem(base, opts)
+    t0 = time.perf_counter()
+    method = _search_method(base, opts)
+    count = {"n": 0}
+
+    def search_area(x: np.ndarray) -> float:
+        count["n"] += 1
+        d = prob.design(x)
+        if method == "grid":
+            return grid_workspace(d, opts.search_grid).area
+        return boundary_area(d, opts.search_boundary)
+
+    def fine_area(x: np.ndarray) -> float:
+        count["n"] += 1
+        return boundary_area(prob.design(x), opts.final_boundary)
+
+    runs = []
+    for _ in range(opts.restarts):
+        seed = int(rng.integers(2**31 - 1))
+        n0 = count["n"]
+        res = differential_evolution(lambda x: -search_area(x), prob.bounds, popsize=opts.popsize,
+                                     maxiter=opts.maxiter, tol=opts.tol, seed=seed, polish=False,
+                                     init="sobol", updating="immediate")
+        x = np.asarray(res.x, dtype=float)
+        best = fine_area(x)
+        if opts.polish:
+            span = np.array([hi - lo for lo, hi in prob.bounds])
+            simplex = np.vstack([x] + [np.clip(x + 0.05 * span * np.eye(len(x))[k], *np.array(prob.bounds).T)
+                                       for k in range(len(x))])
+            pol = minimize(lambda v: -fine_area(v), x, method="Nelder-Mead", bounds=prob.bounds,
+                           options={"maxfev": opts.polish_maxfev, "xatol": 1e-4, "fatol": 1e-7,
+                                    "initial_simplex": simplex})
+            if -pol.fun > best:
+                x, best = np.asarray(pol.x, dtype=float), float(-pol.fun)
+        x, best = _snap_to_bounds(x, best, prob.bounds, fine_area)
+        log.info("workspace optimisation run seed %d: area %.6g at %s", seed, best, np.round(x, 5))
+        runs.append(OptimizationRun(seed=seed, design=prob.design(x), x=x, area=best, search_area=-float(res.fun),
+                                    evaluations=count["n"] - n0))
+    top = max(runs, key=lambda r: r.area)
+    design = prob.design(top.x)
+    area = boundary_area(design, opts.final_boundary)
+    g = grid_workspace(design, GridOptions(per_joint=False))
+    slices = []
+    for k, name in enumerate(prob.names):
+        lo, hi = prob.bounds[k]
+        vals = np.linspace(lo, hi, opts.slice_points)
+        areas = []
+        for v in vals:
+            x = top.x.copy()
+            x[k] = v
+            areas.append(search_area(x))
+        slices.append(WorkspaceSlice(name=name, values=vals, areas=np.array(areas), optimum=float(top.x[k])))
+    return WorkspaceOptimum(design=design, area=area, grid_area=g.area, grid_error=g.area_error,
+                            variables=prob.names, x=top.x, runs=tuple(runs), slices=tuple(slices),
+                            evaluations=count["n"], elapsed_s=time.perf_counter() - t0)
