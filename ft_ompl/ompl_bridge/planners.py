@@ -56,13 +56,15 @@ def path_geometric(si: ob.SpaceInformation, q: np.ndarray) -> og.PathGeometric:
     return path
 
 
-class FailureSurfacePlanner(ob.Planner):
-    def __init__(self, si: ob.SpaceInformation, scenario: Scenario, *, starts: np.ndarray | None = None,
-                 start_manifolds=None, name: str = "FailureSurface") -> None:
+class _CertifyingPlanner(ob.Planner):
+    """What both certificate planners share: the scenario, the start preimage, the core path
+    validator (the space information's `MonotonicMotionValidator` when it has one), the goal's
+    traced manifolds, and turning a `PlanResult` into OMPL's status and solution path."""
+
+    def __init__(self, si: ob.SpaceInformation, scenario: Scenario, *, start_manifolds=None, name: str) -> None:
         super().__init__(si, name)
         self.si = si
         self.scenario = scenario
-        self.starts = starts
         self.start_manifolds = start_manifolds
         self.result: PlanResult | None = None
         self._validator = None
@@ -79,17 +81,21 @@ class FailureSurfacePlanner(ob.Planner):
             self._validator = make_validator(self.scenario)
         return self._validator
 
+    def _plan(self, validator, should_stop, goal_manifolds) -> PlanResult:
+        raise NotImplementedError
+
+    def _timed_out(self) -> bool:
+        raise NotImplementedError
+
     def solve(self, ptc) -> ob.PlannerStatus:
         pdef = self.getProblemDefinition()
         goal = pdef.getGoal()
         goal_manifolds = getattr(goal, "task_manifolds", None) if isinstance(goal, SelfMotionGoal) else None
-        self.result = plan_surface(self.scenario, validator=self._core_validator(), should_stop=lambda: bool(ptc()),
-                                   start_manifolds=self.start_manifolds, goal_manifolds=goal_manifolds,
-                                   starts=self.starts)
+        self.result = self._plan(self._core_validator(), lambda: bool(ptc()), goal_manifolds)
         if self.result.status is PlanStatus.CERTIFIED:
             pdef.addSolutionPath(path_geometric(self.si, self.result.path), False, 0.0, self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
-        if self.result.status is PlanStatus.NO_SURFACE:
+        if self._timed_out():
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
 
@@ -98,49 +104,39 @@ class FailureSurfacePlanner(ob.Planner):
         self.result = None
 
 
-class ParedisKhoslaPlanner(ob.Planner):
+class FailureSurfacePlanner(_CertifyingPlanner):
+    """The failure-surface pipeline (DESIGN.md sections 5-6) as an OMPL planner. The full
+    result, with its `FailurePlan` certificate, is `planner.result`."""
+
+    def __init__(self, si: ob.SpaceInformation, scenario: Scenario, *, starts: np.ndarray | None = None,
+                 start_manifolds=None, name: str = "FailureSurface") -> None:
+        super().__init__(si, scenario, start_manifolds=start_manifolds, name=name)
+        self.starts = starts
+
+    def _plan(self, validator, should_stop, goal_manifolds) -> PlanResult:
+        return plan_surface(self.scenario, validator=validator, should_stop=should_stop,
+                            start_manifolds=self.start_manifolds, goal_manifolds=goal_manifolds, starts=self.starts)
+
+    def _timed_out(self) -> bool:
+        return self.result.status is PlanStatus.NO_SURFACE
+
+
+class ParedisKhoslaPlanner(_CertifyingPlanner):
     """The fixed-path baseline (DESIGN.md section 8) as an OMPL planner. The full result, with
     its `PKPlan` certificate, is `planner.result`."""
 
     def __init__(self, si: ob.SpaceInformation, scenario: Scenario, *, start_manifolds=None, options=None,
                  waypoints=None, name: str = "ParedisKhosla") -> None:
-        super().__init__(si, name)
-        self.si = si
-        self.scenario = scenario
-        self.start_manifolds = start_manifolds
+        super().__init__(si, scenario, start_manifolds=start_manifolds, name=name)
         self.options = options
         self.waypoints = waypoints
-        self.result: PlanResult | None = None
-        self._validator = None
 
-    @property
-    def certificate(self):
-        return None if self.result is None else self.result.plan
-
-    def _core_validator(self):
-        mv = self.si.getMotionValidator()
-        if isinstance(mv, MonotonicMotionValidator):
-            return mv.core
-        if self._validator is None:
-            self._validator = make_validator(self.scenario)
-        return self._validator
-
-    def solve(self, ptc) -> ob.PlannerStatus:
+    def _plan(self, validator, should_stop, goal_manifolds) -> PlanResult:
         from ft_ompl.baselines import plan_pk
 
-        pdef = self.getProblemDefinition()
-        goal = pdef.getGoal()
-        goal_manifolds = getattr(goal, "task_manifolds", None) if isinstance(goal, SelfMotionGoal) else None
-        self.result = plan_pk(self.scenario, validator=self._core_validator(), should_stop=lambda: bool(ptc()),
-                              start_manifolds=self.start_manifolds, goal_manifolds=goal_manifolds,
-                              options=self.options, waypoints=self.waypoints)
-        if self.result.status is PlanStatus.CERTIFIED:
-            pdef.addSolutionPath(path_geometric(self.si, self.result.path), False, 0.0, self.getName())
-            return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
-        if self.result.stats.get("pk_failure") == "time limit":
-            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
-        return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
+        return plan_pk(self.scenario, validator=validator, should_stop=should_stop,
+                       start_manifolds=self.start_manifolds, goal_manifolds=goal_manifolds,
+                       options=self.options, waypoints=self.waypoints)
 
-    def clear(self) -> None:
-        super().clear()
-        self.result = None
+    def _timed_out(self) -> bool:
+        return self.result.stats.get("pk_failure") == "time limit"
