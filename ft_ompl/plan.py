@@ -29,14 +29,12 @@ from typing import Callable
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
-from ompl import util as ou
 
 from ft_ompl.baselines import PKPlan
 from ft_ompl.kinematics import TaskPoint
-from ft_ompl.monotonic import Shapes
 from ft_ompl.ompl_bridge import (CollisionValidityChecker, FailureSurfacePlanner, MonotonicMotionValidator,
                                  ParedisKhoslaPlanner, SelfMotionGoal, joint_space)
-from ft_ompl.ompl_bridge.planners import path_geometric, termination_condition
+from ft_ompl.ompl_bridge.planners import termination_condition
 from ft_ompl.pipeline import FailurePlan, PlanResult, PlanStatus, make_validator
 from ft_ompl.scenario import Scenario, scenario_from_dict
 from ft_ompl.selfmotion import TaskManifolds, task_manifolds
@@ -114,24 +112,23 @@ def _unreachable(scenario: Scenario, method: str, ctx: ScenarioSetup) -> PlanRes
     return None
 
 
-def _plan_surface(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock: str = "wall") -> PlanResult:
-    planner = FailureSurfacePlanner(ctx.si, scenario, starts=ctx.starts, start_manifolds=ctx.start_manifolds)
-    ctx.keep.append(planner)
+def _solve_certifying(planner, ctx: ScenarioSetup, time_limit: float, clock: str) -> PlanResult:
+    ctx.keep.append(planner)  # OMPL holds a raw pointer to the Python planner
     ctx.setup.setPlanner(planner)
     ctx.setup.solve(termination_condition(time_limit, clock))
     result = planner.result
     result.start_manifolds, result.goal_manifolds = ctx.start_manifolds, ctx.goal_manifolds
     return result
+
+
+def _plan_surface(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock: str = "wall") -> PlanResult:
+    planner = FailureSurfacePlanner(ctx.si, scenario, starts=ctx.starts, start_manifolds=ctx.start_manifolds)
+    return _solve_certifying(planner, ctx, time_limit, clock)
 
 
 def _plan_pk(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock: str = "wall") -> PlanResult:
     planner = ParedisKhoslaPlanner(ctx.si, scenario, start_manifolds=ctx.start_manifolds)
-    ctx.keep.append(planner)
-    ctx.setup.setPlanner(planner)
-    ctx.setup.solve(termination_condition(time_limit, clock))
-    result = planner.result
-    result.start_manifolds, result.goal_manifolds = ctx.start_manifolds, ctx.goal_manifolds
-    return result
+    return _solve_certifying(planner, ctx, time_limit, clock)
 
 
 def _plan_rrtconnect(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock: str = "wall") -> PlanResult:
