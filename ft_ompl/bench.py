@@ -138,7 +138,6 @@ def bench_planner(*, seed: int = 0, scenarios: int = 100, obstacles: int = 20, t
         if not ctx.start_manifolds.manifolds or not ctx.goal_manifolds.manifolds:
             continue
         surface = METHODS["surface"](sc, ctx, time_limit)
-        t1 = time.perf_counter()
         plain = METHODS["rrtconnect"](sc, scenario_setup(sc), time_limit)
         rrt_time = plain.timings_ms["total"]
         t = surface.timings_ms

@@ -227,7 +227,7 @@ def _add_measure(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
-    from ft_ompl.plan import METHODS, plan, plan_to_json, save_plan
+    from ft_ompl.plan import plan, plan_to_json, save_plan
 
     if args.time_limit is not None and args.time_limit <= 0:
         raise InputError("--time-limit must be > 0")
@@ -699,7 +699,7 @@ def cmd_optimize_workspace(args: argparse.Namespace) -> tuple[dict, str]:
         f"{best.evaluations} evaluations",
         "  artificial half-ranges (deg): " + ", ".join(f"{a:.3f}" for a in art),
         "  links: " + ", ".join(f"{v:.5g}" for v in best.design.links),
-        f"  restarts: " + "; ".join(f"{r['area']:.6g}" for r in runs) + f" (spread {best.spread:.2g})",
+        "  restarts: " + "; ".join(f"{r['area']:.6g}" for r in runs) + f" (spread {best.spread:.2g})",
     ]
     for key in ("plot", "slices_plot"):
         if out[key]:

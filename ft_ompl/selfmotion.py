@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from ft_ompl.angles import TWO_PI, nearest_representative, torus_difference, wrap_to_pi
+from ft_ompl.angles import TWO_PI, nearest_representative, wrap_to_pi
 from ft_ompl import chain_kernels
 from ft_ompl.kinematics import TaskPoint, solve_ik_batch
 from ft_ompl.robot import Robot

@@ -17,7 +17,7 @@ from typing import Sequence
 import numpy as np
 from ompl import base as ob
 
-from ft_ompl.angles import TWO_PI, nearest_representative
+from ft_ompl.angles import nearest_representative
 from ft_ompl.kinematics import Kinematics, TaskPoint, task_errors_batch
 from ft_ompl.necessary import crossing_events
 from ft_ompl.robot import Robot
