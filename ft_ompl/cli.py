@@ -657,7 +657,7 @@ def cmd_optimize_workspace(args: argparse.Namespace) -> tuple[dict, str]:
                                slice_points=args.slice_points)
     except WorkspaceError as exc:
         raise InputError(str(exc)) from None
-    best = optimize_workspace(base, opts, rng=np.random.default_rng(args.seed))
+    best = optimize_workspace(base, opts, rng=np.random.default_rng(args.seed), progress=not args.json)
     art = [float(v) for v in np.degrees(best.design.artificial_half_ranges())]  # 180: no limit
     runs = []
     for r in best.runs:

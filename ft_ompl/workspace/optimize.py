@@ -174,7 +174,7 @@ def _search_method(base: WorkspaceDesign, opts: OptimizeOptions) -> str:
 
 
 def optimize_workspace(base: WorkspaceDesign, options: OptimizeOptions | None = None, *,
-                       rng: np.random.Generator | None = None) -> WorkspaceOptimum:
+                       rng: np.random.Generator | None = None, progress: bool = False) -> WorkspaceOptimum:
     """Maximise A_WF over symmetric artificial limits A_i = [−a_i, a_i] ⊆ B_i of the failure-prone
     joints (and the link lengths, with `design_links`), for the arm, physical limits and F of `base`
     (its artificial limits are ignored).
@@ -183,8 +183,10 @@ def optimize_workspace(base: WorkspaceDesign, options: OptimizeOptions | None = 
     run's best point is polished with Nelder–Mead on the boundary method, then variables close to
     a bound are tried on it (optima often have a joint held still or left free). The best point
     is reported with its area by the boundary method and by a fine grid, and slices of A_WF
-    through it (every variable over its whole range, the others held)."""
+    through it (every variable over its whole range, the others held). `progress`: a progress
+    bar on stderr (one step per generation and per slice point)."""
     from scipy.optimize import differential_evolution, minimize
+    from tqdm import tqdm
 
     opts = options or OptimizeOptions()
     rng = rng if rng is not None else np.random.default_rng(0)
@@ -204,13 +206,21 @@ def optimize_workspace(base: WorkspaceDesign, options: OptimizeOptions | None = 
         count["n"] += 1
         return boundary_area(prob.design(x), opts.final_boundary)
 
+    bar = tqdm(total=opts.restarts * opts.maxiter + len(prob.names) * opts.slice_points, desc="optimising A_WF",
+               unit="step", disable=not progress, leave=False)
+
+    def tick(*_, **__) -> None:  # returns None: a true value would stop differential evolution
+        bar.update(1)
+
     runs = []
-    for _ in range(opts.restarts):
+    for run in range(opts.restarts):
         seed = int(rng.integers(2**31 - 1))
         n0 = count["n"]
         res = differential_evolution(lambda x: -search_area(x), prob.bounds, popsize=opts.popsize,
                                      maxiter=opts.maxiter, tol=opts.tol, seed=seed, polish=False,
-                                     init="sobol", updating="immediate")
+                                     init="sobol", updating="immediate", callback=tick)
+        bar.update((run + 1) * opts.maxiter - bar.n)  # a run that converged early
+        bar.set_postfix(area=f"{-res.fun:.5g}")
         x = np.asarray(res.x, dtype=float)
         best = fine_area(x)
         if opts.polish:
@@ -239,7 +249,9 @@ def optimize_workspace(base: WorkspaceDesign, options: OptimizeOptions | None = 
             x = top.x.copy()
             x[k] = v
             areas.append(search_area(x))
+            bar.update(1)
         slices.append(WorkspaceSlice(name=name, values=vals, areas=np.array(areas), optimum=float(top.x[k])))
+    bar.close()
     return WorkspaceOptimum(design=design, area=area, grid_area=g.area, grid_error=g.area_error,
                             variables=prob.names, x=top.x, runs=tuple(runs), slices=tuple(slices),
                             evaluations=count["n"], elapsed_s=time.perf_counter() - t0)
