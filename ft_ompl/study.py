@@ -254,25 +254,25 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
 _WARM = {"done": False}
 
 
-def _warm_up() -> None:
-    """Load the compiled kernels once per worker process (numba's cache) on a throw-away
-    scenario, so the first recorded scenario's timings do not include it."""
+def _warm_up(identity: dict) -> None:
+    """Compile or load the kernels once per worker process (numba's cache) by running the
+    study's own code — every method and the fault injection — on two throw-away scenarios,
+    without and with obstacles. Budgets are CPU time: a kernel compiled inside a recorded
+    scenario would eat its budget, and its outcome would then depend on which worker ran it
+    first (measured on a cold cache with a warm-up of the planners alone: the first recorded
+    scenario spent 3.4 s of surface CPU instead of 0.06 s)."""
     if _WARM["done"]:
         return
     _WARM["done"] = True
-    from ft_ompl.baselines import plan_pk
-    from ft_ompl.pipeline import plan_surface
-
-    sc = study_scenario(0, 4, 0, time_limit=1.0)
-    plan_surface(sc)
-    plan_pk(sc)
+    for count in (0, 4):
+        run_scenario(identity, count, 0)
 
 
 def _run_safely(identity: dict, count: int, index: int) -> tuple[int, int, dict | None, str]:
     """run_scenario, with an exception turned into its traceback (so one bad scenario does not
     stop the study)."""
     try:
-        _warm_up()
+        _warm_up(identity)
         return count, index, run_scenario(identity, count, index), ""
     except Exception:  # noqa: BLE001  (reported and stored; the next run retries it)
         return count, index, None, traceback.format_exc()
