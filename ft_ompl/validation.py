@@ -17,7 +17,7 @@ may both move: 2D).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -101,6 +101,21 @@ class PathValidator:
         self._lo = np.where(self.robot.wraps, -np.inf, self.robot.limits[:, 0])
         self._hi = np.where(self.robot.wraps, np.inf, self.robot.limits[:, 1])
         self._limited = bool(np.isfinite(self.robot.limits).any())
+
+    def warm_up(self, q: np.ndarray) -> None:
+        """Run every check once on configurations like `q` (M >= 1, n), so numba compiles or
+        loads the kernels behind them now, before a planner's clock starts: a first call inside a
+        time limit spends it compiling (seconds on a cold cache). Leaves the statistics as they were."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        saved = replace(self.stats)
+        a, b = q[0], q[-1] + self.resolution * 3  # a motion long enough to need interior states
+        self.states_valid(q)
+        self.clearance(q)
+        self.check_motion(a, b)
+        self.segments_valid(a[None], b[None])
+        self.check_paths(a, b[None], Shapes.linear(1))
+        for f in fields(saved):
+            setattr(self.stats, f.name, getattr(saved, f.name))
 
     # --- states --------------------------------------------------------------------------------
     def clearance(self, q: np.ndarray) -> np.ndarray:

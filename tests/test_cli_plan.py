@@ -1,4 +1,6 @@
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +25,45 @@ def test_plan_json_contract_and_verify(capsys, tmp_path):
     assert main(["verify", str(out_file), "--injections", "12", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["injections"] == 12 and report["recovered"] == 12 and report["failures"] == []
+
+
+
+# A fresh interpreter, so that only this script's calls compile or load numba kernels.
+_COMPILED_INSIDE_RECOVERIES = """
+import json, sys
+from numba.core.registry import CPUDispatcher
+from ft_ompl import chain_kernels, collision_kernels, verify
+from ft_ompl.plan import load_plan
+
+kernels = [k for mod in (chain_kernels, collision_kernels) for k in vars(mod).values()
+           if isinstance(k, CPUDispatcher)]
+count = lambda: {k.py_func.__name__: len(k.signatures) for k in kernels}
+added = {}
+replan = verify._replan
+
+def timed_recovery(*args, **kw):  # what runs under a recovery's time limit
+    before = count()
+    try:
+        return replan(*args, **kw)
+    finally:
+        after = count()
+        added.update({name: after[name] - before[name] for name in after if after[name] > before[name]})
+
+verify._replan = timed_recovery
+verify.verify_plan(load_plan(sys.argv[1]), injections=6)
+print(json.dumps(added))
+"""
+
+
+def test_recoveries_do_not_compile_inside_their_time_limit(capsys, tmp_path):
+    """Each recovery has 0.5 s; on a cold numba cache a first kernel compilation inside it made
+    a certified plan fail an injection. Nothing may be compiled inside a recovery."""
+    out_file = tmp_path / "plan.json"
+    assert main(["plan", str(SCENARIOS / "planar3r_scattered.toml"), "--out", str(out_file)]) == 0
+    out = subprocess.run([sys.executable, "-c", _COMPILED_INSIDE_RECOVERIES, str(out_file)], capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
 
 
 def test_plan_rrtconnect_and_verify_report_failures(capsys, tmp_path):

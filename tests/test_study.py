@@ -220,20 +220,29 @@ def test_one_setup_serves_every_study_method_in_turn():
     assert runs["rrtconnect"].status.value == "unprotected"
 
 
+
+# Run in a fresh interpreter: numba's dispatchers list the specialisations compiled or loaded
+# from its cache in this process, so earlier tests cannot have done the warm-up's work.
+_NEW_SPECIALISATIONS = """
+import json
+from numba.core.registry import CPUDispatcher
+from ft_ompl import chain_kernels, collision_kernels, study
+
+kernels = [k for mod in (chain_kernels, collision_kernels) for k in vars(mod).values()
+           if isinstance(k, CPUDispatcher)]
+identity = study.StudySpec(counts=(0, 12), per_count=8, seed=3).identity()
+study._warm_up(identity)
+before = {k.py_func.__name__: len(k.signatures) for k in kernels}
+for count, index in ((0, 5), (12, 7), (20, 2)):
+    study.run_scenario(identity, count, index)
+print(json.dumps({k.py_func.__name__: len(k.signatures) - before[k.py_func.__name__] for k in kernels
+                  if len(k.signatures) > before[k.py_func.__name__]}))
+"""
+
+
 def test_warm_up_compiles_every_kernel_a_recorded_scenario_needs():
     """Budgets are CPU time: a kernel compiled inside a recorded scenario would eat its budget.
     After a worker's warm-up, other scenarios (with and without obstacles) add no specialisation."""
-    from numba.core.registry import CPUDispatcher
-
-    from ft_ompl import chain_kernels, collision_kernels, study
-
-    kernels = [k for mod in (chain_kernels, collision_kernels) for k in vars(mod).values()
-               if isinstance(k, CPUDispatcher)]
-    identity = StudySpec(counts=(0, 12), per_count=8, seed=3).identity()
-    study._WARM["done"] = False
-    study._warm_up(identity)
-    before = {k.py_func.__name__: len(k.signatures) for k in kernels}
-    for count, index in ((0, 5), (12, 7), (20, 2)):
-        study.run_scenario(identity, count, index)
-    after = {k.py_func.__name__: len(k.signatures) for k in kernels}
-    assert after == before
+    out = subprocess.run([sys.executable, "-c", _NEW_SPECIALISATIONS], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
