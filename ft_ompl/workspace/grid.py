@@ -182,12 +182,16 @@ def _grid_masks(design: WorkspaceDesign, rings: int, bins: int, samples: int, pe
 
 
 _SCAN_STEP = 8  # angle bins between the samples of the θ-dependent lock test (then bisected)
+# Preimage segments per batch of the cell-by-cell test. Small enough that the temporaries
+# (~0.25 MB each) are reused by the allocator: with 300,000 they were mapped and faulted in afresh
+# every batch, 40 % of the time in the kernel; 30,000 halves the wall time of a PA-10 grid.
+_CHUNK = 30_000
 
 
 def _lock_cells(design: WorkspaceDesign, seg: _Segments, i: int, theta: np.ndarray,
                 rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
     out = np.zeros(len(rows), dtype=bool)
-    for ch in _chunks(len(rows), max(1, 300_000 // seg.ok.shape[1])):
+    for ch in _chunks(len(rows), max(1, _CHUNK // seg.ok.shape[1])):
         out[ch] = _lock_coverage(design, seg, i, theta[cols[ch]], rows[ch])
     return out
 
