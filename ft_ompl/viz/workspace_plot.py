@@ -165,7 +165,10 @@ def plot_slices(optimum: WorkspaceOptimum, path: str | Path | None = None) -> Fi
         ax.plot(sl.values * scale, sl.areas, "-", color="tab:blue", lw=1.2)
         ax.axvline(sl.optimum * scale, color="tab:red", lw=0.8, ls="--")
         ax.plot([sl.optimum * scale], [optimum.area], "o", color="tab:red", ms=4)
-        label = f"half-range of joint {sl.name[1:]} (deg)" if is_angle else f"link coordinate {sl.name}"
+        # The link coordinates of the optimiser: s1 shares the total between l1 and l2 + l3, s2
+        # shares l2 + l3 between l2 and l3 (each link keeps a minimum length).
+        links = {"s1": "s1: l1 vs l2 + l3", "s2": "s2: l2 vs l3"}
+        label = f"half-range of joint {sl.name[1:]} (deg)" if is_angle else links.get(sl.name, sl.name)
         ax.set_xlabel(label, fontsize=8)
         if k == 0:
             ax.set_ylabel("$A_{WF}$")
