@@ -526,13 +526,20 @@ def _half_ranges(values: Sequence[str] | None, flag: str, *, allow_none: bool) -
 def _workspace_base(args: argparse.Namespace, artificial: list[float | None] | None):
     from ft_ompl.workspace import WorkspaceDesign, WorkspaceError
 
-    if len(args.links) != 3:
-        raise InputError(f"--links: the workspace commands handle planar 3R arms: give 3 link lengths, got {len(args.links)}")
-    for k, length in enumerate(args.links):
-        if not (math.isfinite(length) and length > 0):
-            raise InputError(f"--links: link {k + 1} must be a positive length, got {length:g}")
+    if (args.links is None) == (args.robot is None):
+        raise InputError("give the arm as --links L1 L2 L3 or as --robot NAME (a planar 3R of the catalog)")
     physical = _half_ranges(args.physical_deg, "--physical-deg", allow_none=True)
     prone = None
+    if args.robot is not None:
+        links, robot_physical, prone = _catalog_arm(args.robot)
+        physical = robot_physical if physical is None else physical
+    else:
+        links = args.links
+    if len(links) != 3:
+        raise InputError(f"--links: the workspace commands handle planar 3R arms: give 3 link lengths, got {len(links)}")
+    for k, length in enumerate(links):
+        if not (math.isfinite(length) and length > 0):
+            raise InputError(f"--links: link {k + 1} must be a positive length, got {length:g}")
     if args.failure_prone is not None:
         bad = [j for j in args.failure_prone if not 1 <= j <= 3]
         if bad:
@@ -547,9 +554,29 @@ def _workspace_base(args: argparse.Namespace, artificial: list[float | None] | N
                 raise InputError(f"--artificial-deg: joint {k + 1}: artificial half-range {math.degrees(a):g} deg "
                                  f"exceeds the physical {math.degrees(b):g} deg")
     try:
-        return WorkspaceDesign.symmetric(args.links, artificial, physical, prone)
+        return WorkspaceDesign.symmetric(links, artificial, physical, prone)
     except WorkspaceError as exc:
         raise InputError(str(exc)) from None
+
+
+def _catalog_arm(name: str) -> tuple[list[float], list[float | None] | None, list[int]]:
+    """Links, symmetric physical half-ranges (radians, None: wraps) and failure-prone joints of
+    a planar 3R of the catalog."""
+    from ft_ompl.robots import catalog_robot
+
+    robot = catalog_robot(name)  # an unknown name is a RobotError: exit 2
+    if not robot.is_planar or robot.link_lengths is None or robot.n != 3:
+        raise InputError(f"--robot: {name} is not a planar 3R arm (the workspace commands need one)")
+    half: list[float | None] = []
+    for k, (lo, hi) in enumerate(robot.limits):
+        if not np.isfinite(lo):
+            half.append(None)
+        elif abs(lo + hi) > 1e-12:
+            raise InputError(f"--robot: {name}: joint {k + 1} has asymmetric limits; give --physical-deg")
+        else:
+            half.append(float(hi))
+    physical = None if all(h is None for h in half) else half
+    return list(robot.link_lengths), physical, list(robot.failure_prone)
 
 
 def _area_block(res) -> dict:
@@ -623,7 +650,10 @@ def cmd_workspace(args: argparse.Namespace) -> tuple[dict, str]:
 
 
 def _add_workspace_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--links", type=float, nargs="+", required=True, metavar="L", help="link lengths (3 values)")
+    p.add_argument("--links", type=float, nargs="+", metavar="L", help="link lengths (3 values)")
+    p.add_argument("--robot", metavar="NAME",
+                   help="a planar 3R of the catalog instead of --links (e.g. pa10_planar): its links, physical "
+                        "limits and failure-prone joints (--physical-deg and --failure-prone override them)")
     p.add_argument("--physical-deg", nargs="+", metavar="B",
                    help="physical limits as symmetric half-ranges in degrees, one per joint ('none' or 180: no "
                         "limit); omit for no physical limits")

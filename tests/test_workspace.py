@@ -318,6 +318,19 @@ def test_cli_workspace_json_contract(capsys, tmp_path):
     assert out["area"] == out["w0_area"] and out["per_joint_area"] == [None, None, None]
 
 
+def test_cli_workspace_takes_a_catalog_arm(capsys):
+    """--robot pa10_planar is the PA-10 planar 3R: its links, physical limits and failure-prone joints."""
+    common = ["--artificial-deg", "10", "88", "93", "--json"]
+    assert main(["workspace", "--robot", "pa10_planar", *common]) == 0
+    by_name = json.loads(capsys.readouterr().out)
+    assert main(["workspace", "--links", "0.45", "0.5", "0.45", "--physical-deg", "90", "135", "160", *common]) == 0
+    by_hand = json.loads(capsys.readouterr().out)
+    assert by_name["design"] == by_hand["design"] and by_name["area"] == by_hand["area"] > 0.3
+    assert main(["workspace", "--robot", "pa10_planar", "--physical-deg", "none", "135", "160", *common]) == 0
+    wider = json.loads(capsys.readouterr().out)
+    assert wider["design"]["physical_limits_deg"][0] is None and wider["area"] >= by_name["area"]
+
+
 def test_cli_optimize_workspace_json_contract(capsys):
     # Physical limits on joints 2 and 3 only: the quick path of the grid (a limited joint 1 makes
     # the post-failure conditions depend on the angle and the grid test cell by cell).
@@ -349,6 +362,12 @@ def test_cli_optimize_workspace_json_contract(capsys):
       "90"], "(0, 180]"),
     (["optimize-workspace", "--links", "1", "1", "1", "--total-length", "3"], "--design-links"),
     (["optimize-workspace", "--links", "1", "1", "1", "--design-links", "--total-length", "-2"], "positive"),
+    (["workspace", "--artificial-deg", "10", "20", "10"], "--robot NAME"),
+    (["workspace", "--robot", "planar3r", "--links", "1", "1", "1", "--artificial-deg", "10", "20", "10"],
+     "--robot NAME"),
+    (["workspace", "--robot", "pa10", "--artificial-deg", "10", "20", "10"], "not a planar 3R"),
+    (["workspace", "--robot", "nosuchbot", "--artificial-deg", "10", "20", "10"], "nosuchbot"),
+    (["workspace", "--robot", "pa10_planar", "--artificial-deg", "100", "20", "10"], "exceeds the physical"),
 ])
 def test_cli_workspace_bad_input_exits_2_with_one_line(capsys, args, text):
     assert main(args) == 2
