@@ -48,10 +48,13 @@ class PlanStatus(str, enum.Enum):
 
 
 def make_validator(scenario: Scenario, *, conservative: bool | None = None) -> PathValidator:
-    """The core path validator of a scenario (collision checker + limits + resolution)."""
+    """The core path validator of a scenario (collision checker + limits + resolution), its
+    compiled kernels warmed up (so no planner's time limit pays for compiling them)."""
     checker = CollisionChecker(scenario.robot, scenario.obstacles)
-    return PathValidator(robot=scenario.robot, checker=checker, resolution=scenario.planner.collision_resolution,
-                         conservative=scenario.planner.conservative if conservative is None else conservative)
+    validator = PathValidator(robot=scenario.robot, checker=checker, resolution=scenario.planner.collision_resolution,
+                              conservative=scenario.planner.conservative if conservative is None else conservative)
+    validator.warm_up(np.zeros((1, scenario.robot.n)))
+    return validator
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -99,8 +99,6 @@ def scenario_setup(scenario: Scenario, *, validator: PathValidator | None = None
     goal = SelfMotionGoal(si, robot, scenario.goal, goals, seed=settings.seed)
     goal.task_manifolds = mg
     ss.setGoal(goal)
-    if len(starts) or len(goals):
-        validator.warm_up(np.vstack([starts[:1], goals[:1]]))  # compile before any time limit starts
     return ScenarioSetup(scenario=scenario, setup=ss, si=si, validator=validator, start_manifolds=ms,
                          goal_manifolds=mg, starts=starts, goal=goal, keep=[space, checker, motion])
 

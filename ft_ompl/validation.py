@@ -112,7 +112,6 @@ class PathValidator:
         self.states_valid(q)
         self.clearance(q)
         self.check_motion(a, b)
-        self.segments_valid(a[None], b[None])
         self.check_paths(a, b[None], Shapes.linear(1))
         for f in fields(saved):
             setattr(self.stats, f.name, getattr(saved, f.name))

@@ -150,7 +150,6 @@ def verify_plan(result: PlanResult, *, injections: int = 200, seed: int = 0, tim
     if not joints:
         return report
     certified = result.plan is not None and result.status is PlanStatus.CERTIFIED
-    validator.warm_up(result.path[[0, -1]])  # compile the kernels before the first recovery's clock
     items = range(injections)
     if progress:
         from tqdm import tqdm
