@@ -196,8 +196,6 @@ class PathValidator:
             clear[np.ix_(alive, rest)] = self.clearance(states[np.ix_(alive, rest)].reshape(-1, n)).reshape(len(alive), len(rest))
         ok = np.zeros(count, dtype=bool)
         ok[alive] = (clear[alive] > 0).all(axis=1)
-        if not self.conservative:
-            return ok
         if alive.size == 0:
             return ok
         # Certify every segment with the clearance bound, bisecting the ones it cannot cover.
