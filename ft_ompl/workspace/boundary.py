@@ -10,7 +10,8 @@ from typing import Callable
 
 import numpy as np
 
-from ft_ompl.workspace.design import TWO_PI, _TOL, WorkspaceDesign, WorkspaceError, _wrap
+from ft_ompl.angles import TWO_PI, wrap_to_pi
+from ft_ompl.workspace.design import _TOL, WorkspaceDesign, WorkspaceError
 from ft_ompl.workspace.preimage import PointClassification, _in_circular, classify_points
 
 
@@ -75,16 +76,16 @@ def _singular_partner(links: tuple[float, float, float], j: int, v: np.ndarray) 
         return 2, 1, [np.zeros_like(v), np.full_like(v, math.pi)]
     if j == 1:  # base, joint 3 and tip collinear; joint 1 turns
         a = np.arctan2(l2 * np.sin(v), l1 + l2 * np.cos(v)) - v
-        return 2, 0, [_wrap(a), _wrap(a + math.pi)]
+        return 2, 0, [wrap_to_pi(a), wrap_to_pi(a + math.pi)]
     # j == 2: base, joint 2 and tip collinear; joint 1 turns
     a = -np.arctan2(l3 * np.sin(v), l2 + l3 * np.cos(v))
-    return 1, 0, [_wrap(a), _wrap(a + math.pi)]
+    return 1, 0, [wrap_to_pi(a), wrap_to_pi(a + math.pi)]
 
 
 def _in_limits(lim: np.ndarray, j: int, v: np.ndarray | float) -> np.ndarray | bool:
     if not np.isfinite(lim[j, 0]):
         return np.ones(np.shape(v), dtype=bool) if np.ndim(v) else True
-    vw = _wrap(v)
+    vw = wrap_to_pi(v)
     return (vw >= lim[j, 0] - _TOL) & (vw <= lim[j, 1] + _TOL)
 
 
@@ -162,7 +163,7 @@ def _circle_meets(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float, scale: f
 
 def _merge_angles(intervals: list[tuple[float, float]]) -> list[tuple[float, float]]:
     """Union of angular intervals on the circle; [(a, a + 2π)] when they cover it."""
-    iv = sorted((float(_wrap(a0)), float(_wrap(a0)) + (a1 - a0)) for a0, a1 in intervals)
+    iv = sorted((float(wrap_to_pi(a0)), float(wrap_to_pi(a0)) + (a1 - a0)) for a0, a1 in intervals)
     merged: list[list[float]] = []
     for a0, a1 in iv:
         if merged and a0 <= merged[-1][1]:
@@ -199,7 +200,7 @@ def candidate_curves(design: WorkspaceDesign, *, step: float = math.radians(0.5)
     seen: set[tuple] = set()
 
     def add(kind: str, fixed: dict[int, float], free: int) -> None:
-        key = (kind, free) + tuple(sorted((j, round(float(_wrap(v)), 12)) for j, v in fixed.items()))
+        key = (kind, free) + tuple(sorted((j, round(float(wrap_to_pi(v)), 12)) for j, v in fixed.items()))
         if key in seen:
             return
         seen.add(key)
@@ -400,7 +401,7 @@ def _crossings(f: Callable, g: Callable, c: np.ndarray, sign: float, B: np.ndarr
     qcg[kg] = qg
     same = np.ones(c.shape, dtype=bool)
     for a, b in zip(qcf, qcg):
-        same &= np.abs(_wrap(np.asarray(a) - np.asarray(b))) < 1e-6
+        same &= np.abs(wrap_to_pi(np.asarray(a) - np.asarray(b))) < 1e-6
     valid &= ~same
     return valid, p, ~meets
 

@@ -9,9 +9,9 @@ from typing import Sequence
 
 import numpy as np
 
+from ft_ompl.angles import TWO_PI
 from ft_ompl.robot import Robot
 
-TWO_PI = 2.0 * math.pi
 # Limit comparisons are widened by this much (rad): a preimage point exactly on a limit counts,
 # whatever the rounding of the arithmetic that put it there.
 _TOL = 1e-9
@@ -19,11 +19,6 @@ _TOL = 1e-9
 
 class WorkspaceError(ValueError):
     """A design the workspace methods cannot handle (not a planar 3R, bad limits, …)."""
-
-
-def _wrap(a: np.ndarray | float) -> np.ndarray:
-    """Angles to [−π, π)."""
-    return (np.asarray(a) + math.pi) % TWO_PI - math.pi
 
 
 def _limits_array(limits: np.ndarray | Sequence[Sequence[float]] | None, name: str) -> np.ndarray:

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ft_ompl.workspace.boundary import _base_circle_radii
-from ft_ompl.workspace.design import TWO_PI, _TOL, WorkspaceDesign, WorkspaceError
+from ft_ompl.angles import TWO_PI
+from ft_ompl.workspace.design import _TOL, WorkspaceDesign, WorkspaceError
 from ft_ompl.workspace.preimage import _chunks, _lock_coverage, _ring_sets, _Segments
 
 

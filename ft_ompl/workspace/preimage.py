@@ -9,7 +9,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ft_ompl.workspace.design import TWO_PI, _TOL, WorkspaceDesign, _wrap
+from ft_ompl.angles import TWO_PI, wrap_to_pi
+from ft_ompl.workspace.design import _TOL, WorkspaceDesign
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -84,9 +85,9 @@ def _ring_segments(links: tuple[float, float, float], rho: np.ndarray, samples: 
             q1 = base - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
             q3 = phi - q1 - q2
             for j, q in enumerate((q1, q2, q3)):
-                qw = _wrap(q) if j != 1 else q
+                qw = wrap_to_pi(q) if j != 1 else q
                 starts[j].append(qw[:, :-1])
-                deltas[j].append(_wrap(q[:, 1:] - q[:, :-1]))
+                deltas[j].append(wrap_to_pi(q[:, 1:] - q[:, :-1]))
     oks = [np.broadcast_to(reachable[:, None], (len(rho), 4 * (u.shape[1] - 1)))]
     # With l1 = l2 and ρ = l3 the wrist can sit on the base, folded (q2 = π), and q1 turns freely
     # there: a whole circle of the preimage that no value of φ resolves. Add it as its own piece.
@@ -95,8 +96,8 @@ def _ring_segments(links: tuple[float, float, float], rho: np.ndarray, samples: 
         t = np.linspace(-math.pi, math.pi, samples + 1)[None, :].repeat(len(rho), axis=0)
         circle = (t, np.full_like(t, math.pi), -t - math.pi)
         for j, q in enumerate(circle):
-            starts[j].append(_wrap(q[:, :-1]) if j != 1 else q[:, :-1])
-            deltas[j].append(_wrap(q[:, 1:] - q[:, :-1]))
+            starts[j].append(wrap_to_pi(q[:, :-1]) if j != 1 else q[:, :-1])
+            deltas[j].append(wrap_to_pi(q[:, 1:] - q[:, :-1]))
         oks.append(np.broadcast_to(degenerate[:, None], (len(rho), samples)))
     start = tuple(np.concatenate(s, axis=1) for s in starts)
     delta = tuple(np.concatenate(d, axis=1) for d in deltas)
@@ -235,7 +236,7 @@ def _lock_coverage(design: WorkspaceDesign, seg: _Segments, i: int, theta: np.nd
         s = [x[rows] for x in seg.start]
         d = [x[rows] for x in seg.delta]
         ok = seg.ok[rows]
-        s[0] = _wrap(s[0] + theta[:, None])
+        s[0] = wrap_to_pi(s[0] + theta[:, None])
     starts, dels, lims = [], [], []
     if np.isfinite(B[other, 0]):
         starts.append(s[other]), dels.append(d[other]), lims.append(tuple(B[other]))
