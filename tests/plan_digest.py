@@ -1,0 +1,102 @@
+"""A compact, comparable digest of a plan file (for the 'outputs unchanged' fixtures).
+
+Plan files are 0.5–6 MB because every surface path is stored; the digest keeps every scalar and
+every small array as they are, and replaces each large numeric array by its shape, sum, sum of
+squares and first and last rows, which any change of a stored configuration would alter.
+Timings are dropped: they are the only part of a plan file that is not a function of the scenario.
+
+Regenerate (only when a change of output is intended, and say so in the commit):
+    python tests/plan_digest.py
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+FIXTURE = Path(__file__).parent / "fixtures" / "plan_digests.json"
+ROOT = Path(__file__).resolve().parent.parent
+SMALL = 64  # arrays with at most this many numbers are kept whole
+
+
+def _numeric(x) -> np.ndarray | None:
+    if not isinstance(x, list) or not x:
+        return None
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return a if a.dtype == float and a.ndim >= 1 else None
+
+
+def digest(value):
+    """The digest of one plan-file value (recursively)."""
+    if isinstance(value, dict):
+        return {k: digest(v) for k, v in sorted(value.items()) if k != "timings_ms"}
+    if isinstance(value, list):
+        a = _numeric(value)
+        if a is not None and a.size > SMALL:
+            flat = a.reshape(len(a), -1)
+            return {"__array__": list(a.shape), "sum": float(a.sum()), "sumsq": float((a * a).sum()),
+                    "first": flat[0].tolist(), "last": flat[-1].tolist()}
+        if a is None and len(value) > 1 and all(_numeric(v) is not None for v in value):
+            # ragged lists of arrays (one path per window sample): each one's length and sum
+            arrays = [np.asarray(v, dtype=float) for v in value]
+            return {"__ragged__": len(arrays), "lengths": [len(v) for v in arrays],
+                    "sums": [float(v.sum()) for v in arrays], "sumsq": float(sum((v * v).sum() for v in arrays))}
+        return [digest(v) for v in value]
+    return value
+
+
+def mismatches(expected, actual, path: str = "", rtol: float = 1e-9) -> list[str]:
+    """Where two digests differ (numbers to a relative tolerance), as 'key.path: a != b'."""
+    out: list[str] = []
+    if isinstance(expected, dict) and isinstance(actual, dict):
+        for k in sorted(set(expected) | set(actual)):
+            if k not in expected or k not in actual:
+                out.append(f"{path}.{k}: only in {'expected' if k in expected else 'actual'}")
+            else:
+                out += mismatches(expected[k], actual[k], f"{path}.{k}", rtol)
+    elif isinstance(expected, list) and isinstance(actual, list):
+        if len(expected) != len(actual):
+            out.append(f"{path}: length {len(expected)} != {len(actual)}")
+        else:
+            for i, (e, a) in enumerate(zip(expected, actual)):
+                out += mismatches(e, a, f"{path}[{i}]", rtol)
+    elif isinstance(expected, float) or isinstance(actual, float):
+        if not (isinstance(expected, (int, float)) and isinstance(actual, (int, float))
+                and math.isclose(expected, actual, rel_tol=rtol, abs_tol=1e-9)):
+            out.append(f"{path}: {expected!r} != {actual!r}")
+    elif expected != actual:
+        out.append(f"{path}: {expected!r} != {actual!r}")
+    return out
+
+
+def cases() -> list[tuple[str, str]]:
+    """(scenario file, method): every bundled scenario with the default method, and the planar
+    ones with the fixed-path baseline too (its spatial runs take 10 s and more)."""
+    out = []
+    for f in sorted((ROOT / "scenarios").glob("*.toml")):
+        out.append((f.name, "surface"))
+        if f.name.startswith("planar"):
+            out.append((f.name, "pk"))
+    return out
+
+
+def plan_digest(scenario_file: str, method: str) -> dict:
+    from ft_ompl.plan import plan, plan_to_json
+    from ft_ompl.scenario import load_scenario
+
+    data = plan_to_json(plan(load_scenario(ROOT / "scenarios" / scenario_file), method))
+    data.pop("scenario", None)  # the scenario's source text: compared by the scenario files themselves
+    return digest(json.loads(json.dumps(data)))
+
+
+if __name__ == "__main__":
+    FIXTURE.parent.mkdir(exist_ok=True)
+    table = {f"{f}:{m}": plan_digest(f, m) for f, m in cases()}
+    FIXTURE.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    print(f"wrote {FIXTURE} ({FIXTURE.stat().st_size} bytes, {len(table)} plans)")

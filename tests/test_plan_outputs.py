@@ -1,0 +1,25 @@
+"""Refactoring must not change what the planners compute: every bundled scenario's plan file
+(apart from timings) matches the digest stored in tests/fixtures/plan_digests.json."""
+
+import json
+
+import pytest
+
+from plan_digest import FIXTURE, cases, mismatches, plan_digest
+
+EXPECTED = json.loads(FIXTURE.read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize("scenario_file,method", cases())
+def test_plan_file_unchanged(scenario_file, method):
+    key = f"{scenario_file}:{method}"
+    assert key in EXPECTED, f"no stored digest for {key}: run python tests/plan_digest.py"
+    diff = mismatches(EXPECTED[key], plan_digest(scenario_file, method))
+    assert not diff, f"{key}: {len(diff)} differences, first: " + "; ".join(diff[:5])
+
+
+def test_digest_notices_a_moved_configuration():
+    d = EXPECTED["planar3r_scattered.toml:surface"]
+    moved = json.loads(json.dumps(d))
+    moved["surface"]["paths"]["sums"][3] += 1e-6
+    assert mismatches(d, moved) and not mismatches(d, json.loads(json.dumps(d)))
