@@ -5,3 +5,8 @@ See README.md for the map of modules.
 """
 
 __version__ = "0.1.0"
+
+# Compiled kernels are cached per user, never inside the installed package (kernel_cache.py).
+from ft_ompl import kernel_cache as _kernel_cache  # noqa: E402
+
+_kernel_cache.configure()

@@ -1,0 +1,89 @@
+"""Compiled kernels are cached per user, never inside the installed package (issue 19)."""
+
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+import ft_ompl
+from ft_ompl import kernel_cache
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _clean_env(**extra: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "FT_OMPL_CACHE_DIR", "XDG_CACHE_HOME")}
+    env.update(extra)
+    return env
+
+
+def test_cache_folder_order(monkeypatch, tmp_path):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.delenv("FT_OMPL_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    if sys.platform.startswith("linux"):
+        assert kernel_cache.cache_dir() == tmp_path / "xdg" / "ft_ompl" / "numba"
+    monkeypatch.setenv("FT_OMPL_CACHE_DIR", str(tmp_path / "own"))
+    assert kernel_cache.cache_dir() == tmp_path / "own" / "numba"
+    assert (tmp_path / "own" / "numba").is_dir()
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba_set_by_user"))
+    assert kernel_cache.cache_dir() == tmp_path / "numba_set_by_user"  # honoured as it is
+
+
+def test_unwritable_cache_folder_falls_back_to_temp(monkeypatch, tmp_path):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("FT_OMPL_CACHE_DIR", str(blocker / "below"))  # cannot be created
+    got = kernel_cache.cache_dir()
+    assert not str(got).startswith(str(blocker)) and got.name == "numba"
+    assert got.is_relative_to(tempfile.gettempdir())
+
+
+def test_loaded_kernels_cache_outside_the_package():
+    from ft_ompl import chain_kernels, collision_kernels
+
+    package = Path(ft_ompl.__file__).resolve().parent
+    kernels = [getattr(m, name) for m in (chain_kernels, collision_kernels) for name in dir(m)
+               if hasattr(getattr(m, name), "_cache")]
+    assert len(kernels) >= 10
+    for k in kernels:
+        path = Path(k._cache._cache_path).resolve()
+        assert package not in path.parents, f"{k.__name__} caches in {path}"
+        assert path.is_relative_to(Path(os.environ["NUMBA_CACHE_DIR"]).resolve())
+
+
+def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
+    """A copy of the package in a read-only folder (as a system site-packages would be) plans a
+    bundled scenario from a cold kernel cache; the install folder is left exactly as it was and the
+    kernels land in the user's cache folder. (As root the permission bits do not stop writes, so
+    the check is on the folder's content, which is the property that matters.)"""
+    site = tmp_path / "site"
+    shutil.copytree(ROOT / "ft_ompl", site / "ft_ompl", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    before = sorted(str(p.relative_to(site)) for p in site.rglob("*"))
+    for p in [site, *site.rglob("*")]:
+        p.chmod(p.stat().st_mode & ~(stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
+    cache_home = tmp_path / "cache"
+    env = _clean_env(PYTHONPATH=str(site), XDG_CACHE_HOME=str(cache_home), HOME=str(tmp_path / "home"),
+                     PYTHONDONTWRITEBYTECODE="1")
+    code = ("import sys, ft_ompl; from ft_ompl.scenario import load_scenario; from ft_ompl.plan import plan; "
+            f"assert ft_ompl.__file__.startswith({str(site)!r}), ft_ompl.__file__; "
+            f"r = plan(load_scenario({str(ROOT / 'scenarios' / 'planar3r_scattered.toml')!r})); "
+            "print(r.status.value)")
+    try:
+        out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                             timeout=300)
+    finally:
+        for p in [site, *site.rglob("*")]:
+            p.chmod(p.stat().st_mode | stat.S_IWUSR)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "certified"
+    after = sorted(str(p.relative_to(site)) for p in site.rglob("*"))
+    assert after == before, f"written into the install folder: {sorted(set(after) - set(before))[:5]}"
+    cached = list((cache_home / "ft_ompl" / "numba").rglob("*.nbi"))
+    assert len(cached) >= 5, "the kernels were not cached in the user's cache folder"
