@@ -123,7 +123,8 @@ def bench_planner(*, seed: int = 0, scenarios: int = 100, obstacles: int = 20, t
     plan time, the share of surface time inside collision checks, and the failure-surface
     planner's time relative to a plain RRTConnect plan of the same problem (same OMPL setup,
     same run; planner time only, manifolds traced once for both)."""
-    from ft_ompl.plan import METHODS, scenario_setup
+    from ft_ompl.ompl_bridge.setup import scenario_setup
+    from ft_ompl.plan import METHODS
     from ft_ompl.scenario import random_planar_scenario
 
     rng = np.random.default_rng(seed)

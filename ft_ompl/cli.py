@@ -227,7 +227,8 @@ def _add_measure(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
-    from ft_ompl.plan import plan, plan_to_json, save_plan
+    from ft_ompl.plan import plan
+    from ft_ompl.planfile import plan_to_json, save_plan
 
     if args.time_limit is not None and args.time_limit <= 0:
         raise InputError("--time-limit must be > 0")
@@ -246,7 +247,7 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
         lines.append(f"  fixed Cartesian path: {st.get('pk_path_points')} points, {st.get('pk_points_computed')} preimages "
                      f"({st.get('pk_preimage_samples')} postures), {st.get('pk_alternate_steps')} alternate-trajectory "
                      f"steps, {st.get('pk_validated_trajectories')} trajectories validated")
-    elif result.plan is not None:
+    elif result.certificate is not None:
         lines.append(f"  failure surface: {st.get('window_samples')} window samples over {st.get('window_length_deg', 0):.1f} deg, "
                      f"shape joint {st.get('shape_joint') or 'none (all linear)'}; {st.get('windows_tried')} window(s) tried")
         lines.append(f"  path evaluations: {st.get('linear_evaluations')} linear, {st.get('shaped_evaluations')} quadratic, "
@@ -274,7 +275,7 @@ def _add_plan(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
-    from ft_ompl.plan import load_plan
+    from ft_ompl.planfile import load_plan
     from ft_ompl.verify import verify_plan
 
     if args.injections < 1:

@@ -13,38 +13,28 @@ OMPL's termination condition and motion validator.
 
 from __future__ import annotations
 
-import enum
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable
 
 import numpy as np
 
 from ft_ompl.collision import CollisionChecker
-from ft_ompl.kinematics import Kinematics
+from ft_ompl.kinematics import Kinematics, TaskPoint
 from ft_ompl.necessary import StartSampler
+from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.scenario import Scenario
 from ft_ompl.selfmotion import TaskManifolds, task_manifolds
 from ft_ompl.surface import FailureSurface, RecoveryPath, SurfaceCache, build_surface, recover
 from ft_ompl.validation import PathValidator
 
-__all__ = ["PlanStatus", "FailurePlan", "PlanResult", "plan_surface", "make_validator"]
+__all__ = ["FailurePlan", "plan_surface", "make_validator", "ScenarioManifolds", "scenario_manifolds", "trace_target",
+           "free_samples"]
 
 log = logging.getLogger(__name__)
-
-
-class PlanStatus(str, enum.Enum):
-    """Outcome of a plan (the `status` key of plan files)."""
-
-    CERTIFIED = "certified"  # a failure surface was found: the plan is failure tolerant
-    NO_SURFACE = "no_surface"  # the necessary condition held but no surface was found
-    NO_FEASIBLE_START = "no_feasible_start"  # no free start sample satisfies the necessary condition
-    UNREACHABLE = "unreachable"  # the start or goal has no self-motion manifold (no IK solution)
-    UNPROTECTED = "unprotected"  # a plain path (e.g. RRTConnect) without a failure-tolerance certificate
-    NO_PATH = "no_path"  # a plain planner found no path
-    NO_TOLERANT_PATH = "no_tolerant_path"  # the fixed-path baseline (pk) found no failure-tolerant joint path
 
 
 def make_validator(scenario: Scenario, *, conservative: bool | None = None) -> PathValidator:
@@ -55,6 +45,64 @@ def make_validator(scenario: Scenario, *, conservative: bool | None = None) -> P
                               conservative=scenario.planner.conservative if conservative is None else conservative)
     validator.warm_up(np.zeros((1, scenario.robot.n)))
     return validator
+
+
+# --- steps 1-2: manifolds and free arcs ------------------------------------------------------------
+
+
+def trace_target(scenario: Scenario, target: TaskPoint, valid: Callable[[np.ndarray], np.ndarray],
+                 rng: np.random.Generator) -> TaskManifolds:
+    """The self-motion manifolds of one task point at the scenario's step and IK seeds, their
+    samples checked with `valid` ((N, n) radians -> (N,) bool)."""
+    settings = scenario.planner
+    return task_manifolds(scenario.robot, target, valid, step=settings.manifold_step, seeds=settings.ik_seeds, rng=rng)
+
+
+def free_samples(tm: TaskManifolds, n: int) -> np.ndarray:
+    """The free samples of every manifold, stacked: (S, n) radians (S may be 0)."""
+    parts = [m.samples[f] for m, f in zip(tm.manifolds, tm.free)]
+    return np.vstack(parts) if parts else np.zeros((0, n))
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ScenarioManifolds:
+    """Steps 1-2 of a scenario: its start and goal self-motion manifolds with their free arcs."""
+
+    start: TaskManifolds
+    goal: TaskManifolds
+    n: int
+
+    @cached_property
+    def starts(self) -> np.ndarray:
+        """Free start-manifold samples (S, n): the candidate starts."""
+        return free_samples(self.start, self.n)
+
+    @cached_property
+    def goals(self) -> np.ndarray:
+        """Free goal-manifold samples (G, n)."""
+        return free_samples(self.goal, self.n)
+
+    @property
+    def unreachable_reason(self) -> str | None:
+        """Why the plan cannot start (the start or goal has no manifold), or None."""
+        if self.start.manifolds and self.goal.manifolds:
+            return None
+        which = "start" if not self.start.manifolds else "goal"
+        return f"the {which} has no inverse-kinematics solution within the limits"
+
+
+def scenario_manifolds(scenario: Scenario, validator: PathValidator,
+                       rng: np.random.Generator | None = None) -> ScenarioManifolds:
+    """Trace the start, then the goal manifolds (one generator, in this order: plans depend on
+    it), their samples checked by `validator` (collision and limits). `rng` defaults to the
+    scenario's seed."""
+    rng = np.random.default_rng(scenario.planner.seed) if rng is None else rng
+    start = trace_target(scenario, scenario.start, validator.states_valid, rng)
+    goal = trace_target(scenario, scenario.goal, validator.states_valid, rng)
+    return ScenarioManifolds(start=start, goal=goal, n=scenario.robot.n)
+
+
+# --- step 4's certificate -----------------------------------------------------------------------------
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -83,31 +131,21 @@ class FailurePlan:
         """The pre-failure path S(·, v) (default: the shortest), at the collision resolution."""
         return self.surface.path(self.nominal_v if v is None else float(v), self.resolution)
 
+    @cached_property
+    def _recovery_validator(self) -> PathValidator:
+        # Built on the first recovery and kept: recover() is called hundreds of times by fault
+        # injection, and a validator (compiled-kernel warm-up) and a Kinematics cost far more
+        # than one recovery. Like Kinematics, one certificate's recoveries belong to one thread.
+        return make_validator(self.scenario, conservative=False)
+
+    @cached_property
+    def _kinematics(self) -> Kinematics:
+        return Kinematics(self.scenario.robot)
+
     def recover(self, t: float, joint: int, *, validator: PathValidator | None = None) -> RecoveryPath:
         """Recovery after `joint` (0-based) locks at fraction t in [0, 1] of the nominal path."""
-        validator = validator or make_validator(self.scenario, conservative=False)
-        return recover(self.surface, self.nominal_v, t, joint, validator=validator,
-                       kin=Kinematics(self.scenario.robot), goal=self.scenario.goal)
-
-
-@dataclass
-class PlanResult:
-    """A plan of any method. `path` is the nominal (pre-failure) path, at the resolution."""
-
-    status: PlanStatus
-    method: str
-    scenario: Scenario
-    path: np.ndarray | None = None
-    plan: FailurePlan | None = None  # the certificate: FailurePlan (surface) or baselines.PKPlan (pk)
-    reason: str = ""
-    stats: dict = field(default_factory=dict)
-    timings_ms: dict = field(default_factory=dict)
-    start_manifolds: TaskManifolds | None = None
-    goal_manifolds: TaskManifolds | None = None
-
-    @property
-    def start_config(self) -> np.ndarray | None:
-        return None if self.path is None else self.path[0]
+        return recover(self.surface, self.nominal_v, t, joint, validator=validator or self._recovery_validator,
+                       kin=self._kinematics, goal=self.scenario.goal)
 
 
 def _nominal_v(surface: FailureSurface, resolution: float) -> float:
@@ -140,10 +178,8 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
     check0 = validator.stats.check_time
 
     # 1-2. manifolds and free arcs.
-    ms = start_manifolds or task_manifolds(robot, scenario.start, validator.states_valid, step=settings.manifold_step,
-                                           seeds=settings.ik_seeds, rng=rng)
-    mg = goal_manifolds or task_manifolds(robot, scenario.goal, validator.states_valid, step=settings.manifold_step,
-                                          seeds=settings.ik_seeds, rng=rng)
+    ms = start_manifolds or trace_target(scenario, scenario.start, validator.states_valid, rng)
+    mg = goal_manifolds or trace_target(scenario, scenario.goal, validator.states_valid, rng)
     result.start_manifolds, result.goal_manifolds = ms, mg
     stats.update({
         "start_manifolds": len(ms.manifolds), "goal_manifolds": len(mg.manifolds),
@@ -161,9 +197,9 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
         result.stats, result.timings_ms = stats, timings
         return result
 
-    if not ms.manifolds or not mg.manifolds:
-        which = "start" if not ms.manifolds else "goal"
-        return finish(PlanStatus.UNREACHABLE, f"the {which} has no inverse-kinematics solution within the limits")
+    unreachable = ScenarioManifolds(start=ms, goal=mg, n=robot.n).unreachable_reason
+    if unreachable:
+        return finish(PlanStatus.UNREACHABLE, unreachable)
     frozen = _frozen_joints(robot, mg)
     if frozen:
         log.warning("%s: joint(s) %s are failure prone but have no self-motion at the goal (kappa = 0): "
@@ -172,8 +208,7 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
     # 3. necessary condition over all free start samples.
     t0 = time.perf_counter()
     if starts is None:
-        free_starts = [m.samples[f] for m, f in zip(ms.manifolds, ms.free)]
-        starts = np.vstack(free_starts) if free_starts else np.zeros((0, robot.n))
+        starts = free_samples(ms, robot.n)
     sampler = StartSampler(starts, mg.arcs, robot.failure_prone, robot.wraps, kin=Kinematics(robot), goal=scenario.goal)
     timings["necessary_condition"] = 1e3 * (time.perf_counter() - t0)
     total_start = sum(len(m.samples) for m in ms.manifolds)
@@ -215,7 +250,7 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
             plan = FailurePlan(scenario=scenario, surface=surface, nominal_v=_nominal_v(surface, settings.collision_resolution),
                                resolution=settings.collision_resolution, conservative=validator.conservative,
                                arc_index=window.arc_index)
-            result.plan = plan
+            result.certificate = plan
             result.path = plan.nominal_path()
             return finish(PlanStatus.CERTIFIED)
         last_reason = outcome.reason

@@ -13,15 +13,14 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from ompl import base as ob
 from ompl import geometric as og
 
 from ft_ompl.kinematics import task_errors_batch
-from ft_ompl.ompl_bridge import CollisionValidityChecker, MonotonicMotionValidator, joint_space
-from ft_ompl.ompl_bridge.goals import post_failure_configurations, post_failure_goal
 from ft_ompl.ompl_bridge.planners import termination_condition
-from ft_ompl.ompl_bridge.space import joint_bounds
-from ft_ompl.pipeline import PlanResult, PlanStatus, make_validator
+from ft_ompl.ompl_bridge.setup import reduced_setup
+from ft_ompl.pipeline import make_validator
+from ft_ompl.post_failure import post_failure_configurations
+from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.selfmotion import SelfMotionManifold, trace_manifolds
 from ft_ompl.validation import point_at_fraction
 
@@ -99,28 +98,9 @@ def _replan(result: PlanResult, validator, goal_manifolds: list[SelfMotionManifo
     targets = post_failure_configurations(robot, sc.goal, goal_manifolds, joint, value, validator, reference=q_fail)
     if len(targets) == 0:
         return False, f"no free goal configuration with joint {joint + 1} locked at {np.degrees(value):.2f} deg"
-    keep = [i for i in range(robot.n) if i != joint]
-
-    def embed(x: np.ndarray) -> np.ndarray:
-        q = np.empty(robot.n)
-        q[keep] = x
-        q[joint] = value
-        return q
-
-    space = joint_space(joint_bounds(robot, center=q_fail, joints=keep))
-    si = ob.SpaceInformation(space)
-    checker = CollisionValidityChecker(si, validator, embed=embed)
-    motion = MonotonicMotionValidator(si, validator, embed=embed)
-    si.setStateValidityChecker(checker)
-    si.setMotionValidator(motion)
-    si.setup()
-    ss = og.SimpleSetup(si)
-    start = si.allocState()
-    start[0 : len(keep)] = [float(x) for x in q_fail[keep]]
-    ss.addStartState(start)
-    goal = post_failure_goal(si, targets, joint)
-    ss.setGoal(goal)
-    planner = og.RRTConnect(si)
+    problem = reduced_setup(robot, validator, q_fail, joint, targets)
+    ss = problem.setup
+    planner = og.RRTConnect(problem.si)
     ss.setPlanner(planner)
     solved = ss.solve(termination_condition(time_limit, clock))
     ok = bool(solved) and ss.haveExactSolutionPath()
@@ -149,7 +129,7 @@ def verify_plan(result: PlanResult, *, injections: int = 200, seed: int = 0, tim
     joints = list(robot.failure_prone) if joints is None else list(joints)
     if not joints:
         return report
-    certified = result.plan is not None and result.status is PlanStatus.CERTIFIED
+    certified = result.certificate is not None and result.status is PlanStatus.CERTIFIED
     items = range(injections)
     if progress:
         from tqdm import tqdm
@@ -162,7 +142,7 @@ def verify_plan(result: PlanResult, *, injections: int = 200, seed: int = 0, tim
         ok, why = _replan(result, validator, goal_manifolds, q_fail, joint, time_limit, clock)
         cert_ok, cert_why = None, ""
         if certified and check_certificate:
-            rec = result.plan.recover(t, joint, validator=validator)
+            rec = result.certificate.recover(t, joint, validator=validator)
             q = rec.configurations
             constant = bool(np.all(q[:, joint] == q[0, joint]))
             at_goal = float(task_errors_batch(robot, q[-1:], sc.goal)[0]) < 1e-6

@@ -34,8 +34,9 @@ def viz_plans(tmp_path_factory):
     import json
     from pathlib import Path
 
-    from ft_ompl.pipeline import PlanResult, PlanStatus
-    from ft_ompl.plan import plan, plan_to_json
+    from ft_ompl.plan import plan
+    from ft_ompl.planfile import plan_to_json
+    from ft_ompl.result import PlanResult, PlanStatus
     from ft_ompl.scenario import load_scenario
 
     scenarios = Path(__file__).parent.parent / "scenarios"
@@ -53,7 +54,7 @@ def viz_plans(tmp_path_factory):
     pk.pop("box", None)
     alternates = []
     for k, (t, joint) in enumerate(((0.25, 0), (0.5, 1), (0.75, 2), (0.5, 0))):
-        rec = surface.plan.recover(t, joint)
+        rec = surface.certificate.recover(t, joint)
         entry = {"joint": joint + 1, "path": rec.configurations.tolist()}
         entry.update({"t": t} if k % 2 == 0 else {"index": int(round(t * (len(surface.path) - 1)))})
         alternates.append(entry)

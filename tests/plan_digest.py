@@ -87,7 +87,8 @@ def cases() -> list[tuple[str, str]]:
 
 
 def plan_digest(scenario_file: str, method: str) -> dict:
-    from ft_ompl.plan import plan, plan_to_json
+    from ft_ompl.plan import plan
+    from ft_ompl.planfile import plan_to_json
     from ft_ompl.scenario import load_scenario
 
     data = plan_to_json(plan(load_scenario(ROOT / "scenarios" / scenario_file), method))

@@ -33,7 +33,7 @@ _COMPILED_INSIDE_RECOVERIES = """
 import json, sys
 from numba.core.registry import CPUDispatcher
 from ft_ompl import chain_kernels, collision_kernels, verify
-from ft_ompl.plan import load_plan
+from ft_ompl.planfile import load_plan
 
 kernels = [k for mod in (chain_kernels, collision_kernels) for k in vars(mod).values()
            if isinstance(k, CPUDispatcher)]

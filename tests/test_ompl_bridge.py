@@ -16,7 +16,7 @@ from ft_ompl.ompl_bridge import (CollisionValidityChecker, FailureToleranceValid
 from ft_ompl.ompl_bridge.benchmark import run_benchmark
 from ft_ompl.ompl_bridge.space import joint_bounds, joint_space
 from ft_ompl.pipeline import make_validator
-from ft_ompl.plan import scenario_setup
+from ft_ompl.ompl_bridge.setup import scenario_setup
 from ft_ompl.scenario import load_scenario
 
 SCENARIO = Path(__file__).parent.parent / "scenarios" / "planar3r_scattered.toml"
@@ -106,7 +106,7 @@ def test_failure_surface_planner_honours_the_termination_condition():
     import time
 
     from ft_ompl.ompl_bridge import FailureSurfacePlanner
-    from ft_ompl.pipeline import PlanStatus
+    from ft_ompl.result import PlanStatus
 
     sc = load_scenario(Path(__file__).parent.parent / "scenarios" / "planar3r_no_surface.toml")
     ctx = scenario_setup(sc)

@@ -7,8 +7,10 @@ import pytest
 from ft_ompl.baselines import PKPlan, cartesian_path, plan_pk, track_locked
 from ft_ompl.cli import main
 from ft_ompl.kinematics import TaskPoint, task_errors_batch, task_points_batch
-from ft_ompl.pipeline import PlanStatus, plan_surface
-from ft_ompl.plan import plan, plan_from_json, plan_to_json
+from ft_ompl.pipeline import plan_surface
+from ft_ompl.plan import plan
+from ft_ompl.planfile import plan_from_json, plan_to_json
+from ft_ompl.result import PlanStatus
 from ft_ompl.robot import planar_robot
 from ft_ompl.scenario import scenario_from_dict
 from ft_ompl.verify import verify_plan
@@ -62,7 +64,7 @@ def test_track_locked_keeps_the_locked_joint_and_reaches_the_target():
 def test_solves_a_case_and_follows_the_fixed_cartesian_path(solved):
     sc, result = solved
     assert result.status is PlanStatus.CERTIFIED and result.method == "pk"
-    cert = result.plan
+    cert = result.certificate
     assert isinstance(cert, PKPlan)
     q = result.path
     # sampled at the collision resolution, starting on M_s and ending on M_g
@@ -82,7 +84,7 @@ def test_its_certificate_passes_fault_injection_along_the_fixed_path(solved):
     sc, result = solved
     for joint in range(3):
         for t in (0.0, 0.37, 0.81, 1.0):
-            rec = result.plan.recover(t, joint)
+            rec = result.certificate.recover(t, joint)
             assert rec.valid, rec.reason
             c = rec.configurations
             assert np.all(c[:, joint] == c[0, joint])  # the locked joint never moves
@@ -109,8 +111,8 @@ def test_waypoints_bend_the_fixed_path():
     sc = planar_scenario((200, 0), (100, 100), waypoints=[(200, 100)])
     assert len(sc.waypoints) == 1
     result = plan_pk(sc)
-    via = np.array([p.position for p in result.plan.points]) if result.plan else None
-    if result.plan is None:  # the bent path may be intolerant; the path itself is still the polyline
+    via = np.array([p.position for p in result.certificate.points]) if result.certificate else None
+    if result.certificate is None:  # the bent path may be intolerant; the path itself is still the polyline
         pts = cartesian_path([sc.start, *sc.waypoints, sc.goal], 10.0)
         via = np.array([p.position for p in pts])
     assert np.min(np.linalg.norm(via - [200.0, 100.0], axis=1)) < 1e-9
@@ -131,8 +133,8 @@ def test_plan_method_pk_through_ompl_and_the_plan_file_round_trip(solved, tmp_pa
             assert np.all(traj[:, int(j) - 1] == traj[0, int(j) - 1])
             assert task_errors_batch(sc.robot, traj[-1:], sc.goal)[0] < 1e-9
     back = plan_from_json(data)
-    assert isinstance(back.plan, PKPlan)
-    assert back.plan.recover(0.5, 1).valid
+    assert isinstance(back.certificate, PKPlan)
+    assert back.certificate.recover(0.5, 1).valid
     path = tmp_path / "pk.json"
     path.write_text(json.dumps(data))
     assert main(["verify", str(path), "--injections", "6", "--json"]) == 0

@@ -10,8 +10,9 @@ import pytest
 
 from ft_ompl.collision import FclCollisionChecker, Sphere
 from ft_ompl.kinematics import TaskPoint, task_errors_batch
-from ft_ompl.plan import plan, plan_from_json, plan_to_json
-from ft_ompl.pipeline import PlanStatus
+from ft_ompl.plan import plan
+from ft_ompl.planfile import plan_from_json, plan_to_json
+from ft_ompl.result import PlanStatus
 from ft_ompl.scenario import load_scenario, scenario_from_dict
 from ft_ompl.validation import densify
 from ft_ompl.verify import verify_plan
@@ -57,7 +58,7 @@ def test_recover_keeps_the_joint_constant_is_free_and_ends_on_the_goal(certified
         for _ in range(200):
             joint = int(rng.choice(sc.robot.failure_prone))
             t = float(rng.uniform())
-            rec = result.plan.recover(t, joint)
+            rec = result.certificate.recover(t, joint)
             q = rec.configurations
             assert rec.valid, (name, t, joint, rec.reason)
             assert np.all(q[:, joint] == q[0, joint])  # exactly constant
@@ -67,7 +68,7 @@ def test_recover_keeps_the_joint_constant_is_free_and_ends_on_the_goal(certified
         # Failures at the very start and the very end are recoverable too.
         for joint in sc.robot.failure_prone:
             for t in (0.0, 1.0):
-                assert result.plan.recover(t, joint).valid
+                assert result.certificate.recover(t, joint).valid
 
 
 def test_certified_plans_survive_fault_injection_and_rrtconnect_plans_often_do_not(certified_plans):
@@ -96,7 +97,7 @@ def test_plan_file_round_trip(certified_plans):
     back = plan_from_json(json.loads(json.dumps(plan_to_json(result))))
     assert back.status is PlanStatus.CERTIFIED
     assert np.array_equal(back.path, result.path)
-    a, b = result.plan.recover(0.37, 1), back.plan.recover(0.37, 1)
+    a, b = result.certificate.recover(0.37, 1), back.certificate.recover(0.37, 1)
     assert np.array_equal(a.configurations, b.configurations)
 
 
@@ -138,16 +139,16 @@ def test_necessary_condition_can_hold_without_a_surface():
     result = plan(load_scenario(SCENARIOS / "planar3r_no_surface.toml"))
     assert result.status is PlanStatus.NO_SURFACE
     assert result.stats["nc_satisfied"] and result.stats["windows_tried"] > 0
-    assert result.path is None and result.plan is None
+    assert result.path is None and result.certificate is None
 
 
 def test_conservative_mode_certifies_the_continuum():
     sc = load_scenario(SCENARIOS / "planar3r_scattered.toml")
     sc = replace(sc, planner=replace(sc.planner, conservative=True))
     result = plan(sc)
-    assert result.status is PlanStatus.CERTIFIED and result.plan.conservative
+    assert result.status is PlanStatus.CERTIFIED and result.certificate.conservative
     # Not only the checked samples: random points anywhere on the surface are free.
     rng = np.random.default_rng(0)
     u, v = rng.uniform(0, 1, 20000), rng.uniform(0, 1, 20000)
-    q = result.plan.surface.evaluate(u, v)
+    q = result.certificate.surface.evaluate(u, v)
     assert FclCollisionChecker(sc.robot, sc.obstacles).is_free_batch(q).all()

@@ -7,7 +7,7 @@ import pytest
 
 from ft_ompl.kinematics import orientation_error, tip_batch
 from ft_ompl.plan import plan
-from ft_ompl.pipeline import PlanStatus
+from ft_ompl.result import PlanStatus
 from ft_ompl.scenario import load_scenario
 from ft_ompl.validation import densify
 from ft_ompl.verify import verify_plan
@@ -42,7 +42,7 @@ def test_certified_spatial_plans_survive_200_injections(spatial_plans, name):
 def test_goal_window_samples_reach_the_goal_pose(spatial_plans):
     for name, result in spatial_plans.items():
         sc = result.scenario
-        window = result.plan.surface.goals
+        window = result.certificate.surface.goals
         pos, rot = tip_batch(sc.robot, window)
         assert np.linalg.norm(pos - sc.goal.position, axis=1).max() < 1e-8, name  # metres
         assert np.linalg.norm(orientation_error(rot, sc.goal.rotation), axis=1).max() < 1e-8, name
@@ -54,11 +54,11 @@ def test_limits_hold_on_the_surface_and_every_recovery_path(spatial_plans):
         result = spatial_plans[name]
         robot = result.scenario.robot
         assert np.isfinite(robot.limits).all()
-        for q in result.plan.surface.sample_paths(result.scenario.planner.collision_resolution):
+        for q in result.certificate.surface.sample_paths(result.scenario.planner.collision_resolution):
             assert robot.within_limits(q).all(), name
         for _ in range(60):
             joint = int(rng.choice(robot.failure_prone))
-            rec = result.plan.recover(float(rng.uniform()), joint)
+            rec = result.certificate.recover(float(rng.uniform()), joint)
             assert rec.valid and robot.within_limits(densify(rec.configurations, 0.005)).all(), name
 
 

@@ -208,7 +208,8 @@ def test_cpu_time_termination_condition():
 
 
 def test_one_setup_serves_every_study_method_in_turn():
-    from ft_ompl.plan import run_method, scenario_setup
+    from ft_ompl.ompl_bridge.setup import scenario_setup
+    from ft_ompl.plan import run_method
 
     sc = study_scenario(11, 4, 1)
     ctx = scenario_setup(sc)

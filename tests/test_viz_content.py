@@ -118,7 +118,7 @@ def test_result_objects_without_files(viz_plans):
     result = viz_plans["surface"]
     c = view_content(result.scenario, result, joints=(2, 0, 1))
     assert c.joints == (2, 0, 1) and c.start_manifolds is result.start_manifolds
-    assert torus_distance(c.start_config, result.plan.theta_s, c.robot.wraps) < 1e-12
+    assert torus_distance(c.start_config, result.certificate.theta_s, c.robot.wraps) < 1e-12
 
 
 @pytest.mark.parametrize("text, message", [
@@ -161,7 +161,8 @@ def test_fixed_path_certificate_shows_its_own_recovery(tmp_path):
     """A real Paredis–Khosla plan file: the viewer recovers through the pk certificate."""
     from pathlib import Path
 
-    from ft_ompl.plan import plan, save_plan
+    from ft_ompl.plan import plan
+    from ft_ompl.planfile import save_plan
     from ft_ompl.scenario import load_scenario
 
     result = plan(load_scenario(Path(__file__).parent.parent / "scenarios" / "planar3r_far_start.toml"), "pk")

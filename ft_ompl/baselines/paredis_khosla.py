@@ -59,12 +59,13 @@ from ft_ompl.angles import TWO_PI, nearest_representative
 from ft_ompl import chain_kernels
 from ft_ompl.kinematics import Kinematics, TaskPoint, task_errors_batch
 from ft_ompl.robot import Robot
-from ft_ompl.selfmotion import TaskManifolds, task_manifolds
+from ft_ompl.pipeline import make_validator, trace_target
+from ft_ompl.result import PlanResult, PlanStatus
+from ft_ompl.selfmotion import TaskManifolds
 from ft_ompl.surface import RecoveryPath
 from ft_ompl.validation import PathValidator, densify, point_at_fraction
 
-if TYPE_CHECKING:  # the scenario module imports nothing from here; avoid the import cycle at run time
-    from ft_ompl.pipeline import PlanResult
+if TYPE_CHECKING:
     from ft_ompl.scenario import Scenario
 
 __all__ = ["PKOptions", "PKPlan", "PathPreimage", "cartesian_path", "track_locked", "plan_pk",
@@ -316,8 +317,6 @@ class PKPlan:
     def _validator(self, validator: PathValidator | None) -> PathValidator:
         if validator is not None:
             return validator
-        from ft_ompl.pipeline import make_validator
-
         return make_validator(self.scenario, conservative=False)
 
     def recover(self, t: float, joint: int, *, validator: PathValidator | None = None) -> RecoveryPath:
@@ -388,7 +387,6 @@ class _Search:
 def _preimage(scenario: Scenario, target: TaskPoint, validator: PathValidator, rng: np.random.Generator) -> PathPreimage:
     """The preimage of a path point, with the clearances of its samples (computed once, as the
     free test of the manifold samples)."""
-    settings = scenario.planner
     stash: list[np.ndarray] = []
 
     def valid(q: np.ndarray) -> np.ndarray:
@@ -396,7 +394,7 @@ def _preimage(scenario: Scenario, target: TaskPoint, validator: PathValidator, r
         stash.append(c)
         return c > 0
 
-    tm = task_manifolds(scenario.robot, target, valid, step=settings.manifold_step, seeds=settings.ik_seeds, rng=rng)
+    tm = trace_target(scenario, target, valid, rng)
     pre = PathPreimage.from_manifolds(tm, scenario.robot.n)
     c = np.concatenate(stash) if stash else np.zeros(0)
     return PathPreimage(q=pre.q, succ=pre.succ, succ_shift=pre.succ_shift, free=pre.free & (c > 0), clearance=c)
@@ -554,8 +552,6 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
     motion joins them; "validation" — repairs exhausted; "time limit"), or `unreachable` (some
     path point has no inverse-kinematics solution). The backward pass stops at the first path
     point without acceptable postures (`pk_blocked_at`: its fraction along the path)."""
-    from ft_ompl.pipeline import PlanResult, PlanStatus, make_validator
-
     t_start = time.perf_counter()
     options = options or PKOptions()
     settings = scenario.planner
@@ -648,7 +644,7 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
         stats["pk_repairs"] = attempt
         if not bad.any():
             timings["search"] = 1e3 * (time.perf_counter() - t0)
-            result.plan = PKPlan(scenario=scenario, points=tuple(points), path=path, next_point=nxt, nodes=nodes,
+            result.certificate = PKPlan(scenario=scenario, points=tuple(points), path=path, next_point=nxt, nodes=nodes,
                                  node_point=ks, resolution=res, max_joint_step=options.max_joint_step)
             result.path = path
             stats["pk_nominal_states"] = len(path)

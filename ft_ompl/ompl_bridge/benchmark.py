@@ -15,7 +15,8 @@ from ompl import geometric as og
 from ompl import tools as ot
 
 from ft_ompl.ompl_bridge.planners import FailureSurfacePlanner
-from ft_ompl.pipeline import PlanStatus
+from ft_ompl.ompl_bridge.setup import scenario_setup
+from ft_ompl.result import PlanStatus
 from ft_ompl.scenario import Scenario
 
 __all__ = ["STOCK_PLANNERS", "run_benchmark", "log_to_database"]
@@ -41,8 +42,6 @@ def run_benchmark(scenario: Scenario, *, runs: int = 5, time_limit: float = 5.0,
     """Benchmark the failure-surface planner and `planners` on the scenario's OMPL problem.
 
     Returns {"log", "database", "certified_runs", "runs"}."""
-    from ft_ompl.plan import scenario_setup
-
     ctx = scenario_setup(scenario)
     bench = ot.Benchmark(ctx.setup, scenario.name)
     surface = FailureSurfacePlanner(ctx.si, scenario, starts=ctx.starts, start_manifolds=ctx.start_manifolds)

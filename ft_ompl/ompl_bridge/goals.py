@@ -5,26 +5,21 @@ reference configuration for joints that wrap); `distanceGoal` is the task-space 
 robot's length unit (orientation errors scaled by the reach), so OMPL's threshold test asks for
 the goal task point itself.
 
-`post_failure_goal` builds the targets of recovery planning after joint j locks at value c:
-the goal manifolds ∩ {q_j = c}, each point projected exactly onto the manifold with the joint
-locked, collision checked, as an OMPL `GoalStates` over the reduced space.
+`post_failure_goal` turns the targets of recovery planning after joint j locks at value c
+(`ft_ompl.post_failure.post_failure_configurations`) into an OMPL `GoalStates` over the reduced
+space.
 """
 
 from __future__ import annotations
-
-from typing import Sequence
 
 import numpy as np
 from ompl import base as ob
 
 from ft_ompl.angles import nearest_representative
-from ft_ompl.kinematics import Kinematics, TaskPoint, task_errors_batch
-from ft_ompl.necessary import crossing_events
+from ft_ompl.kinematics import TaskPoint, task_errors_batch
 from ft_ompl.robot import Robot
-from ft_ompl.selfmotion import SelfMotionManifold
-from ft_ompl.validation import PathValidator
 
-__all__ = ["SelfMotionGoal", "post_failure_goal", "post_failure_configurations"]
+__all__ = ["SelfMotionGoal", "post_failure_goal"]
 
 
 class SelfMotionGoal(ob.GoalSampleableRegion):
@@ -55,33 +50,6 @@ class SelfMotionGoal(ob.GoalSampleableRegion):
     def distanceGoal(self, state) -> float:  # noqa: N802
         q = np.array(state[0 : self.dim])[None]
         return float(task_errors_batch(self.robot, q, self.target)[0] * self.robot.scale)
-
-
-def post_failure_configurations(robot: Robot, goal: TaskPoint, manifolds: Sequence[SelfMotionManifold], joint: int,
-                                value: float, validator: PathValidator, *, reference: np.ndarray) -> np.ndarray:
-    """Free goal configurations with q[joint] = value exactly, (M, n), representatives near
-    `reference` for wrapping joints (the locked joint keeps `value`)."""
-    kin = Kinematics(robot)
-    theta = np.zeros(robot.n)
-    theta[joint] = value
-    out = []
-    for m in manifolds:
-        poly = m.closed_samples()
-        events = crossing_events(poly, theta, [joint], robot.wraps)
-        for p, level in zip(events.position, events.level):
-            k = min(int(np.floor(p)), len(poly) - 2)
-            q = poly[k] + (p - k) * (poly[k + 1] - poly[k])
-            q[joint] = level
-            result = kin.solve_ik(goal, q, locked_joint=joint, max_iterations=40)
-            if result.converged:
-                out.append(result.q)
-    if not out:
-        return np.zeros((0, robot.n))
-    q = np.array(out)
-    q = nearest_representative(q, reference, robot.wraps)
-    q[:, joint] = value
-    ok = validator.states_valid(q) & (task_errors_batch(robot, q, goal) < 1e-9)
-    return q[ok]
 
 
 def post_failure_goal(si: ob.SpaceInformation, configurations: np.ndarray, joint: int) -> ob.GoalStates:

@@ -23,9 +23,11 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
+from ft_ompl.baselines import plan_pk
 from ft_ompl.ompl_bridge.goals import SelfMotionGoal
 from ft_ompl.ompl_bridge.motion import MonotonicMotionValidator
-from ft_ompl.pipeline import PlanResult, PlanStatus, make_validator, plan_surface
+from ft_ompl.pipeline import make_validator, plan_surface
+from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.scenario import Scenario
 
 __all__ = ["FailureSurfacePlanner", "ParedisKhoslaPlanner", "path_geometric", "termination_condition"]
@@ -71,7 +73,7 @@ class _CertifyingPlanner(ob.Planner):
 
     @property
     def certificate(self):
-        return None if self.result is None else self.result.plan
+        return None if self.result is None else self.result.certificate
 
     def _core_validator(self):
         mv = self.si.getMotionValidator()
@@ -132,8 +134,6 @@ class ParedisKhoslaPlanner(_CertifyingPlanner):
         self.waypoints = waypoints
 
     def _plan(self, validator, should_stop, goal_manifolds) -> PlanResult:
-        from ft_ompl.baselines import plan_pk
-
         return plan_pk(self.scenario, validator=validator, should_stop=should_stop,
                        start_manifolds=self.start_manifolds, goal_manifolds=goal_manifolds,
                        options=self.options, waypoints=self.waypoints)

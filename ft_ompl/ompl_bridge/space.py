@@ -1,8 +1,8 @@
 """The joint space of a robot as an OMPL `RealVectorStateSpace`.
 
 Angles are unwrapped (a joint without limits is a real number, not a circle), so paths and
-surfaces keep the representative they were planned with. Joints without limits get bounds of
-±`wrap_span` around `center` (default ±2π around 0).
+surfaces keep the representative they were planned with. Joints without limits get bounds
+`wrap_span` beyond the configurations they must contain (default ±2π around 0).
 """
 
 from __future__ import annotations
@@ -18,13 +18,18 @@ __all__ = ["joint_space", "state_array", "set_state", "joint_bounds"]
 
 def joint_bounds(robot: Robot, center: np.ndarray | None = None, wrap_span: float = TWO_PI,
                  joints: list[int] | None = None) -> np.ndarray:
-    """(k, 2) bounds of the given joints (all by default): physical limits, or center ± wrap_span."""
+    """(k, 2) bounds of the given joints (all by default): the physical limits, or for joints
+    that wrap, wrap_span beyond the range of `center` — one configuration (n,) or several
+    (N, n), whose per-joint minimum and maximum are then widened (default: 0)."""
     joints = list(range(robot.n)) if joints is None else joints
-    center = np.zeros(robot.n) if center is None else np.asarray(center, dtype=float)
+    pts = np.zeros((1, robot.n)) if center is None else np.atleast_2d(np.asarray(center, dtype=float))
+    if not len(pts):
+        pts = np.zeros((1, robot.n))
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
     out = []
     for j in joints:
         if robot.wraps[j]:
-            out.append((center[j] - wrap_span, center[j] + wrap_span))
+            out.append((lo[j] - wrap_span, hi[j] + wrap_span))
         else:
             out.append(tuple(robot.limits[j]))
     return np.array(out, dtype=float)

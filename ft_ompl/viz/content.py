@@ -167,15 +167,10 @@ def _joints(joints: Sequence[int] | None, n: int) -> tuple[int, int, int]:
 
 
 def _trace(scenario: Scenario) -> tuple[TaskManifolds, TaskManifolds]:
-    from ft_ompl.pipeline import make_validator
-    from ft_ompl.selfmotion import task_manifolds
+    from ft_ompl.pipeline import make_validator, scenario_manifolds
 
-    settings = scenario.planner
-    validator = make_validator(scenario, conservative=False)
-    rng = np.random.default_rng(settings.seed)
-    kw = dict(step=settings.manifold_step, seeds=settings.ik_seeds, rng=rng)
-    return (task_manifolds(scenario.robot, scenario.start, validator.states_valid, **kw),
-            task_manifolds(scenario.robot, scenario.goal, validator.states_valid, **kw))
+    found = scenario_manifolds(scenario, make_validator(scenario, conservative=False))
+    return found.start, found.goal
 
 
 def _cheap_to_trace(scenario: Scenario) -> bool:
@@ -258,8 +253,8 @@ def _failure_view(scenario: Scenario, path: np.ndarray, plan, alternates: Sequen
                            note="; ".join(x for x in (note, why) if x))
     targets = np.zeros((0, robot.n))
     if goal_manifolds is not None:
-        from ft_ompl.ompl_bridge.goals import post_failure_configurations
         from ft_ompl.pipeline import make_validator
+        from ft_ompl.post_failure import post_failure_configurations
 
         targets = post_failure_configurations(robot, scenario.goal, goal_manifolds.manifolds, joint,
                                               float(q_fail[joint]), make_validator(scenario, conservative=False),
@@ -292,7 +287,7 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
                  alternates: Sequence[AlternatePath] = (), method: str | None = None, status: str | None = None,
                  reason: str = "", path: np.ndarray | None = None, plan=None) -> ViewContent:
     """Content of a scenario and, optionally, a plan (`result`: a `PlanResult`, or give `method`,
-    `status`, `path`, `plan` (a `FailurePlan`) and `alternates` for plan files).
+    `status`, `path`, `plan` (its certificate) and `alternates` for plan files).
 
     `failure` = (t, joint 0-based); default (with `show_failure`): see `default_failure`, for
     plans with a recovery (certified surface plans, files with alternates). `manifolds`: trace the
@@ -303,7 +298,7 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
     notes: list[str] = []
     if result is not None:
         method, status, reason = result.method, result.status.value, result.reason
-        path, plan = result.path, result.plan
+        path, plan = result.path, result.certificate
         ms, mg = result.start_manifolds, result.goal_manifolds
     # Any certificate recovers (surface level sets, fixed-path alternate trajectories); only a
     # failure-surface certificate has a surface to draw.
@@ -394,7 +389,7 @@ def _alternates(data: dict, path: np.ndarray | None, n: int, origin: str) -> lis
 
 def view_from_plan_data(data: dict, *, origin: str = "<plan>", **kw) -> ViewContent:
     """Content of a plan file's data, any method (see the module docstring)."""
-    from ft_ompl.plan import plan_from_json
+    from ft_ompl.planfile import plan_from_json
 
     if not isinstance(data, dict) or not isinstance(data.get("scenario"), dict):
         raise ViewError(f"{origin}: not an ft_ompl plan file (no 'scenario' object)")
@@ -407,7 +402,7 @@ def view_from_plan_data(data: dict, *, origin: str = "<plan>", **kw) -> ViewCont
     plan = None
     if data.get("surface") is not None or data.get("pk") is not None:
         try:
-            plan = plan_from_json(data, origin=origin).plan
+            plan = plan_from_json(data, origin=origin).certificate
         except (KeyError, TypeError, IndexError, ValueError) as exc:
             raise ViewError(f"{origin}: malformed certificate (missing or bad key {exc})") from None
     alternates = _alternates(data, path, n, origin)
