@@ -232,7 +232,7 @@ from ft_ompl import chain_kernels, collision_kernels, study
 kernels = [k for mod in (chain_kernels, collision_kernels) for k in vars(mod).values()
            if isinstance(k, CPUDispatcher)]
 identity = study.StudySpec(counts=(0, 12), per_count=8, seed=3).identity()
-study._warm_up(identity)
+study.warm_up(identity)
 before = {k.py_func.__name__: len(k.signatures) for k in kernels}
 for count, index in ((0, 5), (12, 7), (20, 2)):
     study.run_scenario(identity, count, index)

@@ -1,0 +1,131 @@
+"""The report of a study database: Markdown tables per obstacle count and PNG plots.
+
+The only part of the study that draws: its figures come from `ft_ompl.viz.figures`, imported
+when a report is written (so the study runs without matplotlib loaded).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ft_ompl.study.store import StudyStore
+from ft_ompl.study.summary import summarize
+
+__all__ = ["REPORT_TABLES", "report_rows", "write_report"]
+
+# Tables of the report: (title, [(column header, summary key, format)]). Formats: "pct" (a rate
+# as a percentage), "ms", "deg", "frac", "int", "num".
+REPORT_TABLES: list[tuple[str, list[tuple[str, str, str]]]] = [
+    ("Self-motion manifolds and free arcs", [
+        ("M_s length (deg)", "start_length_deg", "deg"), ("M_g length (deg)", "goal_length_deg", "deg"),
+        ("trace (ms)", "trace_ms", "ms"), ("M_s free", "start_free_fraction", "frac"),
+        ("M_g free", "goal_free_fraction", "frac"), ("free check (ms)", "free_ms", "ms")]),
+    ("Necessary condition", [
+        ("NC rate", "nc_rate", "pct"), ("NC time, holds (ms)", "nc_ms_satisfied", "ms"),
+        ("NC time, fails (ms)", "nc_ms_not", "ms"), ("M_s satisfying NC", "nc_start_fraction", "frac"),
+        ("window (deg), NC holds", "window_length_deg_nc", "deg"),
+        ("window (deg), surface found", "window_length_deg_surface", "deg")]),
+    ("Failure surface", [
+        ("surface rate", "surface_rate", "pct"), ("time mean (ms)", "surface_ms_mean", "ms"),
+        ("time max (ms)", "surface_ms_max", "ms"), ("time mean, found (ms)", "surface_found_ms_mean", "ms"),
+        ("CPU mean (ms)", "surface_cpu_ms_mean", "ms"), ("CPU max (ms)", "surface_cpu_ms_max", "ms"),
+        ("linear evals", "surface_linear_evaluations", "num"),
+        ("linear+quadratic evals", "surface_linear_quadratic_evaluations", "num"),
+        ("surfaces needing quadratic", "surfaces_needing_quadratic", "int"), ("timeouts", "surface_timeouts", "int")]),
+    ("Paredis-Khosla fixed-path baseline vs the surface method (same scenarios)", [
+        ("surface rate", "surface_rate", "pct"), ("PK rate", "pk_rate", "pct"),
+        ("PK time mean (ms)", "pk_ms_mean", "ms"), ("PK time max (ms)", "pk_ms_max", "ms"),
+        ("PK CPU mean (ms)", "pk_cpu_ms_mean", "ms"),
+        ("PK path points", "pk_path_points", "num"), ("PK alternate steps", "pk_alternate_steps", "num"),
+        ("both", "both_found", "int"), ("surface only", "surface_only", "int"), ("PK only", "pk_only", "int"),
+        ("PK blocked", "pk_blocked", "int"), ("PK intolerant", "pk_intolerant", "int"),
+        ("PK disconnected", "pk_disconnected", "int")]),
+    ("Plain RRTConnect with fault injection", [
+        ("plan rate", "rrtconnect_rate", "pct"), ("plans surviving injection", "rrtconnect_ft_rate", "pct"),
+        ("injection failure rate", "rrtconnect_injection_failure_rate", "pct"), ("plan time (ms)", "rrt_ms_mean", "ms"),
+        ("injection time (ms)", "rrt_injection_ms_mean", "ms"), ("CPU, plan + injection (ms)", "rrtconnect_cpu_ms_mean", "ms")]),
+    ("Cost per scenario", [
+        ("wall (ms)", "scenario_ms_mean", "ms"), ("CPU (ms)", "scenario_cpu_ms_mean", "ms"),
+        ("surface CPU (ms)", "surface_cpu_ms_mean", "ms"), ("PK CPU (ms)", "pk_cpu_ms_mean", "ms"),
+        ("RRTConnect CPU (ms)", "rrtconnect_cpu_ms_mean", "ms")]),
+]
+
+
+def _cell(value, fmt: str) -> str:
+    if value is None:
+        return "–"
+    if fmt == "pct":
+        return f"{100 * value:.1f}%"
+    if fmt == "frac":
+        return f"{value:.3f}"
+    if fmt == "int":
+        return str(int(value))
+    if fmt == "ms":
+        return f"{value:.2f}" if value < 10 else f"{value:.1f}" if value < 1000 else f"{value:.0f}"
+    return f"{value:.1f}"
+
+
+def report_rows(summary: dict) -> dict[str, dict]:
+    """The per-count rows of a summary, with the PK failure kinds as columns."""
+    rows = {}
+    for c, row in summary["per_count"].items():
+        row = dict(row)
+        for kind in ("blocked", "intolerant", "disconnected"):
+            row[f"pk_{kind}"] = row.get("pk_failures", {}).get(kind, 0) if row.get("pk_rate") is not None else None
+        rows[c] = row
+    return rows
+
+
+def write_report(db: str | Path, out_dir: str | Path) -> dict:
+    """Markdown tables per obstacle count (`REPORT_TABLES`) and PNG plots of the rates and
+    times against the obstacle count, from a study database. Returns the files written."""
+    from ft_ompl.viz.figures import plot_study_curves
+
+    store = StudyStore(db)
+    try:
+        records = store.records()
+        identity = store.identity
+    finally:
+        store.close()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarize(records)
+    rows = report_rows(summary)
+    counts = [int(c) for c in rows]
+    lines = [f"# Statistical study: {Path(db).name}", "",
+             f"{len(records)} scenarios; seed {identity.get('seed')}; methods {', '.join(identity.get('methods', []))}; "
+             f"budgets (CPU seconds of a worker): surface and RRTConnect {identity.get('time_limit')} s, "
+             f"Paredis-Khosla {identity.get('pk_time_limit')} s, {identity.get('injections')} injections of "
+             f"{identity.get('injection_time_limit')} s per RRTConnect plan. Rates are fractions of all scenarios of a "
+             "count, except 'plans surviving injection' (of the RRTConnect plans found). Times are wall-clock means "
+             "over the scenarios of a count unless marked max or CPU (wall times grow on a busy machine; CPU times "
+             "do not).", ""]
+    for title, cols in REPORT_TABLES:
+        lines += [f"## {title}", "", "| obstacles | n | " + " | ".join(h for h, _, _ in cols) + " |",
+                  "|---:|---:|" + "---:|" * len(cols)]
+        for c, row in rows.items():
+            lines.append(f"| {c} | {row['n']} | " + " | ".join(_cell(row.get(k), f) for _, k, f in cols) + " |")
+        lines.append("")
+    plots = {
+        "rates.png": ({"necessary condition": "nc_rate", "failure surface": "surface_rate", "Paredis-Khosla": "pk_rate",
+                       "RRTConnect plans surviving injection": "rrtconnect_ft_rate"}, "fraction of scenarios", False),
+        "times.png": ({"surface method": "surface_ms_mean", "Paredis-Khosla": "pk_ms_mean",
+                       "necessary condition (holds)": "nc_ms_satisfied", "manifold tracing": "trace_ms",
+                       "RRTConnect + injection": "rrt_injection_ms_mean"}, "mean time (ms)", True),
+        "times_max.png": ({"surface method": "surface_ms_max", "Paredis-Khosla": "pk_ms_max"}, "max time (ms)", True),
+        "cpu_times.png": ({"surface method": "surface_cpu_ms_mean", "Paredis-Khosla": "pk_cpu_ms_mean",
+                           "RRTConnect + injection": "rrtconnect_cpu_ms_mean", "whole scenario": "scenario_cpu_ms_mean"},
+                          "mean CPU time (ms)", True),
+    }
+    files = []
+    for name, (series, ylabel, log) in plots.items():
+        data = {label: [rows[str(c)].get(key) for c in counts] for label, key in series.items()}
+        data = {k: v for k, v in data.items() if any(x is not None for x in v)}
+        if log:
+            data = {k: [x if x is None or x > 0 else None for x in v] for k, v in data.items()}
+        files.append(str(plot_study_curves(counts, data, out / name, ylabel=ylabel, log=log,
+                                           title=f"{len(records)} scenarios")))
+        lines.append(f"![{name}]({name})")
+    md = out / "report.md"
+    md.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return {"markdown": str(md), "plots": files, "summary": summary, "tables": [t for t, _ in REPORT_TABLES]}

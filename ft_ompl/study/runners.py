@@ -1,0 +1,257 @@
+"""Running a study: one scenario with every method (`run_scenario`), and many of them on a
+process pool or a Dask cluster (`run_study`), each result committed to the store at once.
+
+Every scenario is planned with the requested methods on one OMPL setup
+(`ompl_bridge.setup.scenario_setup` + `plan.run_method`):
+
+- `surface`: manifolds, free fractions, the necessary condition, the failure surface;
+- `pk`: the fixed-path baseline of Paredis and Khosla on the straight Cartesian segment;
+- `rrtconnect`: a plain RRTConnect path, then `injections` fault injections along it
+  (reduced-space RRTConnect recoveries of `injection_time_limit` each, `verify.verify_plan`).
+
+OMPL's random numbers come from one process-wide seed generator that can only be seeded once;
+`_seed_ompl` re-seeds it before every scenario (OMPL then restarts its seed sequence), so the
+RRTConnect runs of a scenario are reproducible too — as long as each worker process runs one
+scenario at a time (Dask workers: one thread each, `dask worker --nthreads 1`).
+
+This module is an OMPL adapter: it imports OMPL (and the planners) inside the functions that
+run them, so that workers import it cheaply and the store and summary never need OMPL.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Iterator, Sequence
+
+from ft_ompl.study.scenarios import StudySpec, study_scenario
+from ft_ompl.study.store import StudyStore
+from ft_ompl.study.summary import summarize
+
+__all__ = ["run_scenario", "run_study", "warm_up"]
+
+log = logging.getLogger(__name__)
+
+_OMPL_SEED = 20260  # the seed OMPL's generator restarts from before every scenario (> 0)
+
+
+def _seed_ompl() -> bool:
+    """Restart OMPL's seed sequence (see the module docstring). True if it restarts from our
+    seed, i.e. this process seeded OMPL before any OMPL random number was drawn."""
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)  # OMPL logs an error when re-seeding; it still restarts
+    ou.RNG.setSeed(_OMPL_SEED)
+    ou.setLogLevel(ou.LogLevel.LOG_WARN)
+    return int(ou.RNG.getSeed()) == _OMPL_SEED
+
+
+def run_scenario(identity: dict, count: int, index: int) -> dict:
+    """Plan scenario (count, index) with the study's methods; the flat record of results and
+    timings (ms; angles in degrees), with the scenario itself under "scenario" and per-step
+    results under "steps". Pure function of its inputs except for the timings."""
+    import ft_ompl.ompl_bridge  # noqa: F401  (sets OMPL's log level)
+    from ft_ompl.ompl_bridge.setup import scenario_setup
+    from ft_ompl.plan import run_method
+    from ft_ompl.verify import verify_plan
+
+    t_start, cpu_start = time.perf_counter(), time.process_time()
+    ompl_seeded = _seed_ompl()
+    sc = study_scenario(identity["seed"], count, index)
+    rec: dict = {"count": int(count), "index": int(index), "ompl_seeded": ompl_seeded,
+                 "obstacles": len(sc.obstacles)}
+    steps: dict = {}
+    t0 = time.perf_counter()
+    ctx = scenario_setup(sc)
+    ms, mg = ctx.start_manifolds, ctx.goal_manifolds
+    rec["setup_ms"] = 1e3 * (time.perf_counter() - t0)
+    rec.update({
+        "start_manifolds": len(ms.manifolds), "goal_manifolds": len(mg.manifolds),
+        "start_length_deg": math.degrees(ms.length), "goal_length_deg": math.degrees(mg.length),
+        "trace_ms": 1e3 * (ms.trace_time + mg.trace_time),
+        "start_free_fraction": ms.free_fraction, "goal_free_fraction": mg.free_fraction,
+        "free_ms": 1e3 * (ms.check_time + mg.check_time),
+    })
+    steps["manifolds"] = {k: rec[k] for k in ("start_manifolds", "goal_manifolds", "start_length_deg",
+                                              "goal_length_deg", "trace_ms")}
+    steps["free_arcs"] = {k: rec[k] for k in ("start_free_fraction", "goal_free_fraction", "free_ms")}
+    tl = float(identity["time_limit"])
+    for method in identity["methods"]:
+        if method == "rrtconnect":
+            _seed_ompl()
+        before = (ctx.validator.stats.linear, ctx.validator.stats.shaped, ctx.validator.stats.between)
+        cpu0 = time.process_time()
+        res = run_method(sc, ctx, method, float(identity["pk_time_limit"]) if method == "pk" else tl, clock="cpu")
+        rec[f"{method}_cpu_ms"] = 1e3 * (time.process_time() - cpu0)
+        st, tm = res.stats, res.timings_ms
+        if method == "surface":
+            lin = ctx.validator.stats.linear - before[0]
+            shaped = ctx.validator.stats.shaped - before[1]
+            between = ctx.validator.stats.between - before[2]
+            rec.update({
+                "surface_status": res.status.value,
+                "surface_found": res.status.value == "certified",
+                "nc_satisfied": bool(st.get("nc_satisfied", False)),
+                "nc_ms": tm.get("necessary_condition"),
+                "nc_start_fraction": st.get("nc_start_fraction", 0.0),
+                "window_length_deg": st.get("first_window_length_deg"),
+                "surface_window_length_deg": st.get("window_length_deg") if res.status.value == "certified" else None,
+                "surface_ms": tm.get("surface"),
+                "surface_total_ms": tm.get("total"),
+                "surface_timed_out": "time limit" in (res.reason or ""),
+                "surface_linear_evaluations": lin,
+                "surface_quadratic_evaluations": shaped,
+                "surface_between_evaluations": between,
+                "surface_needed_quadratic": bool(st.get("needed_shape", False)) if res.status.value == "certified" else None,
+                "surfaces_needing_quadratic": st.get("surfaces_needing_shape", 0),
+                "surface_windows_tried": st.get("windows_tried", 0),
+            })
+            steps["necessary_condition"] = {k: rec[k] for k in ("nc_satisfied", "nc_ms", "nc_start_fraction")}
+            steps["surface"] = {k: rec[k] for k in rec if k.startswith("surface")} | {"window_length_deg": rec["window_length_deg"]}
+        elif method == "pk":
+            rec.update({
+                "pk_status": res.status.value,
+                "pk_found": res.status.value == "certified",
+                "pk_failure": st.get("pk_failure"),
+                "pk_blocked_at": st.get("pk_blocked_at"),
+                "pk_ms": tm.get("total"),
+                "pk_preimage_ms": tm.get("preimages"),
+                "pk_backward_ms": tm.get("backward"),
+                "pk_search_ms": tm.get("search"),
+                "pk_path_points": st.get("pk_path_points"),
+                "pk_points_computed": st.get("pk_points_computed"),
+                "pk_preimage_samples": st.get("pk_preimage_samples"),
+                "pk_alternate_steps": st.get("pk_alternate_steps"),
+                "pk_validated_trajectories": st.get("pk_validated_trajectories"),
+                "pk_acceptable_fraction": st.get("pk_acceptable_fraction"),
+                "pk_regions": st.get("pk_regions"),
+                "pk_repairs": st.get("pk_repairs"),
+            })
+            steps["pk"] = {k: rec[k] for k in rec if k.startswith("pk_")}
+        else:
+            rec.update({"rrt_status": res.status.value, "rrt_found": res.path is not None,
+                        "rrt_ms": tm.get("total")})
+            if res.path is not None and identity["injections"] > 0:
+                t1 = time.perf_counter()
+                report = verify_plan(res, injections=int(identity["injections"]), seed=int(index),
+                                     time_limit=float(identity["injection_time_limit"]), check_certificate=False,
+                                     clock="cpu")
+                rec.update({"rrt_injections": len(report.injections), "rrt_recovered": report.recovered,
+                            "rrt_survived": report.survived, "rrt_injection_ms": 1e3 * (time.perf_counter() - t1)})
+            else:
+                rec.update({"rrt_injections": 0, "rrt_recovered": 0, "rrt_survived": None, "rrt_injection_ms": 0.0})
+            steps["rrtconnect"] = {k: rec[k] for k in rec if k.startswith("rrt_")}
+    rec["total_ms"] = 1e3 * (time.perf_counter() - t_start)
+    rec["cpu_ms"] = 1e3 * (time.process_time() - cpu_start)  # this process's CPU time: robust to a busy machine
+    rec["scenario"] = sc.source
+    rec["steps"] = steps
+    rec["worker"] = f"{os.uname().nodename}:{os.getpid()}"
+    return rec
+
+
+_WARM = {"done": False}
+
+
+def warm_up(identity: dict) -> None:
+    """Compile or load the kernels once per worker process (numba's cache) by running the
+    study's own code — every method and the fault injection — on two throw-away scenarios,
+    without and with obstacles. Budgets are CPU time: a kernel compiled inside a recorded
+    scenario would eat its budget, and its outcome would then depend on which worker ran it
+    first (measured on a cold cache with a warm-up of the planners alone: the first recorded
+    scenario spent 3.4 s of surface CPU instead of 0.06 s)."""
+    if _WARM["done"]:
+        return
+    _WARM["done"] = True
+    for count in (0, 4):
+        run_scenario(identity, count, 0)
+
+
+def _run_safely(identity: dict, count: int, index: int) -> tuple[int, int, dict | None, str]:
+    """run_scenario, with an exception turned into its traceback (so one bad scenario does not
+    stop the study)."""
+    try:
+        warm_up(identity)
+        return count, index, run_scenario(identity, count, index), ""
+    except Exception:  # noqa: BLE001  (reported and stored; the next run retries it)
+        return count, index, None, traceback.format_exc()
+
+
+def _pool_results(identity: dict, tasks: Sequence[tuple[int, int]], workers: int) -> Iterator[tuple]:
+    """Results as they finish, from a pool of fresh ("spawn") worker processes."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    if workers <= 0:  # in this process (debugging)
+        for c, k in tasks:
+            yield _run_safely(identity, c, k)
+        return
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(_run_safely, identity, c, k) for c, k in tasks]
+        try:
+            for fut in as_completed(futures):
+                yield fut.result()
+        finally:
+            for fut in futures:
+                fut.cancel()
+
+
+def _dask_results(identity: dict, tasks: Sequence[tuple[int, int]], address: str) -> Iterator[tuple]:
+    """Results as they finish, from a Dask distributed scheduler at `address`."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise RuntimeError("--scheduler needs Dask distributed: pip install 'ft-ompl[study]'") from None
+    try:
+        client = Client(address, timeout=30)
+    except (OSError, TimeoutError) as exc:
+        raise RuntimeError(f"cannot reach the Dask scheduler at {address} ({exc.__class__.__name__})") from None
+    try:
+        futures = client.map(_run_safely, [identity] * len(tasks), [c for c, _ in tasks], [k for _, k in tasks],
+                             pure=False)
+        for fut in as_completed(futures):
+            yield fut.result()
+            fut.release()
+    finally:
+        client.close()
+
+
+def run_study(spec: StudySpec, db: str | Path, *, workers: int | None = None, scheduler: str | None = None,
+              progress: bool = True) -> dict:
+    """Run (or resume) a study into the database `db`; returns `summarize` of its scenarios.
+
+    workers: process-pool size (default: the machine's CPU count; 0 runs in this process);
+    scheduler: a Dask distributed scheduler address instead of the pool."""
+    store = StudyStore(db, spec.identity())
+    try:
+        done = store.done()
+        todo = [t for t in spec.tasks() if t not in done]
+        log.info("study %s: %d scenarios, %d done, %d to run", db, len(spec.tasks()), len(spec.tasks()) - len(todo), len(todo))
+        t0 = time.perf_counter()
+        if todo:
+            from tqdm import tqdm
+
+            workers = (os.cpu_count() or 1) if workers is None else workers
+            results = (_dask_results(spec.identity(), todo, scheduler) if scheduler
+                       else _pool_results(spec.identity(), todo, workers))
+            with tqdm(total=len(todo), desc="study", unit="scenario", file=sys.stderr, disable=not progress,
+                      smoothing=0.05) as bar:
+                for count, index, rec, err in results:
+                    if rec is None:
+                        log.error("scenario (%d obstacles, #%d) failed:\n%s", count, index, err)
+                        store.add_error(count, index, err)
+                    else:
+                        store.add(rec)
+                    bar.update(1)
+        summary = summarize(store.records(spec.counts, spec.per_count), spec.counts)
+        summary["wall_s"] = time.perf_counter() - t0
+        summary["ran"] = len(todo)
+        summary["errors"] = len(store.errors())
+        summary["db"] = str(db)
+        return summary
+    finally:
+        store.close()

@@ -1,0 +1,101 @@
+"""What a study runs (DESIGN.md section 10): its specification and its seeded scenarios.
+
+Protocol: a planar 3R with links of 100 and disks of diameter 40 (`random_planar_scenario`);
+for every obstacle count c and index k < per_count, scenario (c, k) is drawn from its own
+generator `SeedSequence([seed, c, k])`, so a scenario never depends on which worker ran it, in
+what order, or how many scenarios per count were asked for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ft_ompl.scenario import Scenario
+
+__all__ = ["STUDY_FORMAT", "STUDY_METHODS", "StudySpec", "parse_counts", "study_scenario"]
+
+STUDY_FORMAT = "ft_ompl.study/2"  # /2: CPU-time budgets
+STUDY_METHODS = ("surface", "pk", "rrtconnect")
+
+
+@dataclass(frozen=True, kw_only=True)
+class StudySpec:
+    """What to run. Times in seconds.
+
+    counts: obstacle counts; per_count: scenarios per count; seed: the study seed;
+    methods: subset of `STUDY_METHODS`; time_limit: planning budget of the surface method and
+    of RRTConnect, in CPU seconds of the worker (so a busy machine changes no outcome, only the
+    wall time); pk_time_limit: the
+    baseline's budget (its work is bounded, P · e · |F| tracking steps, so the default only
+    guards against the pathological);
+    injections / injection_time_limit: fault injection of the RRTConnect plan (CPU seconds per
+    recovery).
+    """
+
+    counts: tuple[int, ...]
+    per_count: int
+    seed: int
+    methods: tuple[str, ...] = STUDY_METHODS
+    time_limit: float = 2.0
+    pk_time_limit: float = 30.0
+    injections: int = 20
+    injection_time_limit: float = 0.05
+
+    def __post_init__(self) -> None:
+        bad = [m for m in self.methods if m not in STUDY_METHODS]
+        if bad:
+            raise ValueError(f"unknown method(s) {', '.join(bad)}; choose from {', '.join(STUDY_METHODS)}")
+        if not self.methods:
+            raise ValueError("no method to run")
+        if self.per_count < 1 or not self.counts or min(self.counts) < 0:
+            raise ValueError("need at least one scenario and obstacle counts >= 0")
+        if min(self.time_limit, self.pk_time_limit, self.injection_time_limit) <= 0 or self.injections < 0:
+            raise ValueError("time limits must be > 0 and injections >= 0")
+
+    def identity(self) -> dict:
+        """What a resumed run must share with the database (counts and per_count may change:
+        scenario (c, k) is the same in every study of this identity)."""
+        d = asdict(self)
+        del d["counts"], d["per_count"]
+        d["methods"] = list(self.methods)
+        d["format"] = STUDY_FORMAT
+        return d
+
+    def tasks(self) -> list[tuple[int, int]]:
+        return [(c, k) for c in self.counts for k in range(self.per_count)]
+
+
+def parse_counts(text: str) -> tuple[int, ...]:
+    """'0:20:2' (start:stop:step, stop included), '0:20' (step 1) or '0,4,8'."""
+    try:
+        if ":" in text:
+            parts = [int(p) for p in text.split(":")]
+            if len(parts) not in (2, 3):
+                raise ValueError
+            start, stop, step = parts[0], parts[1], parts[2] if len(parts) == 3 else 1
+            if step <= 0 or stop < start:
+                raise ValueError
+            counts = tuple(range(start, stop + 1, step))
+        else:
+            counts = tuple(int(p) for p in text.split(","))
+    except ValueError:
+        raise ValueError(f"obstacle counts {text!r}: expected START:STOP:STEP (stop included) or a list like 0,4,8") from None
+    if not counts or min(counts) < 0:
+        raise ValueError(f"obstacle counts {text!r}: expected counts >= 0")
+    return tuple(sorted(set(counts)))
+
+
+def study_scenario(seed: int, count: int, index: int, *, time_limit: float = 120.0) -> Scenario:
+    """Scenario (count, index) of a study with this seed (DESIGN.md section 10). Its planner
+    time limit is only a wall-clock safety net: the study budgets each method in CPU time."""
+    from ft_ompl.scenario import random_planar_scenario  # pinocchio: not needed to read a study
+
+    seq = np.random.SeedSequence([int(seed), int(count), int(index)])
+    planner_seed = int(seq.generate_state(1)[0] % (2**31 - 1))
+    rng = np.random.default_rng(seq)
+    return random_planar_scenario(rng, int(count), planner={"seed": planner_seed, "time_limit_s": float(time_limit)},
+                                  name=f"study-s{seed}-c{count}-k{index}")

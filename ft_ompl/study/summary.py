@@ -1,0 +1,94 @@
+"""Aggregates of a study's records per obstacle count (the `study --json` output)."""
+
+from __future__ import annotations
+
+from typing import Iterable, Sequence
+
+import numpy as np
+
+__all__ = ["summarize"]
+
+
+def _mean(xs) -> float | None:
+    xs = [float(x) for x in xs if x is not None and np.isfinite(x)]
+    return float(np.mean(xs)) if xs else None
+
+
+def _max(xs) -> float | None:
+    xs = [float(x) for x in xs if x is not None and np.isfinite(x)]
+    return float(np.max(xs)) if xs else None
+
+
+def _rate(xs, n) -> float | None:
+    return float(sum(bool(x) for x in xs if x is not None) / n) if n else None
+
+
+def summarize(records: Sequence[dict], counts: Iterable[int] | None = None) -> dict:
+    """Aggregates per obstacle count: rates as fractions of all scenarios of that count (except
+    `rrtconnect_ft_rate`: the share of RRTConnect plans that survive fault injection), times
+    in ms (means and maxima), lengths in degrees."""
+    by: dict[int, list[dict]] = {}
+    for r in records:
+        by.setdefault(int(r["count"]), []).append(r)
+    out: dict = {}
+    for c in sorted(set(by) | set(counts or [])):
+        rs = by.get(c, [])
+        n = len(rs)
+        g = lambda key: [r.get(key) for r in rs]  # noqa: E731
+        nc = [r for r in rs if r.get("nc_satisfied")]
+        found = [r for r in rs if r.get("surface_found")]
+        plans = [r for r in rs if r.get("rrt_found")]
+        inj = sum(r.get("rrt_injections") or 0 for r in rs)
+        rec_ = sum(r.get("rrt_recovered") or 0 for r in rs)
+        has = lambda key: any(key in r for r in rs)  # noqa: E731
+        row = {
+            "n": n,
+            "nc_rate": _rate(g("nc_satisfied"), n) if has("nc_satisfied") else None,
+            "surface_rate": _rate(g("surface_found"), n) if has("surface_found") else None,
+            "pk_rate": _rate(g("pk_found"), n) if has("pk_found") else None,
+            "rrtconnect_rate": _rate(g("rrt_found"), n) if has("rrt_found") else None,
+            "rrtconnect_ft_rate": (float(sum(bool(r.get("rrt_survived")) for r in plans) / len(plans))
+                                   if plans else None),
+            "rrtconnect_injection_failure_rate": (1.0 - rec_ / inj) if inj else None,
+            "start_length_deg": _mean(g("start_length_deg")),
+            "goal_length_deg": _mean(g("goal_length_deg")),
+            "trace_ms": _mean(g("trace_ms")),
+            "start_free_fraction": _mean(g("start_free_fraction")),
+            "goal_free_fraction": _mean(g("goal_free_fraction")),
+            "free_ms": _mean(g("free_ms")),
+            "nc_ms_satisfied": _mean([r.get("nc_ms") for r in nc]),
+            "nc_ms_not": _mean([r.get("nc_ms") for r in rs if r.get("nc_satisfied") is False]),
+            "nc_start_fraction": _mean(g("nc_start_fraction")),
+            "window_length_deg_nc": _mean([r.get("window_length_deg") for r in nc]),
+            "window_length_deg_surface": _mean([r.get("surface_window_length_deg") for r in found]),
+            "surface_ms_mean": _mean([r.get("surface_total_ms") for r in rs]),
+            "surface_ms_max": _max([r.get("surface_total_ms") for r in rs]),
+            "surface_found_ms_mean": _mean([r.get("surface_total_ms") for r in found]),
+            "surface_timeouts": sum(bool(r.get("surface_timed_out")) for r in rs),
+            "surface_linear_evaluations": _mean([r.get("surface_linear_evaluations") for r in nc]),
+            "surface_linear_quadratic_evaluations": _mean([(r.get("surface_linear_evaluations") or 0)
+                                                           + (r.get("surface_quadratic_evaluations") or 0) for r in nc]),
+            "surfaces_needing_quadratic": sum(bool(r.get("surface_needed_quadratic")) for r in found),
+            "pk_ms_mean": _mean(g("pk_ms")),
+            "pk_ms_max": _max(g("pk_ms")),
+            "pk_alternate_steps": _mean(g("pk_alternate_steps")),
+            "pk_path_points": _mean(g("pk_path_points")),
+            "pk_failures": {kind: sum(r.get("pk_failure") == kind for r in rs)
+                            for kind in ("blocked", "intolerant", "disconnected", "validation", "time limit", "unreachable")
+                            if any(r.get("pk_failure") == kind for r in rs)},
+            "both_found": sum(bool(r.get("surface_found")) and bool(r.get("pk_found")) for r in rs),
+            "surface_only": sum(bool(r.get("surface_found")) and not r.get("pk_found") for r in rs),
+            "pk_only": sum(bool(r.get("pk_found")) and not r.get("surface_found") for r in rs),
+            "rrt_ms_mean": _mean(g("rrt_ms")),
+            "rrt_injection_ms_mean": _mean(g("rrt_injection_ms")),
+            "scenario_ms_mean": _mean(g("total_ms")),
+            "scenario_cpu_ms_mean": _mean(g("cpu_ms")),
+            "surface_cpu_ms_mean": _mean(g("surface_cpu_ms")),
+            "surface_cpu_ms_max": _max(g("surface_cpu_ms")),
+            "pk_cpu_ms_mean": _mean(g("pk_cpu_ms")),
+            "pk_cpu_ms_max": _max(g("pk_cpu_ms")),
+            "rrtconnect_cpu_ms_mean": _mean(g("rrtconnect_cpu_ms")),
+        }
+        out[str(c)] = row
+    return {"per_count": out, "scenarios": len(records),
+            "ompl_unseeded": sum(not r.get("ompl_seeded", True) for r in records)}
