@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from ft_ompl import cli
+from ft_ompl.cli import view as cli  # the view command waits for Ctrl-C in cli.view
 from ft_ompl.cli import main
 
 

@@ -1,0 +1,97 @@
+"""Planning commands: `plan` (any method) and `verify` (fault injection on a plan file)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from ft_ompl.cli.common import InputError, add_scenario
+from ft_ompl.scenario import load_scenario
+
+__all__ = ["cmd_plan", "add_plan", "cmd_verify", "add_verify"]
+
+
+
+def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
+    from ft_ompl.plan import plan
+    from ft_ompl.planfile import plan_to_json, save_plan
+
+    if args.time_limit is not None and args.time_limit <= 0:
+        raise InputError("--time-limit must be > 0")
+    sc = load_scenario(args.scenario)
+    result = plan(sc, args.method, time_limit=args.time_limit)
+    out = plan_to_json(result)
+    if args.out:
+        save_plan(result, args.out)
+    lines = [f"{sc.name}: {args.method}: {result.status.value}" + (f" ({result.reason})" if result.reason else "")]
+    if result.path is not None:
+        lines.append(f"  start configuration (deg): {np.round(np.degrees(result.path[0]), 2).tolist()}")
+        lines.append(f"  nominal path: {len(result.path)} states, "
+                     f"{math.degrees(float(np.linalg.norm(np.diff(result.path, axis=0), axis=1).sum())):.1f} deg long")
+    st = result.stats
+    if result.method == "pk":
+        lines.append(f"  fixed Cartesian path: {st.get('pk_path_points')} points, {st.get('pk_points_computed')} preimages "
+                     f"({st.get('pk_preimage_samples')} postures), {st.get('pk_alternate_steps')} alternate-trajectory "
+                     f"steps, {st.get('pk_validated_trajectories')} trajectories validated")
+    elif result.certificate is not None:
+        lines.append(f"  failure surface: {st.get('window_samples')} window samples over {st.get('window_length_deg', 0):.1f} deg, "
+                     f"shape joint {st.get('shape_joint') or 'none (all linear)'}; {st.get('windows_tried')} window(s) tried")
+        lines.append(f"  path evaluations: {st.get('linear_evaluations')} linear, {st.get('shaped_evaluations')} quadratic, "
+                     f"{st.get('between_evaluations')} between samples")
+    t = result.timings_ms
+    lines.append("  time (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()))
+    if args.out:
+        lines.append(f"  plan written to {args.out}")
+    if args.plot:
+        from ft_ompl.viz.figures import plot_plan
+
+        plot_plan(result, args.plot)
+        lines.append(f"  plot: {args.plot}")
+    return out, "\n".join(lines)
+
+
+def add_plan(p: argparse.ArgumentParser) -> None:
+    from ft_ompl.plan import METHODS
+
+    add_scenario(p)
+    p.add_argument("--method", choices=list(METHODS), default="surface", help="planner (default surface)")
+    p.add_argument("--out", metavar="PLAN.json", help="write the plan file")
+    p.add_argument("--time-limit", type=float, metavar="S", help="planning time limit in seconds (default: the scenario's)")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the plan: workspace, joint space and its 2-D projections")
+
+
+def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
+    from ft_ompl.planfile import load_plan
+    from ft_ompl.verify import verify_plan
+
+    if args.injections < 1:
+        raise InputError("--injections must be at least 1")
+    if args.time_limit <= 0:
+        raise InputError("--time-limit must be > 0")
+    try:
+        result = load_plan(args.plan)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    report = verify_plan(result, injections=args.injections, seed=args.seed, time_limit=args.time_limit,
+                         progress=not args.json)
+    out = report.to_json()
+    lines = [f"{args.plan}: {result.method} plan, status {result.status.value}"]
+    if result.path is None:
+        lines.append("  no path to inject failures into")
+    else:
+        lines.append(f"  {out['injections']} injected locks: {out['recovered']} recovered by reduced-space replanning"
+                     + (f", {out['certificate_recovered']} along the certificate's own recovery paths"
+                        if out["certificate_recovered"] is not None else ""))
+        lines.append(f"  failure rate {100 * out['failure_rate']:.1f}%; survived: {'yes' if out['survived'] else 'no'}")
+        for f in out["failures"][:5]:
+            lines.append(f"    t={f['time']:.3f} joint {f['joint']}: {f['why']}")
+    return out, "\n".join(lines)
+
+
+def add_verify(p: argparse.ArgumentParser) -> None:
+    p.add_argument("plan", help="plan file written by ft-ompl plan --out")
+    p.add_argument("--injections", type=int, default=200, help="number of injected failures (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the injection times (default 0)")
+    p.add_argument("--time-limit", type=float, default=0.5, help="time for each recovery replanning, s (default 0.5)")

@@ -1,0 +1,79 @@
+"""The statistical study's commands: `study` (run or resume) and `report`."""
+
+from __future__ import annotations
+
+import argparse
+
+from ft_ompl.cli.common import InputError
+
+__all__ = ["cmd_study", "add_study", "cmd_report", "add_report"]
+
+
+
+def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
+    from ft_ompl.study import StudyMismatch, StudySpec, parse_counts, run_study
+
+    try:
+        counts = parse_counts(args.obstacles)
+        spec = StudySpec(counts=counts, per_count=args.per, seed=args.seed,
+                         methods=tuple(m.strip() for m in args.methods.split(",") if m.strip()),
+                         time_limit=args.time_limit, pk_time_limit=args.pk_time_limit, injections=args.injections,
+                         injection_time_limit=args.injection_time_limit)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    if args.workers is not None and args.workers < 0:
+        raise InputError("--workers must be >= 0")
+    try:
+        summary = run_study(spec, args.db, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
+    except (StudyMismatch, RuntimeError) as exc:
+        raise InputError(str(exc)) from None
+    lines = [f"study {args.db}: {summary['scenarios']} scenarios ({summary['ran']} run now in {summary['wall_s']:.1f} s"
+             + (f", {summary['errors']} failed" if summary["errors"] else "") + ")",
+             "obstacles     n    NC  surface     PK  RRTC-FT  surface ms   PK ms"]
+    pct = lambda x: "   –  " if x is None else f"{100 * x:5.1f}%"  # noqa: E731
+    num = lambda x: "      –" if x is None else f"{x:7.1f}"  # noqa: E731
+    for c, row in summary["per_count"].items():
+        lines.append(f"{c:>9} {row['n']:>5} {pct(row['nc_rate'])} {pct(row['surface_rate'])} {pct(row['pk_rate'])} "
+                     f"{pct(row['rrtconnect_ft_rate'])}     {num(row['surface_ms_mean'])} {num(row['pk_ms_mean'])}")
+    return summary, "\n".join(lines)
+
+
+def add_study(p: argparse.ArgumentParser) -> None:
+    from ft_ompl.study import STUDY_METHODS
+
+    p.add_argument("--obstacles", default="0:20:2", help="obstacle counts, START:STOP:STEP (stop included) or 0,4,8 "
+                                                          "(default 0:20:2)")
+    p.add_argument("--per", type=int, default=1000, help="scenarios per obstacle count (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
+    p.add_argument("--db", required=True, metavar="FILE", help="SQLite database; an existing one is resumed")
+    p.add_argument("--workers", type=int, help="worker processes (default: CPU count; 0: in this process)")
+    p.add_argument("--methods", default=",".join(STUDY_METHODS), help=f"comma list from {','.join(STUDY_METHODS)} "
+                                                                       "(default all)")
+    p.add_argument("--scheduler", metavar="ADDR", help="run on a Dask distributed scheduler (e.g. tcp://host:8786); "
+                                                        "start its workers with --nthreads 1")
+    p.add_argument("--time-limit", type=float, default=2.0,
+                   help="budget of the surface method and of RRTConnect, CPU s (default 2)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (it goes to stderr, also with --json)")
+    p.add_argument("--pk-time-limit", type=float, default=30.0,
+                   help="budget of the Paredis-Khosla baseline, CPU s (default 30; its work is bounded)")
+    p.add_argument("--injections", type=int, default=20, help="fault injections per RRTConnect plan (default 20)")
+    p.add_argument("--injection-time-limit", type=float, default=0.05,
+                   help="budget of each injected recovery, CPU s (default 0.05)")
+
+
+def cmd_report(args: argparse.Namespace) -> tuple[dict, str]:
+    from ft_ompl.study import StudyMismatch, write_report
+
+    try:
+        out = write_report(args.db, args.out)
+    except FileNotFoundError as exc:
+        raise InputError(str(exc)) from None
+    except StudyMismatch as exc:
+        raise InputError(str(exc)) from None
+    text = f"report of {out['summary']['scenarios']} scenarios: {out['markdown']}; plots: {', '.join(out['plots'])}"
+    return out, text
+
+
+def add_report(p: argparse.ArgumentParser) -> None:
+    p.add_argument("db", metavar="DB", help="study database written by ft-ompl study")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for report.md and the PNG plots")
