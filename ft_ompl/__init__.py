@@ -2,6 +2,52 @@
 
 Pipeline: robot → self-motion manifolds → necessary condition → failure surface → certificate.
 See README.md for the map of modules.
+
+The public API is reached lazily (PEP 562 module `__getattr__`), so `import ft_ompl` stays cheap
+and imports neither numba nor OMPL until a name is used:
+
+    import ft_ompl
+    sc = ft_ompl.load_scenario("scenarios/planar3r_scattered.toml")
+    result = ft_ompl.plan(sc)                 # PlanResult; result.certificate when certified
+    ft_ompl.save_plan(result, "plan.json")
+    report = ft_ompl.verify_plan(ft_ompl.load_plan("plan.json"), injections=50)
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 __version__ = "0.1.0"
+
+# name -> module that defines it
+_API = {
+    "load_scenario": "ft_ompl.scenario",
+    "plan": "ft_ompl.plan",
+    "verify_plan": "ft_ompl.verify",
+    "save_plan": "ft_ompl.planfile",
+    "load_plan": "ft_ompl.planfile",
+    "PlanStatus": "ft_ompl.result",
+    "PlanResult": "ft_ompl.result",
+}
+
+__all__ = ["__version__", *_API]
+
+if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
+    from ft_ompl.plan import plan  # noqa: F401
+    from ft_ompl.planfile import load_plan, save_plan  # noqa: F401
+    from ft_ompl.result import PlanResult, PlanStatus  # noqa: F401
+    from ft_ompl.scenario import load_scenario  # noqa: F401
+    from ft_ompl.verify import verify_plan  # noqa: F401
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _API:
+        raise AttributeError(f"module 'ft_ompl' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_API[name]), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_API))
