@@ -16,7 +16,7 @@ from ft_ompl.kinematics import Kinematics, chain_points_batch
 from ft_ompl.robot import planar_robot
 from ft_ompl.robots import catalog_robot
 
-__all__ = ["BENCHMARKS", "run_benchmark"]
+__all__ = ["BENCHMARKS", "measure_ratios"]
 
 
 def _median_time(fn: Callable[[], object], repeats: int) -> float:
@@ -260,5 +260,5 @@ BENCHMARKS: dict[str, Callable[..., dict]] = {
 }
 
 
-def run_benchmark(name: str, **kw: object) -> dict:
+def measure_ratios(name: str, **kw: object) -> dict:
     return BENCHMARKS[name](**kw)

@@ -13,7 +13,7 @@ from ft_ompl.necessary import StartSampler
 from ft_ompl.validation import densify
 from ft_ompl.ompl_bridge import (CollisionValidityChecker, FailureToleranceValidityChecker, MonotonicMotionValidator,
                                  NecessaryConditionSampler, SelfMotionGoal)
-from ft_ompl.ompl_bridge.benchmark import run_benchmark
+from ft_ompl.ompl_bridge.benchmark import run_ompl_benchmark
 from ft_ompl.ompl_bridge.space import joint_bounds, joint_space
 from ft_ompl.pipeline import make_validator
 from ft_ompl.ompl_bridge.setup import scenario_setup
@@ -92,7 +92,7 @@ def test_motion_validator_checks_straight_motions_at_the_resolution():
 
 def test_ompl_benchmark_log_converts_to_sqlite(tmp_path):
     sc = load_scenario(SCENARIO)
-    out = run_benchmark(sc, runs=2, time_limit=5.0, log=tmp_path / "b.log", database=tmp_path / "b.db")
+    out = run_ompl_benchmark(sc, runs=2, time_limit=5.0, log=tmp_path / "b.log", database=tmp_path / "b.db")
     assert out["certified_runs"] == 2
     con = sqlite3.connect(tmp_path / "b.db")
     planners = [row[0] for row in con.execute("select name from plannerConfigs")]

@@ -13,7 +13,7 @@ __all__ = ["cmd_benchmark", "add_benchmark", "cmd_bench", "add_bench"]
 
 
 def cmd_benchmark(args: argparse.Namespace) -> tuple[dict, str]:
-    from ft_ompl.ompl_bridge.benchmark import STOCK_PLANNERS, run_benchmark
+    from ft_ompl.ompl_bridge.benchmark import STOCK_PLANNERS, run_ompl_benchmark
 
     if args.runs < 1 or args.time_limit <= 0:
         raise InputError("--runs must be >= 1 and --time-limit > 0")
@@ -21,7 +21,7 @@ def cmd_benchmark(args: argparse.Namespace) -> tuple[dict, str]:
     if unknown:
         raise InputError(f"unknown planner {unknown[0]!r}; choose from {', '.join(STOCK_PLANNERS)}")
     sc = load_scenario(args.scenario)
-    out = run_benchmark(sc, runs=args.runs, time_limit=args.time_limit, planners=tuple(args.planners),
+    out = run_ompl_benchmark(sc, runs=args.runs, time_limit=args.time_limit, planners=tuple(args.planners),
                         log=f"{args.out}.log", database=f"{args.out}.db")
     text = (f"{sc.name}: {args.runs} run(s) each of FailureSurface and {', '.join(args.planners)}; "
             f"{out['certified_runs']} certified; log {out['log']}, database {out['database']}")
@@ -37,9 +37,9 @@ def add_benchmark(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> tuple[dict, str]:
-    from ft_ompl.bench import run_benchmark
+    from ft_ompl.bench import measure_ratios
 
-    out = run_benchmark(args.name, seed=args.seed)
+    out = measure_ratios(args.name, seed=args.seed)
     width = max((len(k) for k in out), default=0)
     text = "\n".join(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}" for k, v in out.items())
     return out, text

@@ -19,7 +19,7 @@ from ft_ompl.ompl_bridge.setup import scenario_setup
 from ft_ompl.result import PlanStatus
 from ft_ompl.scenario import Scenario
 
-__all__ = ["STOCK_PLANNERS", "run_benchmark", "log_to_database"]
+__all__ = ["STOCK_PLANNERS", "run_ompl_benchmark", "log_to_database"]
 
 # Stock planners safe with Python callbacks (PRM and PRMstar deadlock with a Python goal).
 STOCK_PLANNERS = {
@@ -37,7 +37,7 @@ def log_to_database(log: str | Path, database: str | Path) -> None:
                    check=True, capture_output=True)
 
 
-def run_benchmark(scenario: Scenario, *, runs: int = 5, time_limit: float = 5.0, planners: tuple[str, ...] = ("RRTConnect",),
+def run_ompl_benchmark(scenario: Scenario, *, runs: int = 5, time_limit: float = 5.0, planners: tuple[str, ...] = ("RRTConnect",),
                   log: str | Path = "benchmark.log", database: str | Path | None = None) -> dict:
     """Benchmark the failure-surface planner and `planners` on the scenario's OMPL problem.
 
