@@ -245,7 +245,7 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
             stats.update({"windows_tried": tried, "surfaces_needing_shape": needed_shape,
                           "needed_shape": outcome.needed_shape,
                           "shape_joint": None if surface.shape_joint < 0 else surface.shape_joint + 1,
-                          "window_length_deg": math.degrees(float(np.linalg.norm(np.diff(surface.goals, axis=0), axis=1).sum())),
+                          "window_length_deg": math.degrees(float(np.linalg.norm(np.diff(surface.samples, axis=0), axis=1).sum())),
                           "window_samples": len(surface.v)})
             plan = FailurePlan(scenario=scenario, surface=surface, nominal_v=_nominal_v(surface, settings.collision_resolution),
                                resolution=settings.collision_resolution, conservative=validator.conservative,

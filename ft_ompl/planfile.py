@@ -37,7 +37,7 @@ def _shape_json(surface: FailureSurface) -> list[dict]:
         if kind == "quadratic":
             c = float(shapes.s0[k] - 1.0)
             entry["c"] = c
-            entry["alpha"] = c * float(surface.goals[k, j] - surface.theta_s[j])
+            entry["alpha"] = c * float(surface.samples[k, j] - surface.theta_s[j])
         out.append(entry)
     return out
 
@@ -65,7 +65,7 @@ def plan_to_json(result: PlanResult) -> dict:
     elif result.certificate is not None:
         p = result.certificate
         s = p.surface
-        out["window"] = {"samples": s.goals.tolist(), "v": s.v.tolist(), "arc": p.arc_index,
+        out["window"] = {"samples": s.samples.tolist(), "v": s.v.tolist(), "arc": p.arc_index,
                          "crossing": {str(j + 1): int(k) for j, k in sorted(s.crossing.items())}}
         out["box"] = s.box.tolist()
         out["surface"] = {"theta_s": s.theta_s.tolist(), "v": s.v.tolist(),
@@ -121,7 +121,7 @@ def plan_from_json(data: dict, *, origin: str = "<plan>") -> PlanResult:
         joint = -1 if surf["shape_joint"] is None else surf["shape_joint"] - 1
         surface = FailureSurface(
             theta_s=np.array(surf["theta_s"], dtype=float),
-            goals=np.array(data["window"]["samples"], dtype=float),
+            samples=np.array(data["window"]["samples"], dtype=float),
             v=np.array(surf["v"], dtype=float),
             crossing={int(k) - 1: int(v) for k, v in data["window"]["crossing"].items()},
             shape_joint=joint,

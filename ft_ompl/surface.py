@@ -28,7 +28,7 @@ from ft_ompl.monotonic import Shapes, cubic_order, hermite, path_states, quadrat
 from ft_ompl.necessary import Window
 from ft_ompl.validation import PathValidator, densify, point_at_fraction
 
-__all__ = ["FailureSurface", "SurfaceOutcome", "SurfaceCache", "build_surface", "RecoveryPath"]
+__all__ = ["FailureSurface", "SurfaceOutcome", "SurfaceCache", "build_surface", "RecoveryPath", "recover"]
 
 _BASIS_MAX = 4.0 / 27.0  # max |u(1-u)²| = max |u²(1-u)| on [0, 1]
 
@@ -38,7 +38,7 @@ class FailureSurface:
     """S(u, v) over a window. Arrays in radians; `shape_joint` is -1 when all paths are linear."""
 
     theta_s: np.ndarray
-    goals: np.ndarray  # (K, n) window samples g(v_k)
+    samples: np.ndarray  # (K, n) window samples g(v_k)
     v: np.ndarray  # (K,)
     crossing: dict[int, int]
     shape_joint: int
@@ -53,7 +53,7 @@ class FailureSurface:
     @property
     def box(self) -> np.ndarray:
         """(n, 2) the failure hypercuboid V: bounding box of θs and the window."""
-        pts = np.vstack([self.goals, self.theta_s])
+        pts = np.vstack([self.samples, self.theta_s])
         return np.column_stack([pts.min(axis=0), pts.max(axis=0)])
 
     # --- evaluation ------------------------------------------------------------------------------
@@ -63,7 +63,7 @@ class FailureSurface:
         k = np.clip(np.searchsorted(self.v, v, side="right") - 1, 0, len(self.v) - 2)
         span = self.v[k + 1] - self.v[k]
         lam = np.where(span > 0, (v - self.v[k]) / np.where(span > 0, span, 1.0), 0.0)
-        g = self.goals[k] + lam[:, None] * (self.goals[k + 1] - self.goals[k])
+        g = self.samples[k] + lam[:, None] * (self.samples[k + 1] - self.samples[k])
         s0 = self.s0[k] + lam * (self.s0[k + 1] - self.s0[k])
         s1 = self.s1[k] + lam * (self.s1[k + 1] - self.s1[k])
         return g, s0, s1
@@ -72,7 +72,7 @@ class FailureSurface:
         """S(u, v) for matching arrays u, v (M,) -> (M, n)."""
         u = np.atleast_1d(np.asarray(u, dtype=float))
         if len(self.v) == 1:
-            g, s0, s1 = self.goals[[0] * len(u)], self.s0[[0] * len(u)], self.s1[[0] * len(u)]
+            g, s0, s1 = self.samples[[0] * len(u)], self.s0[[0] * len(u)], self.s1[[0] * len(u)]
         else:
             g, s0, s1 = self._interp(v)
         out = self.theta_s + u[:, None] * (g - self.theta_s)
@@ -83,7 +83,7 @@ class FailureSurface:
 
     def path(self, v: float, resolution: float) -> np.ndarray:
         """S(·, v) sampled so consecutive states differ by at most `resolution` in every joint."""
-        g, s0, s1 = self._interp(np.array([v])) if len(self.v) > 1 else (self.goals[:1], self.s0[:1], self.s1[:1])
+        g, s0, s1 = self._interp(np.array([v])) if len(self.v) > 1 else (self.samples[:1], self.s0[:1], self.s1[:1])
         shapes = Shapes(joint=np.array([self.shape_joint]), s0=s0, s1=s1)
         steps = np.abs(g[0] - self.theta_s).max() * float(shapes.slope_max()[0])
         count = int(max(2, math.ceil(steps / resolution - 1e-12) + 1))
@@ -98,7 +98,7 @@ class FailureSurface:
         """u (V,) with S_joint(u, v) = value, by bisection (S_joint is monotone in u)."""
         v = np.atleast_1d(np.asarray(v, dtype=float))
         lo, hi = np.zeros(len(v)), np.ones(len(v))
-        g, _, _ = self._interp(v) if len(self.v) > 1 else (self.goals[[0] * len(v)], None, None)
+        g, _, _ = self._interp(v) if len(self.v) > 1 else (self.samples[[0] * len(v)], None, None)
         increasing = g[:, joint] >= self.theta_s[joint]
         for _ in range(60):
             mid = 0.5 * (lo + hi)
@@ -110,7 +110,7 @@ class FailureSurface:
 
     def level_crossings(self, joint: int, value: float) -> np.ndarray:
         """v where the window polyline has g_joint(v) = value (sorted)."""
-        g = self.goals[:, joint] - value
+        g = self.samples[:, joint] - value
         out = []
         for k in range(len(g) - 1):
             a, b = g[k], g[k + 1]
@@ -256,7 +256,7 @@ def build_surface(window: Window, validator: PathValidator, *, alpha_levels: int
         else:
             outcome.reason = "a window sample cannot be connected by any monotone path tried"
             return outcome
-    surface = FailureSurface(theta_s=theta.copy(), goals=goals.copy(), v=window.v.copy(), crossing=dict(window.crossing),
+    surface = FailureSurface(theta_s=theta.copy(), samples=goals.copy(), v=window.v.copy(), crossing=dict(window.crossing),
                              shape_joint=shape_joint, s0=s0, s1=s1)
     gap = _between_paths_ok(surface, validator)
     if gap is not None:
@@ -291,7 +291,7 @@ def _find_shape(validator: PathValidator, theta: np.ndarray, goal: np.ndarray, j
 
 def _between_paths_ok(surface: FailureSurface, validator: PathValidator) -> int | None:
     """Check the paths between neighbouring samples; the first failing pair's index, or None."""
-    theta, goals = surface.theta_s, surface.goals
+    theta, goals = surface.theta_s, surface.samples
     res = validator.resolution
     j = surface.shape_joint
     delta = np.abs(goals - theta)

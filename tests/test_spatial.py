@@ -42,7 +42,7 @@ def test_certified_spatial_plans_survive_200_injections(spatial_plans, name):
 def test_goal_window_samples_reach_the_goal_pose(spatial_plans):
     for name, result in spatial_plans.items():
         sc = result.scenario
-        window = result.certificate.surface.goals
+        window = result.certificate.surface.samples
         pos, rot = tip_batch(sc.robot, window)
         assert np.linalg.norm(pos - sc.goal.position, axis=1).max() < 1e-8, name  # metres
         assert np.linalg.norm(orientation_error(rot, sc.goal.rotation), axis=1).max() < 1e-8, name

@@ -28,7 +28,7 @@ def test_manifold_curves_pass_through_theta_s_and_the_window(viz_plans):
     assert min(float(np.linalg.norm(p - theta, axis=1).min()) for p, _ in start) < 1e-9
     # The window is a piece of a goal arc: after shifting, some goal curve runs through its samples
     # (its ends are interpolated crossings, so within one manifold step).
-    goals = c.plan.surface.goals
+    goals = c.plan.surface.samples
     step = c.scenario.planner.manifold_step
     gap = min(float(np.linalg.norm(p[:, None] - goals[None], axis=2).min(axis=0).max()) for p, _ in c.manifold_curves("goal"))
     assert gap <= 1.01 * step

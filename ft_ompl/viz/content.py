@@ -111,7 +111,7 @@ class ViewContent:
                 return self.plan.theta_s
             return self.start_config
         if self.plan is not None:
-            return self.plan.surface.goals[0]
+            return self.plan.surface.samples[0]
         return self.goal_config
 
     def manifold_curves(self, which: str) -> list[tuple[np.ndarray, np.ndarray]]:

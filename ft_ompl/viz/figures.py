@@ -255,7 +255,7 @@ def draw_joint_space(ax3, content) -> None:
         s = plan.surface
         for k, q in enumerate(_web(content)):
             ax3.plot(*deg(q).T, color=_C["surface"], lw=0.4, alpha=0.6, label="surface" if k == 0 else None)
-        ax3.plot(*deg(s.goals).T, color=_C["window"], lw=2.0, label="window")
+        ax3.plot(*deg(s.samples).T, color=_C["window"], lw=2.0, label="window")
         ax3.scatter(*deg(s.theta_s).T, color=_C["surface"], s=30, label="θs")
         box = np.degrees(s.box[cols])
         corners = np.array([[box[i, (c >> i) & 1] for i in range(3)] for c in range(8)])
@@ -313,7 +313,7 @@ def draw_projection(ax, content, i: int, j: int) -> None:
         s = plan.surface
         for q in _web(content):
             ax.plot(*deg(q).T, color=_C["surface"], lw=0.4, alpha=0.6)
-        ax.plot(*deg(s.goals).T, color=_C["window"], lw=2.0)
+        ax.plot(*deg(s.samples).T, color=_C["window"], lw=2.0)
         th = deg(s.theta_s)[0]
         ax.plot(*th, "o", color=_C["surface"], ms=5)
         box = np.degrees(s.box[cols])

@@ -586,7 +586,7 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
         web = surface_web(content.plan) if content.plan is not None else []
         arrays += web
         if content.plan is not None:
-            arrays.append(content.plan.surface.goals)
+            arrays.append(content.plan.surface.samples)
         if fv is not None:
             arrays += [fv.after, fv.targets if len(fv.targets) else None]
         arrays += [a.configurations for a in content.alternates[:50]]
@@ -651,7 +651,7 @@ def _draw_joint_space(g, node, content: ViewContent, js: _JointSpace, start_curv
     if content.plan is not None:
         s = content.plan.surface
         _segments(g, node["surface"]["web"], [js.p(q) for q in web], SURFACE, opacity=0.55)
-        _polyline(g, node["surface"]["window"], js.p(s.goals), WINDOW, points=1.6 * pt)
+        _polyline(g, node["surface"]["window"], js.p(s.samples), WINDOW, points=1.6 * pt)
         node["surface"]["theta_s"].set_object(g.Sphere(1.4 * r), _material(g, SURFACE))
         node["surface"]["theta_s"].set_transform(_translation(js.p(s.theta_s)[0]))
         box = s.box[js.cols]
