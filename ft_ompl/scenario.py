@@ -32,13 +32,14 @@ Schema (keys not listed are errors, so typos do not pass silently):
     center = [..]; size = [..]; rpy_deg = [..] (planar: yaw_deg)   box (full edge lengths)
     p0 = [..]; p1 = [..]; radius = r          capsule
     [planner]
-    manifold_step_deg, window_step_deg, collision_resolution_deg, ik_seeds, alpha_levels,
+    manifold_step_deg, collision_resolution_deg, ik_seeds, alpha_levels,
     shapes, conservative, time_limit_s, seed  (see `ft_ompl.settings.PlannerSettings`)
 """
 
 from __future__ import annotations
 
 import copy
+import logging
 import math
 import tomllib
 from dataclasses import dataclass
@@ -52,7 +53,9 @@ from ft_ompl.collision import Box, CapsuleObstacle, Obstacle, Sphere
 from ft_ompl.kinematics import TaskPoint
 from ft_ompl.robot import Robot, RobotError, TaskKind, dh_robot, planar_robot, urdf_robot
 from ft_ompl.robots.catalog import CATALOG, catalog_robot
-from ft_ompl.settings import PlannerSettings
+from ft_ompl.settings import RETIRED_FILE_KEYS, PlannerSettings
+
+log = logging.getLogger(__name__)
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "scenario_from_dict", "scenario_to_dict", "random_planar_scenario"]
 
@@ -396,9 +399,12 @@ def _parse_obstacles(rd: _Reader, data: dict, robot: Robot) -> tuple[Obstacle, .
 def _parse_planner(rd: _Reader, data: dict) -> PlannerSettings:
     p = rd.table(data, "planner", required=False)
     keys = PlannerSettings.file_keys()
-    rd.check_keys(p, "planner", set(keys))
+    rd.check_keys(p, "planner", set(keys) | set(RETIRED_FILE_KEYS))
     kw: dict[str, Any] = {}
     for file_key, value in p.items():
+        if file_key in RETIRED_FILE_KEYS:
+            log.warning("%s: planner.%s is ignored: %s", rd.origin, file_key, RETIRED_FILE_KEYS[file_key])
+            continue
         key = f"planner.{file_key}"
         name = keys[file_key]
         if file_key.endswith("_deg"):

@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-__all__ = ["PlannerSettings"]
+__all__ = ["PlannerSettings", "RETIRED_FILE_KEYS"]
 
 _DEG = np.pi / 180.0
 
@@ -19,7 +19,6 @@ class PlannerSettings:
     """How finely and how long to plan.
 
     manifold_step: joint-space distance between consecutive self-motion samples (rad).
-    window_step: largest joint-space gap between goal-window samples (rad).
     collision_resolution: largest per-joint step between collision-checked states along a
         motion (rad); also the sampling of every path written to a plan file.
     ik_seeds: random IK seeds used to discover every self-motion manifold of a task point.
@@ -32,7 +31,6 @@ class PlannerSettings:
     """
 
     manifold_step: float = 2.0 * _DEG
-    window_step: float = 2.0 * _DEG
     collision_resolution: float = 1.0 * _DEG
     ik_seeds: int = 64
     alpha_levels: int = 4
@@ -67,4 +65,10 @@ class PlannerSettings:
         return keys
 
 
-_ANGLE_KEYS = {"manifold_step", "window_step", "collision_resolution"}
+_ANGLE_KEYS = {"manifold_step", "collision_resolution"}
+
+# [planner] keys that files may still carry but nothing reads any more: file key -> why. They
+# are accepted (with a warning) so that older scenario and plan files keep loading.
+RETIRED_FILE_KEYS = {
+    "window_step_deg": "window samples are the goal-manifold samples themselves (manifold_step_deg)",
+}
