@@ -108,7 +108,9 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
                 "surface_quadratic_evaluations": shaped,
                 "surface_between_evaluations": between,
                 "surface_needed_quadratic": bool(st.get("needed_shape", False)) if res.status.value == "certified" else None,
-                "surfaces_needing_quadratic": st.get("surfaces_needing_shape", 0),
+                # windows tried whose surface needed a non-linear shape: the plan stat of this name
+                # (not the summary's surfaces_needing_quadratic: found surfaces that needed one)
+                "surfaces_needing_shape": st.get("surfaces_needing_shape", 0),
                 "surface_windows_tried": st.get("windows_tried", 0),
             })
             steps["necessary_condition"] = {k: rec[k] for k in ("nc_satisfied", "nc_ms", "nc_start_fraction")}
