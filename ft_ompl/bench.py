@@ -16,7 +16,7 @@ from ft_ompl.kinematics import Kinematics, chain_points_batch
 from ft_ompl.robot import planar_robot
 from ft_ompl.robots import catalog_robot
 
-__all__ = ["BENCHMARKS", "run_benchmark"]
+__all__ = ["BENCHMARKS", "measure_ratios"]
 
 
 def _median_time(fn: Callable[[], object], repeats: int) -> float:
@@ -123,7 +123,8 @@ def bench_planner(*, seed: int = 0, scenarios: int = 100, obstacles: int = 20, t
     plan time, the share of surface time inside collision checks, and the failure-surface
     planner's time relative to a plain RRTConnect plan of the same problem (same OMPL setup,
     same run; planner time only, manifolds traced once for both)."""
-    from ft_ompl.plan import METHODS, scenario_setup
+    from ft_ompl.ompl_bridge.setup import scenario_setup
+    from ft_ompl.plan import METHODS
     from ft_ompl.scenario import random_planar_scenario
 
     rng = np.random.default_rng(seed)
@@ -259,5 +260,5 @@ BENCHMARKS: dict[str, Callable[..., dict]] = {
 }
 
 
-def run_benchmark(name: str, **kw: object) -> dict:
+def measure_ratios(name: str, **kw: object) -> dict:
     return BENCHMARKS[name](**kw)

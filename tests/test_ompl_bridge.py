@@ -13,10 +13,10 @@ from ft_ompl.necessary import StartSampler
 from ft_ompl.validation import densify
 from ft_ompl.ompl_bridge import (CollisionValidityChecker, FailureToleranceValidityChecker, MonotonicMotionValidator,
                                  NecessaryConditionSampler, SelfMotionGoal)
-from ft_ompl.ompl_bridge.benchmark import run_benchmark
+from ft_ompl.ompl_bridge.benchmark import run_ompl_benchmark
 from ft_ompl.ompl_bridge.space import joint_bounds, joint_space
 from ft_ompl.pipeline import make_validator
-from ft_ompl.plan import scenario_setup
+from ft_ompl.ompl_bridge.setup import scenario_setup
 from ft_ompl.scenario import load_scenario
 
 SCENARIO = Path(__file__).parent.parent / "scenarios" / "planar3r_scattered.toml"
@@ -92,7 +92,7 @@ def test_motion_validator_checks_straight_motions_at_the_resolution():
 
 def test_ompl_benchmark_log_converts_to_sqlite(tmp_path):
     sc = load_scenario(SCENARIO)
-    out = run_benchmark(sc, runs=2, time_limit=5.0, log=tmp_path / "b.log", database=tmp_path / "b.db")
+    out = run_ompl_benchmark(sc, runs=2, time_limit=5.0, log=tmp_path / "b.log", database=tmp_path / "b.db")
     assert out["certified_runs"] == 2
     con = sqlite3.connect(tmp_path / "b.db")
     planners = [row[0] for row in con.execute("select name from plannerConfigs")]
@@ -106,7 +106,7 @@ def test_failure_surface_planner_honours_the_termination_condition():
     import time
 
     from ft_ompl.ompl_bridge import FailureSurfacePlanner
-    from ft_ompl.pipeline import PlanStatus
+    from ft_ompl.result import PlanStatus
 
     sc = load_scenario(Path(__file__).parent.parent / "scenarios" / "planar3r_no_surface.toml")
     ctx = scenario_setup(sc)

@@ -208,7 +208,8 @@ def test_cpu_time_termination_condition():
 
 
 def test_one_setup_serves_every_study_method_in_turn():
-    from ft_ompl.plan import run_method, scenario_setup
+    from ft_ompl.ompl_bridge.setup import scenario_setup
+    from ft_ompl.plan import run_method
 
     sc = study_scenario(11, 4, 1)
     ctx = scenario_setup(sc)
@@ -231,7 +232,7 @@ from ft_ompl import chain_kernels, collision_kernels, study
 kernels = [k for mod in (chain_kernels, collision_kernels) for k in vars(mod).values()
            if isinstance(k, CPUDispatcher)]
 identity = study.StudySpec(counts=(0, 12), per_count=8, seed=3).identity()
-study._warm_up(identity)
+study.warm_up(identity)
 before = {k.py_func.__name__: len(k.signatures) for k in kernels}
 for count, index in ((0, 5), (12, 7), (20, 2)):
     study.run_scenario(identity, count, index)

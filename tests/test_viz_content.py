@@ -28,7 +28,7 @@ def test_manifold_curves_pass_through_theta_s_and_the_window(viz_plans):
     assert min(float(np.linalg.norm(p - theta, axis=1).min()) for p, _ in start) < 1e-9
     # The window is a piece of a goal arc: after shifting, some goal curve runs through its samples
     # (its ends are interpolated crossings, so within one manifold step).
-    goals = c.plan.surface.goals
+    goals = c.plan.surface.samples
     step = c.scenario.planner.manifold_step
     gap = min(float(np.linalg.norm(p[:, None] - goals[None], axis=2).min(axis=0).max()) for p, _ in c.manifold_curves("goal"))
     assert gap <= 1.01 * step
@@ -118,7 +118,7 @@ def test_result_objects_without_files(viz_plans):
     result = viz_plans["surface"]
     c = view_content(result.scenario, result, joints=(2, 0, 1))
     assert c.joints == (2, 0, 1) and c.start_manifolds is result.start_manifolds
-    assert torus_distance(c.start_config, result.plan.theta_s, c.robot.wraps) < 1e-12
+    assert torus_distance(c.start_config, result.certificate.theta_s, c.robot.wraps) < 1e-12
 
 
 @pytest.mark.parametrize("text, message", [
@@ -161,7 +161,8 @@ def test_fixed_path_certificate_shows_its_own_recovery(tmp_path):
     """A real Paredis–Khosla plan file: the viewer recovers through the pk certificate."""
     from pathlib import Path
 
-    from ft_ompl.plan import plan, save_plan
+    from ft_ompl.plan import plan
+    from ft_ompl.planfile import save_plan
     from ft_ompl.scenario import load_scenario
 
     result = plan(load_scenario(Path(__file__).parent.parent / "scenarios" / "planar3r_far_start.toml"), "pk")

@@ -15,10 +15,11 @@ from ompl import geometric as og
 from ompl import tools as ot
 
 from ft_ompl.ompl_bridge.planners import FailureSurfacePlanner
-from ft_ompl.pipeline import PlanStatus
+from ft_ompl.ompl_bridge.setup import scenario_setup
+from ft_ompl.result import PlanStatus
 from ft_ompl.scenario import Scenario
 
-__all__ = ["STOCK_PLANNERS", "run_benchmark", "log_to_database"]
+__all__ = ["STOCK_PLANNERS", "run_ompl_benchmark", "log_to_database"]
 
 # Stock planners safe with Python callbacks (PRM and PRMstar deadlock with a Python goal).
 STOCK_PLANNERS = {
@@ -36,13 +37,11 @@ def log_to_database(log: str | Path, database: str | Path) -> None:
                    check=True, capture_output=True)
 
 
-def run_benchmark(scenario: Scenario, *, runs: int = 5, time_limit: float = 5.0, planners: tuple[str, ...] = ("RRTConnect",),
+def run_ompl_benchmark(scenario: Scenario, *, runs: int = 5, time_limit: float = 5.0, planners: tuple[str, ...] = ("RRTConnect",),
                   log: str | Path = "benchmark.log", database: str | Path | None = None) -> dict:
     """Benchmark the failure-surface planner and `planners` on the scenario's OMPL problem.
 
     Returns {"log", "database", "certified_runs", "runs"}."""
-    from ft_ompl.plan import scenario_setup
-
     ctx = scenario_setup(scenario)
     bench = ot.Benchmark(ctx.setup, scenario.name)
     surface = FailureSurfacePlanner(ctx.si, scenario, starts=ctx.starts, start_manifolds=ctx.start_manifolds)
