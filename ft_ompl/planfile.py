@@ -4,6 +4,25 @@ Every configuration is a joint vector in radians, unwrapped, and every path is s
 collision resolution. The file carries its scenario, so `ft-ompl verify` needs nothing else.
 Apart from `timings_ms`, a plan file depends only on the scenario (including its seed).
 
+Two layouts (key `layout`; a file without it is a full one, as every file before layouts was):
+
+- **compact** (the default of `save_plan` and `ft-ompl plan --out`): a certificate is stored by
+  its parameters only — surface: θs, window samples and v, per-sample shape (slopes, α), the
+  resolution; pk: the Cartesian path, node postures and steps — and the dense paths are
+  regenerated on load. The nominal path stays explicit (it is what the robot runs and what
+  fault injection locks joints on), and so does everything `verify` needs.
+- **full** (`full=True`, `ft-ompl plan --full`): also the dense, derived paths — surface:
+  `surface.paths` (one per window sample), `surface.v`, `box`; pk:
+  `pk.alternate_trajectories` — for tools that read paths without this library.
+
+Reading validates the file (`ft_ompl.planfile_check`): a file that cannot be a plan raises
+`PlanFileError` naming the file and the key; stored dense paths that disagree with what the
+certificate regenerates are read but listed as inconsistencies (`PlanFile.inconsistencies`),
+which `verify` reports as a failed, inconsistent plan.
+
+Each method is one entry of `PLAN_METHODS` (its statuses, writer and reader), so a new method
+adds one entry.
+
 This module imports no OMPL (nor any viewer): reading a plan file to view it, check it or
 recover from it works where OMPL is not installed.
 """
@@ -11,42 +30,101 @@ recover from it works where OMPL is not installed.
 from __future__ import annotations
 
 import json
-import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ft_ompl.baselines import PKPlan
-from ft_ompl.kinematics import TaskPoint
-from ft_ompl.pipeline import FailurePlan
+from ft_ompl.planfile_check import CommonPart, Inconsistency, PlanFileError, PlanMethod, Reader
+from ft_ompl.planfile_methods import PLAN_METHODS
 from ft_ompl.result import PlanResult, PlanStatus
-from ft_ompl.scenario import scenario_from_dict
-from ft_ompl.surface import FailureSurface
+from ft_ompl.robot import RobotError
+from ft_ompl.scenario import Scenario, ScenarioError, scenario_from_dict
 
-__all__ = ["PLAN_FORMAT", "plan_to_json", "plan_from_json", "save_plan", "load_plan"]
+__all__ = ["PLAN_FORMAT", "LAYOUTS", "PlanMethod", "PLAN_METHODS", "PlanFile", "PlanFileError", "plan_to_json",
+           "plan_from_json", "read_plan_data", "read_plan_file", "save_plan", "load_plan"]
 
 PLAN_FORMAT = "ft_ompl.plan/1"
+LAYOUTS = ("compact", "full")
 
 
-def _shape_json(surface: FailureSurface) -> list[dict]:
-    shapes = surface.shapes
-    out = []
-    for k, kind in enumerate(shapes.kind):
-        j = int(shapes.joint[k])
-        entry = {"kind": kind, "joint": None if j < 0 else j + 1, "slopes": [float(shapes.s0[k]), float(shapes.s1[k])]}
-        if kind == "quadratic":
-            c = float(shapes.s0[k] - 1.0)
-            entry["c"] = c
-            entry["alpha"] = c * float(surface.samples[k, j] - surface.theta_s[j])
-        out.append(entry)
-    return out
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PlanFile:
+    """A plan file as read: the result, and what the checks found.
+
+    stored_paths: every dense path the file stores (plan-file key -> (M, n) radians), which
+    `verify` checks itself; inconsistencies: stored values the certificate does not regenerate."""
+
+    result: PlanResult
+    layout: str
+    origin: str
+    stored_paths: dict[str, np.ndarray] = field(default_factory=dict)
+    inconsistencies: tuple[Inconsistency, ...] = ()
+
+    @property
+    def consistent(self) -> bool:
+        return not self.inconsistencies
 
 
-def plan_to_json(result: PlanResult) -> dict:
-    """The plan file of a result (see the module docstring)."""
+# --- the file ---------------------------------------------------------------------------------------------
+
+
+def _read_common(data: dict, r: Reader) -> CommonPart:
+    """The keys every method shares, validated (the statuses allowed come from `PLAN_METHODS`)."""
+    methods = PLAN_METHODS
+    layout = r.string(data["layout"], "layout", choices=LAYOUTS) if data.get("layout") is not None else "full"
+    method = r.string(r.field(data, "method", "method"), "method", choices=tuple(methods))
+    status = r.string(r.field(data, "status", "status"), "status", choices=methods[method].statuses)
+    scenario = _scenario(r.obj(data, "scenario", "scenario"), r)
+    robot = scenario.robot
+    if data.get("robot") is not None and data["robot"] != robot.name:
+        r.fail("robot", f"{data['robot']!r} is not the scenario's robot {robot.name!r}")
+    if data.get("failure_prone") is not None:
+        prone = r.numbers(data["failure_prone"], "failure_prone", (None,), integer=True)
+        if sorted(prone.tolist()) != [j + 1 for j in robot.failure_prone]:
+            r.fail("failure_prone", "is not the scenario's robot.failure_prone")
+    reason = data.get("reason")
+    reason = "" if reason is None else r.string(reason, "reason")
+    stats = r.obj(data, "stats", "stats", optional=True) or {}
+    timings = r.obj(data, "timings_ms", "timings_ms", optional=True) or {}
+    res = scenario.planner.collision_resolution
+    path = None
+    if data.get("nominal_path") is not None:
+        path = r.path(data["nominal_path"], "nominal_path", robot.n, res)
+        r.on_target(scenario, path[:1], "nominal_path[0]", scenario.start, "the start x_s")
+        r.on_target(scenario, path[-1:], f"nominal_path[{len(path) - 1}]", scenario.goal, "the goal manifold")
+    elif status in methods[method].needs_path:
+        r.fail("nominal_path", f"missing: a {status} {method} plan has a nominal path")
+    start = data.get("start_config")
+    if path is None and start is not None:
+        r.fail("start_config", "present but there is no nominal_path")
+    if path is not None and start is not None:
+        r.same(r.numbers(start, "start_config", (robot.n,)), path[0], "start_config", "nominal_path[0]")
+    return CommonPart(layout=layout, method=method, status=status, scenario=scenario, path=path, reason=reason,
+                      stats=stats, timings_ms=timings)
+
+
+def _scenario(raw: dict, r: Reader) -> Scenario:
+    try:
+        return scenario_from_dict(raw, origin=f"{r.origin}: scenario")
+    except (ScenarioError, RobotError) as exc:
+        msg = str(exc)
+        raise PlanFileError(f"{r.origin}: malformed plan file: scenario: {msg.removeprefix(f'{r.origin}: scenario: ')}") from None
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        r.fail("scenario", f"malformed ({exc.__class__.__name__}: {exc})")
+
+
+
+
+def plan_to_json(result: PlanResult, *, full: bool = False) -> dict:
+    """The plan file of a result (see the module docstring): compact, or with `full` also the
+    dense derived paths (today's `plan --json` layout)."""
+    if result.method not in PLAN_METHODS:
+        raise ValueError(f"no plan-file layout for method {result.method!r} (add it to PLAN_METHODS)")
     sc = result.scenario
     out: dict = {
         "format": PLAN_FORMAT,
+        "layout": "full" if full else "compact",
         "method": result.method,
         "status": result.status.value,
         "reason": result.reason,
@@ -60,97 +138,54 @@ def plan_to_json(result: PlanResult) -> dict:
         "stats": result.stats,
         "timings_ms": result.timings_ms,
     }
-    if isinstance(result.certificate, PKPlan):
-        out["pk"] = _pk_json(result.certificate)
-    elif result.certificate is not None:
-        p = result.certificate
-        s = p.surface
-        out["window"] = {"samples": s.samples.tolist(), "v": s.v.tolist(), "arc": p.arc_index,
-                         "crossing": {str(j + 1): int(k) for j, k in sorted(s.crossing.items())}}
-        out["box"] = s.box.tolist()
-        out["surface"] = {"theta_s": s.theta_s.tolist(), "v": s.v.tolist(),
-                          "shape_joint": None if s.shape_joint < 0 else s.shape_joint + 1,
-                          "shapes": _shape_json(s),
-                          "paths": [q.tolist() for q in s.sample_paths(p.resolution)],
-                          "nominal_v": p.nominal_v, "resolution_deg": math.degrees(p.resolution),
-                          "conservative": p.conservative}
+    out.update(PLAN_METHODS[result.method].write(result, full))
     return out
 
 
-def _point_json(p: TaskPoint) -> list | dict:
-    return p.position.tolist() if p.rotation is None else {"position": p.position.tolist(), "rotation": p.rotation.tolist()}
+def read_plan_data(data: dict, *, origin: str = "<plan>") -> PlanFile:
+    """Validate a plan file's data and rebuild its result (and certificate).
 
-
-def _point_from_json(d) -> TaskPoint:
-    return TaskPoint(position=d) if isinstance(d, list) else TaskPoint(position=d["position"], rotation=d["rotation"])
-
-
-def _pk_json(p: PKPlan) -> dict:
-    """The fixed-path certificate: Cartesian path (the scenario's length unit; for pose tasks
-    also rotation matrices), the postures chosen at the path points, and per failure-prone joint
-    the alternate trajectory from each of them (radians, sampled at the resolution)."""
-    trajectories = p.node_trajectories()
-    return {
-        "cartesian_path": [_point_json(x) for x in p.points],
-        "next_point": p.next_point.tolist(),
-        "nodes": p.nodes.tolist(),
-        "node_point": p.node_point.tolist(),
-        "alternate_trajectories": {str(j + 1): [q.tolist() for q in qs] for j, qs in trajectories.items()},
-        "resolution_deg": math.degrees(p.resolution),
-        "max_joint_step_deg": math.degrees(p.max_joint_step),
-    }
+    Raises `PlanFileError` ("ORIGIN: KEY: what is wrong") when the data cannot be a plan file."""
+    r = Reader(origin)
+    if not isinstance(data, dict):
+        raise PlanFileError(f"{origin}: not an ft_ompl plan file (expected a JSON object)")
+    if data.get("format") != PLAN_FORMAT:
+        r.fail("format", f"not an ft_ompl plan file (format should be {PLAN_FORMAT!r})")
+    try:
+        c = _read_common(data, r)
+        certificate, stored, found = PLAN_METHODS[c.method].read(data, r, c)
+    except (KeyError, TypeError, IndexError, AttributeError) as exc:  # a gap in the checks: still one line
+        raise PlanFileError(f"{origin}: malformed plan file ({exc.__class__.__name__}: {exc})") from None
+    result = PlanResult(status=PlanStatus(c.status), method=c.method, scenario=c.scenario, path=c.path,
+                        certificate=certificate, reason=c.reason, stats=c.stats, timings_ms=c.timings_ms)
+    return PlanFile(result=result, layout=c.layout, origin=origin, stored_paths=stored, inconsistencies=tuple(found))
 
 
 def plan_from_json(data: dict, *, origin: str = "<plan>") -> PlanResult:
-    """Rebuild a result (and its certificate) from a plan file's data."""
-    sc = scenario_from_dict(data["scenario"], origin=f"{origin}: scenario")
-    status = PlanStatus(data["status"])
-    path = None if data.get("nominal_path") is None else np.array(data["nominal_path"], dtype=float)
-    result = PlanResult(status=status, method=data["method"], scenario=sc, path=path, reason=data.get("reason", ""),
-                        stats=data.get("stats", {}), timings_ms=data.get("timings_ms", {}))
-    pk = data.get("pk")
-    if pk is not None and status is PlanStatus.CERTIFIED and path is not None:
-        result.certificate = PKPlan(scenario=sc, points=tuple(_point_from_json(x) for x in pk["cartesian_path"]), path=path,
-                             next_point=np.array(pk["next_point"], dtype=int), nodes=np.array(pk["nodes"], dtype=int),
-                             node_point=np.array(pk["node_point"], dtype=int),
-                             resolution=math.radians(pk["resolution_deg"]),
-                             max_joint_step=math.radians(pk["max_joint_step_deg"]))
-    surf = data.get("surface")
-    if surf is not None:
-        shapes = surf["shapes"]
-        joint = -1 if surf["shape_joint"] is None else surf["shape_joint"] - 1
-        surface = FailureSurface(
-            theta_s=np.array(surf["theta_s"], dtype=float),
-            samples=np.array(data["window"]["samples"], dtype=float),
-            v=np.array(surf["v"], dtype=float),
-            crossing={int(k) - 1: int(v) for k, v in data["window"]["crossing"].items()},
-            shape_joint=joint,
-            s0=np.array([s["slopes"][0] for s in shapes], dtype=float),
-            s1=np.array([s["slopes"][1] for s in shapes], dtype=float),
-        )
-        result.certificate = FailurePlan(scenario=sc, surface=surface, nominal_v=float(surf["nominal_v"]),
-                                  resolution=math.radians(surf["resolution_deg"]), conservative=bool(surf["conservative"]),
-                                  arc_index=int(data["window"].get("arc", 0)))
-    return result
+    """Rebuild a result (and its certificate) from a plan file's data (validated; see
+    `read_plan_data`, which also reports inconsistencies)."""
+    return read_plan_data(data, origin=origin).result
 
 
-def save_plan(result: PlanResult, path: str | Path) -> None:
-    """Write the plan file of a result (one JSON object and a newline)."""
-    Path(path).write_text(json.dumps(plan_to_json(result)) + "\n", encoding="utf-8")
+def save_plan(result: PlanResult, path: str | Path, *, full: bool = False) -> None:
+    """Write the plan file of a result (one JSON object and a newline); compact unless `full`."""
+    Path(path).write_text(json.dumps(plan_to_json(result, full=full)) + "\n", encoding="utf-8")
 
 
-def load_plan(path: str | Path) -> PlanResult:
-    """Read a plan file; raises ValueError with the file name on bad content."""
+def read_plan_file(path: str | Path) -> PlanFile:
+    """Read and validate a plan file (either layout); raises `PlanFileError` (a ValueError)
+    naming the file and the key on bad content."""
     path = Path(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ValueError(f"{path}: file not found") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: not a readable JSON plan ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
-        raise ValueError(f"{path}: not an ft_ompl plan file (format should be {PLAN_FORMAT!r})")
-    try:
-        return plan_from_json(data, origin=str(path))
-    except (KeyError, TypeError, IndexError) as exc:
-        raise ValueError(f"{path}: malformed plan file (missing or bad key {exc})") from None
+        raise PlanFileError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise PlanFileError(f"{path}: not a readable JSON plan ({exc})") from None
+    return read_plan_data(data, origin=str(path))
+
+
+def load_plan(path: str | Path) -> PlanResult:
+    """Read a plan file (either layout) into a result; raises `PlanFileError` (a ValueError)
+    with the file name and the key on bad content."""
+    return read_plan_file(path).result

@@ -5,6 +5,16 @@ recovery in the reduced joint space (that joint fixed) with a stock OMPL planner
 to the post-failure goal — the goal manifolds ∩ {q_j = locked value}. A certified plan must
 recover every time, and its own `recover()` path must also be valid: the locked joint exactly
 constant, collision free and within limits, ending on the goal task point.
+
+A plan file is untrusted input, so before injecting anything `verify_plan` also checks
+- consistency: what the file stores (dense surface paths, the nominal path, pk alternate
+  trajectories) equals what the certificate's parameters regenerate (`ft_ompl.planfile`); an
+  inconsistent plan fails (verdict "inconsistent");
+- the stored paths themselves: collision free and within the limits, linearly interpolated at
+  the scenario's collision resolution;
+- the certificate as regenerated: surface — every window sample's path and the paths between
+  neighbouring samples (the continuity rule, DESIGN.md section 6); pk — the alternate trajectory
+  of every node posture (locked joint constant, free, ending on the goal).
 """
 
 from __future__ import annotations
@@ -20,9 +30,14 @@ from ft_ompl.ompl_bridge.planners import termination_condition
 from ft_ompl.ompl_bridge.setup import reduced_setup
 from ft_ompl.pipeline import make_validator
 from ft_ompl.post_failure import post_failure_configurations
+from ft_ompl.baselines import PKPlan
+from ft_ompl.pipeline import FailurePlan
+from ft_ompl.planfile import PlanFile
+from ft_ompl.planfile_check import Inconsistency, compare_paths
 from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.selfmotion import SelfMotionManifold, trace_manifolds
-from ft_ompl.validation import point_at_fraction
+from ft_ompl.surface import _between_paths_ok
+from ft_ompl.validation import PathValidator, point_at_fraction
 
 __all__ = ["Injection", "VerifyReport", "verify_plan"]
 
@@ -52,10 +67,35 @@ class Injection:
 
 @dataclass
 class VerifyReport:
+    """What fault injection and the checks before it found (see the module docstring).
+
+    inconsistencies: stored values the certificate does not regenerate; path_failures: stored
+    paths (plan-file keys) that collide or leave the limits; certificate_valid: the regenerated
+    certificate's own paths check out (None: no certificate)."""
+
     status: str
     method: str
     injections: list[Injection] = field(default_factory=list)
     time_s: float = 0.0
+    inconsistencies: list[Inconsistency] = field(default_factory=list)
+    paths_checked: int = 0
+    path_failures: list[Inconsistency] = field(default_factory=list)
+    certificate_valid: bool | None = None
+    certificate_why: str = ""
+
+    @property
+    def consistent(self) -> bool:
+        return not self.inconsistencies
+
+    @property
+    def verdict(self) -> str:
+        """"inconsistent", "failed" (a check or an injection failed), "survived", or "no injections"
+        (nothing failed, nothing was injected: a plan without a path, or no failure-prone joint)."""
+        if self.inconsistencies:
+            return "inconsistent"
+        if self.path_failures or self.certificate_valid is False or self.failures():
+            return "failed"
+        return "survived" if self.injections else "no injections"
 
     @property
     def recovered(self) -> int:
@@ -68,8 +108,10 @@ class VerifyReport:
 
     @property
     def survived(self) -> bool:
-        """Every injection recovered (and the certificate's own paths, when there is one)."""
-        return all(i.recovered and i.certificate_recovered is not False for i in self.injections)
+        """Consistent, every stored path and the certificate valid, every injection recovered (and
+        along the certificate's own paths, when there is one)."""
+        return (self.consistent and not self.path_failures and self.certificate_valid is not False
+                and all(i.recovered and i.certificate_recovered is not False for i in self.injections))
 
     def failures(self) -> list[Injection]:
         return [i for i in self.injections if not i.recovered or i.certificate_recovered is False]
@@ -82,6 +124,13 @@ class VerifyReport:
             "recovered": self.recovered,
             "certificate_recovered": self.certificate_recovered,
             "survived": self.survived,
+            "verdict": self.verdict,
+            "consistent": self.consistent,
+            "inconsistencies": [x.to_json() for x in self.inconsistencies],
+            "paths_checked": self.paths_checked,
+            "path_failures": [x.to_json() for x in self.path_failures],
+            "certificate_valid": self.certificate_valid,
+            "certificate_why": self.certificate_why,
             "failure_rate": 1.0 - self.recovered / len(self.injections) if self.injections else 0.0,
             "failures": [{"time": i.t, "joint": i.joint + 1, "why": i.why or i.certificate_why} for i in self.failures()],
             "details": [i.to_json() for i in self.injections],
@@ -107,22 +156,62 @@ def _replan(result: PlanResult, validator, goal_manifolds: list[SelfMotionManifo
     return ok, "" if ok else f"RRTConnect found no recovery path in {time_limit:g} s"
 
 
-def verify_plan(result: PlanResult, *, injections: int = 200, seed: int = 0, time_limit: float = 0.5,
+def _check_certificate(result: PlanResult, validator: PathValidator) -> tuple[bool | None, str]:
+    """The regenerated certificate's own paths (module docstring); (None, "") without one."""
+    cert = result.certificate
+    sc = result.scenario
+    if isinstance(cert, FailurePlan):
+        s = cert.surface
+        ok = validator.check_paths(s.theta_s, s.samples, s.shapes)
+        if not ok.all():
+            return False, f"the surface path to window sample {int(np.argmin(ok))} collides or leaves the limits"
+        checker = validator if cert.conservative == validator.conservative else make_validator(
+            sc, conservative=cert.conservative)
+        gap = _between_paths_ok(s, checker)
+        if gap is not None:
+            return False, f"the surface is not free between window samples {gap} and {gap + 1}"
+        return True, ""
+    if isinstance(cert, PKPlan):
+        for j, trajs in cert.node_trajectories(validator).items():
+            for m, q in enumerate(trajs):
+                if np.ptp(q[:, j]) > 0 or not validator.check_polyline(q) or \
+                        float(task_errors_batch(sc.robot, q[-1:], sc.goal)[0]) > 1e-6:
+                    return False, f"the alternate trajectory of node {m} for joint {j + 1} fails"
+        return True, ""
+    return None, ""
+
+
+def verify_plan(plan: PlanResult | PlanFile, *, injections: int = 200, seed: int = 0, time_limit: float = 0.5,
                 joints: list[int] | None = None, check_certificate: bool = True, progress: bool = False,
                 clock: str = "wall") -> VerifyReport:
-    """Inject `injections` single-joint locks at random times along the plan's nominal path.
+    """Check a plan (a `PlanFile` as read, with what it stores, or an in-memory result), then
+    inject `injections` single-joint locks at random times along its nominal path.
 
     Joints (0-based, default: the failure-prone ones) are cycled; times are uniform in [0, 1].
     Each recovery gets `time_limit` seconds of wall-clock or (clock="cpu") CPU time.
     """
     t_start = time.perf_counter()
-    report = VerifyReport(status=result.status.value, method=result.method)
-    if result.path is None:
-        return report
+    if isinstance(plan, PlanFile):
+        result, stored, found = plan.result, dict(plan.stored_paths), list(plan.inconsistencies)
+    else:
+        result, found = plan, []
+        stored = {} if plan.path is None else {"nominal_path": plan.path}
+        if plan.path is not None and plan.certificate is not None:
+            found = [x for x in [compare_paths(plan.path, plan.certificate.nominal_path(), "nominal_path")] if x]
+    report = VerifyReport(status=result.status.value, method=result.method, inconsistencies=found)
     sc = result.scenario
     robot = sc.robot
-    rng = np.random.default_rng(seed)
     validator = make_validator(sc, conservative=False)
+    for key, q in stored.items():
+        report.paths_checked += 1
+        if not validator.check_polyline(q):
+            report.path_failures.append(Inconsistency(key, "collides or leaves the joint limits (linear interpolation "
+                                                           "at the collision resolution)"))
+    report.certificate_valid, report.certificate_why = _check_certificate(result, validator)
+    if result.path is None:
+        report.time_s = time.perf_counter() - t_start
+        return report
+    rng = np.random.default_rng(seed)
     goal_manifolds = (result.goal_manifolds.manifolds if result.goal_manifolds is not None else
                       trace_manifolds(robot, sc.goal, step=sc.planner.manifold_step, seeds=sc.planner.ik_seeds,
                                       rng=np.random.default_rng(sc.planner.seed)))
@@ -142,15 +231,19 @@ def verify_plan(result: PlanResult, *, injections: int = 200, seed: int = 0, tim
         ok, why = _replan(result, validator, goal_manifolds, q_fail, joint, time_limit, clock)
         cert_ok, cert_why = None, ""
         if certified and check_certificate:
-            rec = result.certificate.recover(t, joint, validator=validator)
-            q = rec.configurations
-            constant = bool(np.all(q[:, joint] == q[0, joint]))
-            at_goal = float(task_errors_batch(robot, q[-1:], sc.goal)[0]) < 1e-6
-            starts_at_failure = float(np.abs(q[0] - q_fail).max()) < 1e-6
-            cert_ok = rec.valid and constant and at_goal and starts_at_failure
-            if not cert_ok:
-                cert_why = rec.reason or ("locked joint moved" if not constant else
-                                          "does not end on the goal" if not at_goal else "does not start at the failure")
+            try:
+                rec = result.certificate.recover(t, joint, validator=validator)
+            except (ValueError, IndexError, ArithmeticError) as exc:  # a certificate that cannot recover fails
+                cert_ok, cert_why = False, f"recover() failed ({exc.__class__.__name__}: {exc})"
+            else:
+                q = rec.configurations
+                constant = bool(np.all(q[:, joint] == q[0, joint]))
+                at_goal = float(task_errors_batch(robot, q[-1:], sc.goal)[0]) < 1e-6
+                starts_at_failure = float(np.abs(q[0] - q_fail).max()) < 1e-6
+                cert_ok = rec.valid and constant and at_goal and starts_at_failure
+                if not cert_ok:
+                    cert_why = rec.reason or ("locked joint moved" if not constant else "does not end on the goal"
+                                              if not at_goal else "does not start at the failure")
         report.injections.append(Injection(t=t, joint=joint, value=float(q_fail[joint]), recovered=ok, why=why,
                                            certificate_recovered=cert_ok, certificate_why=cert_why))
     report.time_s = time.perf_counter() - t_start

@@ -1,6 +1,8 @@
 """A compact, comparable digest of a plan file (for the 'outputs unchanged' fixtures).
 
-Plan files are 0.5–6 MB because every surface path is stored; the digest keeps every scalar and
+The digest is of the full layout (`plan_to_json(result, full=True)`, every dense surface path and
+pk alternate trajectory stored, 0.2–6 MB), so that it pins the dense content that compact files
+regenerate on load; the `layout` marker itself is dropped. The digest keeps every scalar and
 every small array as they are, and replaces each large numeric array by its shape, sum, sum of
 squares and first and last rows, which any change of a stored configuration would alter.
 Timings are dropped: they are the only part of a plan file that is not a function of the scenario.
@@ -91,8 +93,9 @@ def plan_digest(scenario_file: str, method: str) -> dict:
     from ft_ompl.planfile import plan_to_json
     from ft_ompl.scenario import load_scenario
 
-    data = plan_to_json(plan(load_scenario(ROOT / "scenarios" / scenario_file), method))
+    data = plan_to_json(plan(load_scenario(ROOT / "scenarios" / scenario_file), method), full=True)
     data.pop("scenario", None)  # the scenario's source text: compared by the scenario files themselves
+    data.pop("layout", None)  # which layout was digested is fixed here (full), not content
     return digest(json.loads(json.dumps(data)))
 
 

@@ -36,7 +36,7 @@ def test_surface_paths_are_free_at_four_times_finer_resolution(certified_plans):
         sc = result.scenario
         fcl = FclCollisionChecker(sc.robot, sc.obstacles)
         fine = sc.planner.collision_resolution / 4
-        data = plan_to_json(result)
+        data = plan_to_json(result, full=True)
         paths = [np.array(p) for p in data["surface"]["paths"]] + [np.array(data["nominal_path"])]
         for q in paths:
             # Sampled at the collision resolution, as the file format promises.

@@ -22,9 +22,12 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
         raise InputError("--time-limit must be > 0")
     sc = load_scenario(args.scenario)
     result = plan(sc, args.method, time_limit=args.time_limit)
-    out = plan_to_json(result)
+    out = plan_to_json(result, full=True)  # the --json contract (DESIGN.md section 13): dense paths included
     if args.out:
-        save_plan(result, args.out)
+        try:
+            save_plan(result, args.out, full=args.full)
+        except OSError as exc:
+            raise InputError(f"{args.out}: cannot write the plan file ({exc.strerror or exc})") from None
     lines = [f"{sc.name}: {args.method}: {result.status.value}" + (f" ({result.reason})" if result.reason else "")]
     if result.path is not None:
         lines.append(f"  start configuration (deg): {np.round(np.degrees(result.path[0]), 2).tolist()}")
@@ -43,7 +46,7 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
     t = result.timings_ms
     lines.append("  time (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()))
     if args.out:
-        lines.append(f"  plan written to {args.out}")
+        lines.append(f"  plan written to {args.out} ({'full' if args.full else 'compact'} layout)")
     if args.plot:
         from ft_ompl.viz.figures import plot_plan
 
@@ -57,13 +60,15 @@ def add_plan(p: argparse.ArgumentParser) -> None:
 
     add_scenario(p)
     p.add_argument("--method", choices=list(METHODS), default="surface", help="planner (default surface)")
-    p.add_argument("--out", metavar="PLAN.json", help="write the plan file")
+    p.add_argument("--out", metavar="PLAN.json", help="write the plan file (compact: the certificate by its parameters)")
+    p.add_argument("--full", action="store_true",
+                   help="write the full layout: also the dense surface paths / pk alternate trajectories")
     p.add_argument("--time-limit", type=float, metavar="S", help="planning time limit in seconds (default: the scenario's)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the plan: workspace, joint space and its 2-D projections")
 
 
 def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
-    from ft_ompl.planfile import load_plan
+    from ft_ompl.planfile import read_plan_file
     from ft_ompl.verify import verify_plan
 
     if args.injections < 1:
@@ -71,22 +76,33 @@ def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
     if args.time_limit <= 0:
         raise InputError("--time-limit must be > 0")
     try:
-        result = load_plan(args.plan)
+        plan_file = read_plan_file(args.plan)
     except ValueError as exc:
         raise InputError(str(exc)) from None
-    report = verify_plan(result, injections=args.injections, seed=args.seed, time_limit=args.time_limit,
+    result = plan_file.result
+    report = verify_plan(plan_file, injections=args.injections, seed=args.seed, time_limit=args.time_limit,
                          progress=not args.json)
     out = report.to_json()
-    lines = [f"{args.plan}: {result.method} plan, status {result.status.value}"]
+    out["layout"] = plan_file.layout
+    lines = [f"{args.plan}: {result.method} plan ({plan_file.layout} layout), status {result.status.value}"]
+    for x in report.inconsistencies[:5]:
+        lines.append(f"  inconsistent: {x.key}: {x.why}")
+    lines.append(f"  {report.paths_checked} stored path(s) checked: "
+                 + ("all free and within the limits" if not report.path_failures else
+                    f"{len(report.path_failures)} collide or leave the limits (first: {report.path_failures[0].key})"))
+    if report.certificate_valid is not None:
+        lines.append("  certificate regenerated and checked: "
+                     + ("valid" if report.certificate_valid else f"INVALID ({report.certificate_why})"))
     if result.path is None:
         lines.append("  no path to inject failures into")
     else:
         lines.append(f"  {out['injections']} injected locks: {out['recovered']} recovered by reduced-space replanning"
                      + (f", {out['certificate_recovered']} along the certificate's own recovery paths"
                         if out["certificate_recovered"] is not None else ""))
-        lines.append(f"  failure rate {100 * out['failure_rate']:.1f}%; survived: {'yes' if out['survived'] else 'no'}")
+        lines.append(f"  failure rate {100 * out['failure_rate']:.1f}%")
         for f in out["failures"][:5]:
             lines.append(f"    t={f['time']:.3f} joint {f['joint']}: {f['why']}")
+    lines.append(f"  verdict: {report.verdict}; survived: {'yes' if report.survived else 'no'}")
     return out, "\n".join(lines)
 
 

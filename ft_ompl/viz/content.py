@@ -22,14 +22,14 @@ from __future__ import annotations
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 from ft_ompl.angles import nearest_representative, torus_distance
-from ft_ompl.scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict
+from ft_ompl.scenario import Scenario, load_scenario
 from ft_ompl.selfmotion import TaskManifolds
 from ft_ompl.validation import point_at_fraction
 
@@ -359,6 +359,8 @@ def _alternates(data: dict, path: np.ndarray | None, n: int, origin: str) -> lis
     if isinstance(raw, dict):  # {"1": [entry or path, ...], ...}
         items = []
         for j, entries in raw.items():
+            if not j.isdigit():
+                raise ViewError(f"{origin}: alternates.{j}: expected a joint number as the key")
             for e in entries if isinstance(entries, list) else [entries]:
                 items.append({"joint": int(j), **e} if isinstance(e, dict) else {"joint": int(j), "path": e})
         raw = items
@@ -373,13 +375,15 @@ def _alternates(data: dict, path: np.ndarray | None, n: int, origin: str) -> lis
         if not isinstance(e, dict) or "joint" not in e:
             raise ViewError(f"{origin}: {key}: expected an object with 'joint' and 'path'")
         q = _array(e.get("path", e.get("configurations", e.get("trajectory"))), f"{key}.path", origin, n)
-        joint = int(e["joint"]) - 1
+        if not len(q):
+            raise ViewError(f"{origin}: {key}.path: expected at least one configuration")
+        joint = _number(e["joint"], f"{key}.joint", origin, integer=True) - 1
         if not 0 <= joint < n:
             raise ViewError(f"{origin}: {key}.joint: expected a joint number between 1 and {n}")
         if "t" in e or "time" in e:
-            t = float(e.get("t", e.get("time")))
+            t = _number(e.get("t", e.get("time")), f"{key}.t", origin)
         elif "index" in e and seg is not None:
-            i = int(np.clip(int(e["index"]), 0, len(seg) - 1))
+            i = int(np.clip(_number(e["index"], f"{key}.index", origin, integer=True), 0, len(seg) - 1))
             t = float(seg[i] / seg[-1]) if seg[-1] > 0 else 0.0
         else:
             t = 0.0
@@ -387,28 +391,36 @@ def _alternates(data: dict, path: np.ndarray | None, n: int, origin: str) -> lis
     return out
 
 
+def _number(x, key: str, origin: str, *, integer: bool = False):
+    """A finite JSON number (an integer with `integer`), else ViewError naming the key."""
+    if isinstance(x, bool) or not isinstance(x, int if integer else (int, float)) or not math.isfinite(x):
+        raise ViewError(f"{origin}: {key}: expected {'an integer' if integer else 'a finite number'}")
+    return int(x) if integer else float(x)
+
+
 def view_from_plan_data(data: dict, *, origin: str = "<plan>", **kw) -> ViewContent:
-    """Content of a plan file's data, any method (see the module docstring)."""
-    from ft_ompl.planfile import plan_from_json
+    """Content of a plan file's data, any method (see the module docstring). The file is read
+    and validated by `ft_ompl.planfile.read_plan_data` (a bad file raises `ViewError` naming the
+    key); stored paths its certificate does not regenerate are shown, with a note."""
+    from ft_ompl.planfile import read_plan_data
 
     if not isinstance(data, dict) or not isinstance(data.get("scenario"), dict):
         raise ViewError(f"{origin}: not an ft_ompl plan file (no 'scenario' object)")
     try:
-        scenario = scenario_from_dict(data["scenario"], origin=f"{origin}: scenario")
-    except ScenarioError as exc:
+        plan_file = read_plan_data(data, origin=origin)
+    except ValueError as exc:
         raise ViewError(str(exc)) from None
-    n = scenario.robot.n
-    path = None if data.get("nominal_path") is None else _array(data["nominal_path"], "nominal_path", origin, n)
-    plan = None
-    if data.get("surface") is not None or data.get("pk") is not None:
-        try:
-            plan = plan_from_json(data, origin=origin).certificate
-        except (KeyError, TypeError, IndexError, ValueError) as exc:
-            raise ViewError(f"{origin}: malformed certificate (missing or bad key {exc})") from None
-    alternates = _alternates(data, path, n, origin)
-    return view_content(scenario, None, source=origin, method=str(data.get("method", "unknown")),
-                        status=str(data.get("status", "unknown")), reason=str(data.get("reason") or ""),
-                        path=path, plan=plan, alternates=alternates, **kw)
+    result = plan_file.result
+    path = result.path
+    alternates = _alternates(data, path, result.scenario.robot.n, origin)
+    content = view_content(result.scenario, None, source=origin, method=result.method, status=result.status.value,
+                           reason=result.reason, path=path, plan=result.certificate, alternates=alternates, **kw)
+    if plan_file.inconsistencies:
+        first = plan_file.inconsistencies[0]
+        more = len(plan_file.inconsistencies) - 1
+        note = f"inconsistent plan file: {first.key}: {first.why}" + (f" (and {more} more)" if more else "")
+        content = replace(content, notes=(note, *content.notes))
+    return content
 
 
 def load_view(path: str | Path, **kw) -> ViewContent:
