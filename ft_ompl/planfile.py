@@ -77,28 +77,27 @@ def _read_common(data: dict, r: Reader) -> CommonPart:
     status = r.string(r.field(data, "status", "status"), "status", choices=methods[method].statuses)
     scenario = _scenario(r.obj(data, "scenario", "scenario"), r)
     robot = scenario.robot
-    if data.get("robot") is not None and data["robot"] != robot.name:
+    if r.string(r.field(data, "robot", "robot"), "robot") != robot.name:
         r.fail("robot", f"{data['robot']!r} is not the scenario's robot {robot.name!r}")
-    if data.get("failure_prone") is not None:
-        prone = r.numbers(data["failure_prone"], "failure_prone", (None,), integer=True)
-        if sorted(prone.tolist()) != [j + 1 for j in robot.failure_prone]:
-            r.fail("failure_prone", "is not the scenario's robot.failure_prone")
+    prone = r.numbers(r.field(data, "failure_prone", "failure_prone"), "failure_prone", (None,), integer=True)
+    if sorted(prone.tolist()) != [j + 1 for j in robot.failure_prone]:
+        r.fail("failure_prone", "is not the scenario's robot.failure_prone")
     reason = data.get("reason")
     reason = "" if reason is None else r.string(reason, "reason")
     stats = r.obj(data, "stats", "stats", optional=True) or {}
     timings = r.obj(data, "timings_ms", "timings_ms", optional=True) or {}
     res = scenario.planner.collision_resolution
     path = None
-    if data.get("nominal_path") is not None:
+    if r.field(data, "nominal_path", "nominal_path") is not None:
         path = r.path(data["nominal_path"], "nominal_path", robot.n, res)
         r.on_target(scenario, path[:1], "nominal_path[0]", scenario.start, "the start x_s")
         r.on_target(scenario, path[-1:], f"nominal_path[{len(path) - 1}]", scenario.goal, "the goal manifold")
     elif status in methods[method].needs_path:
         r.fail("nominal_path", f"missing: a {status} {method} plan has a nominal path")
-    start = data.get("start_config")
-    if path is None and start is not None:
-        r.fail("start_config", "present but there is no nominal_path")
-    if path is not None and start is not None:
+    start = r.field(data, "start_config", "start_config")
+    if (path is None) != (start is None):
+        r.fail("start_config", "must be nominal_path[0], or null without a nominal path")
+    if path is not None:
         r.same(r.numbers(start, "start_config", (robot.n,)), path[0], "start_config", "nominal_path[0]")
     return CommonPart(layout=layout, method=method, status=status, scenario=scenario, path=path, reason=reason,
                       stats=stats, timings_ms=timings)
@@ -108,12 +107,10 @@ def _scenario(raw: dict, r: Reader) -> Scenario:
     try:
         return scenario_from_dict(raw, origin=f"{r.origin}: scenario")
     except (ScenarioError, RobotError) as exc:
-        msg = str(exc)
-        raise PlanFileError(f"{r.origin}: malformed plan file: scenario: {msg.removeprefix(f'{r.origin}: scenario: ')}") from None
+        msg = str(exc).removeprefix(f"{r.origin}: scenario: ")
+        raise PlanFileError(f"{r.origin}: malformed plan file: scenario: {msg}") from None
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
         r.fail("scenario", f"malformed ({exc.__class__.__name__}: {exc})")
-
-
 
 
 def plan_to_json(result: PlanResult, *, full: bool = False) -> dict:

@@ -78,7 +78,7 @@ def _read_surface(data: dict, r: Reader, c: CommonPart) -> ReadOut:
     if not (np.diff(v) > 0).all():
         r.fail(f"window.v[{int(np.argmin(np.diff(v) > 0)) + 1}]", "not increasing")
     r.on_target(sc, samples, "window.samples", sc.goal, "the goal manifold x_g")
-    arc = r.integer(win["arc"], "window.arc", lo=0) if win.get("arc") is not None else 0
+    arc = r.integer(r.field(win, "arc", "window.arc"), "window.arc", lo=0)
     theta = r.numbers(r.field(surf, "theta_s", "surface.theta_s"), "surface.theta_s", (n,))
     r.on_target(sc, theta[None], "surface.theta_s", sc.start, "the start x_s")
     r.same(theta, c.path[0], "surface.theta_s", "nominal_path[0]")
@@ -95,14 +95,17 @@ def _read_surface(data: dict, r: Reader, c: CommonPart) -> ReadOut:
     for j in sc.robot.failure_prone:
         if j not in crossing:
             r.fail(f"window.crossing.{j + 1}", "missing: the window must cross every failure-prone joint's hyperplane")
-    if surf.get("v") is not None:
+    full = c.layout == "full"
+    if full or surf.get("v") is not None:  # the full layout repeats v here
+        r.field(surf, "v", "surface.v")
         r.same(r.numbers(surf["v"], "surface.v", (count,)), v, "surface.v", "window.v")
     shape_joint_raw = r.field(surf, "shape_joint", "surface.shape_joint")
     joint = -1 if shape_joint_raw is None else r.integer(shape_joint_raw, "surface.shape_joint", lo=1, hi=n) - 1
     s0, s1 = _read_shapes(r.array_of(r.field(surf, "shapes", "surface.shapes"), "surface.shapes"), r, count, joint,
                           samples, theta)
     surface = FailureSurface(theta_s=theta, samples=samples, v=v, crossing=crossing, shape_joint=joint, s0=s0, s1=s1)
-    if data.get("box") is not None:
+    if full or data.get("box") is not None:
+        r.field(data, "box", "box")
         r.same(r.numbers(data["box"], "box", (n, 2)), surface.box, "box", "the bounding box of θs and the window")
     nominal_v = r.number(r.field(surf, "nominal_v", "surface.nominal_v"), "surface.nominal_v", lo=0.0, hi=1.0)
     resolution = stated_resolution(r.field(surf, "resolution_deg", "surface.resolution_deg"), "surface.resolution_deg", c, r)
@@ -111,7 +114,7 @@ def _read_surface(data: dict, r: Reader, c: CommonPart) -> ReadOut:
                        conservative=conservative, arc_index=arc)
     stored = {"nominal_path": c.path}
     found = [compare_paths(c.path, plan.nominal_path(), "nominal_path")]
-    if c.layout == "full" or surf.get("paths") is not None:
+    if full or surf.get("paths") is not None:
         raw = r.array_of(r.field(surf, "paths", "surface.paths"), "surface.paths")
         if len(raw) != count:
             r.fail("surface.paths", f"expected one path per window sample ({count}), got {len(raw)}")
@@ -142,18 +145,17 @@ def _read_shapes(raw: list, r: Reader, count: int, joint: int, samples: np.ndarr
         if stored_kind != kind:
             r.fail(f"{key}.kind", f"{stored_kind!r}, but slopes ({a:g}, {b:g}) make it {kind!r}")
         want_joint = None if kind == "linear" else joint + 1
-        if e.get("joint") != want_joint:
+        if r.field(e, "joint", f"{key}.joint") != want_joint:
             r.fail(f"{key}.joint", f"expected {want_joint} (the surface's shape joint for a {kind} path)")
         if kind == "quadratic":
             delta = float(samples[k, joint] - theta[joint])
-            if e.get("c") is not None and abs(r.number(e["c"], f"{key}.c") - (a - 1.0)) > SAME_TOL:
+            if abs(r.number(r.field(e, "c", f"{key}.c"), f"{key}.c") - (a - 1.0)) > SAME_TOL:
                 r.fail(f"{key}.c", "is not slopes[0] - 1")
-            if e.get("alpha") is not None:
-                alpha = r.number(e["alpha"], f"{key}.alpha")
-                if abs(alpha) > abs(delta) + SAME_TOL:
-                    r.fail(f"{key}.alpha", f"|α| = {abs(alpha):.3g} > |g_j - θs_j| = {abs(delta):.3g}: not monotone")
-                if abs(alpha - (a - 1.0) * delta) > SAME_TOL * max(1.0, abs(delta)):
-                    r.fail(f"{key}.alpha", "is not c·(g_j - θs_j)")
+            alpha = r.number(r.field(e, "alpha", f"{key}.alpha"), f"{key}.alpha")
+            if abs(alpha) > abs(delta) + SAME_TOL:
+                r.fail(f"{key}.alpha", f"|α| = {abs(alpha):.3g} > |g_j - θs_j| = {abs(delta):.3g}: not monotone")
+            if abs(alpha - (a - 1.0) * delta) > SAME_TOL * max(1.0, abs(delta)):
+                r.fail(f"{key}.alpha", "is not c·(g_j - θs_j)")
         s0[k], s1[k] = a, b
     return s0, s1
 

@@ -405,7 +405,7 @@ def view_from_plan_data(data: dict, *, origin: str = "<plan>", **kw) -> ViewCont
     from ft_ompl.planfile import read_plan_data
 
     if not isinstance(data, dict) or not isinstance(data.get("scenario"), dict):
-        raise ViewError(f"{origin}: not an ft_ompl plan file (no 'scenario' object)")
+        raise ViewError(f"{origin}: malformed plan file: scenario: no 'scenario' object")
     try:
         plan_file = read_plan_data(data, origin=origin)
     except ValueError as exc:
