@@ -122,7 +122,7 @@ def test_plan_method_pk_through_ompl_and_the_plan_file_round_trip(solved, tmp_pa
     sc, _ = solved
     result = plan(sc, "pk")
     assert result.status is PlanStatus.CERTIFIED
-    data = json.loads(json.dumps(plan_to_json(result)))
+    data = json.loads(json.dumps(plan_to_json(result, full=True)))
     assert data["method"] == "pk" and data["status"] == "certified"
     pk = data["pk"]
     assert set(pk["alternate_trajectories"]) == {"1", "2", "3"}
