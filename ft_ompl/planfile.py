@@ -75,6 +75,10 @@ def _read_common(data: dict, r: Reader) -> CommonPart:
     layout = r.string(data["layout"], "layout", choices=LAYOUTS) if data.get("layout") is not None else "full"
     method = r.string(r.field(data, "method", "method"), "method", choices=tuple(methods))
     status = r.string(r.field(data, "status", "status"), "status", choices=methods[method].statuses)
+    own = methods[method].keys
+    for key in sorted({k for m in methods.values() for k in m.keys} - set(own)):
+        if data.get(key) is not None:
+            r.fail(key, f"present, but a {method} plan has no {key!r} (its certificate keys: {', '.join(own) or 'none'})")
     scenario = _scenario(r.obj(data, "scenario", "scenario"), r)
     robot = scenario.robot
     if r.string(r.field(data, "robot", "robot"), "robot") != robot.name:

@@ -225,6 +225,7 @@ class PlanMethod:
 
     statuses: tuple[str, ...]
     needs_path: tuple[str, ...]  # statuses whose files must carry a nominal path
+    keys: tuple[str, ...]  # top-level keys of its certificate (other methods' files must not set them)
     write: Callable[[PlanResult, bool], dict]
     read: Callable[[dict, Reader, CommonPart], ReadOut]
 

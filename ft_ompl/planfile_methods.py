@@ -66,6 +66,8 @@ def _write_surface(result: PlanResult, full: bool) -> dict:
 
 def _read_surface(data: dict, r: Reader, c: CommonPart) -> ReadOut:
     absent = certificate_absent(data, c, ("surface", "window"), r)
+    if absent is not None and data.get("box") is not None:
+        r.fail("box", "present, but the plan has no surface certificate")
     if absent is not None:
         return None, {} if c.path is None else {"nominal_path": c.path}, absent
     sc, n = c.scenario, c.scenario.robot.n
@@ -262,17 +264,15 @@ def _write_plain(result: PlanResult, full: bool) -> dict:
 
 
 def _read_plain(data: dict, r: Reader, c: CommonPart) -> ReadOut:
-    for key in ("window", "surface", "pk"):
-        if data.get(key) is not None:
-            r.fail(key, f"present, but a {c.method} plan has no certificate")
     return None, {} if c.path is None else {"nominal_path": c.path}, []
 
 
 PLAN_METHODS: dict[str, PlanMethod] = {
     "surface": PlanMethod(statuses=("certified", "no_surface", "no_feasible_start", "unreachable"),
-                          needs_path=("certified",), write=_write_surface, read=_read_surface),
+                          needs_path=("certified",), keys=("window", "surface", "box"), write=_write_surface,
+                          read=_read_surface),
     "pk": PlanMethod(statuses=("certified", "no_tolerant_path", "unreachable"), needs_path=("certified",),
-                     write=_write_pk, read=_read_pk),
+                     keys=("pk",), write=_write_pk, read=_read_pk),
     "rrtconnect": PlanMethod(statuses=("unprotected", "no_path", "unreachable"), needs_path=("unprotected",),
-                             write=_write_plain, read=_read_plain),
+                             keys=(), write=_write_plain, read=_read_plain),
 }

@@ -135,7 +135,8 @@ def mutations(draw, data: dict):
         a = np.asarray(old, dtype=float).copy()
         a[..., joint] += delta
         _set(out, path, a.tolist())
-    changed = json.dumps(out, sort_keys=True) != json.dumps(data, sort_keys=True)
+    # Deleting a null entry (e.g. a pk plan's "window": null) changes no content.
+    changed = json.dumps(out, sort_keys=True) != json.dumps(data, sort_keys=True) and not (kind == "delete" and old is None)
     return f"{kind} {_key(path)}", out, path, changed
 
 
