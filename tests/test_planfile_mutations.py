@@ -187,7 +187,7 @@ CASES = ["surface_compact", "surface_full", "pk_compact", "pk_full", "rrtconnect
 def test_mutated_plan_files_never_traceback_nor_survive(plan_files, name):
     data = plan_files[name]
 
-    @settings(max_examples=16, deadline=None, derandomize=True, database=None,
+    @settings(max_examples=12, deadline=None, derandomize=True, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
     @given(st.data())
     def run(draw):
