@@ -168,6 +168,8 @@ def _check(name: str, what: str, path: tuple, changed: bool, file: Path) -> None
                                                               "window", "surface", "box", "pk", "robot",
                                                               "failure_prone"}, (name, what, errors[0])
             OUTCOMES[f"{argv[0]}: exit 2"] += 1
+            if argv[0] == "verify":
+                OUTCOMES[f"{what.split()[0]} -> exit 2"] += 1
             continue
         assert code == 0 and not errors, (name, what, argv[0], code, err)
         result = json.loads(out)
@@ -176,6 +178,7 @@ def _check(name: str, what: str, path: tuple, changed: bool, file: Path) -> None
             if touches:
                 assert result["verdict"] in ("failed", "inconsistent") and not result["survived"], (name, what, result)
             OUTCOMES[f"verify: {result['verdict']}"] += 1
+            OUTCOMES[f"{what.split()[0]} -> {result['verdict']}"] += 1
         else:
             OUTCOMES["view: exit 0"] += 1
 
