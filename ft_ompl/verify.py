@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from ompl import geometric as og
@@ -32,7 +33,7 @@ from ft_ompl.pipeline import make_validator
 from ft_ompl.post_failure import post_failure_configurations
 from ft_ompl.baselines import PKPlan
 from ft_ompl.pipeline import FailurePlan
-from ft_ompl.planfile import PlanFile
+from ft_ompl.planfile import PlanFile, read_plan_file
 from ft_ompl.planfile_check import Inconsistency, compare_paths
 from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.selfmotion import SelfMotionManifold, trace_manifolds
@@ -181,16 +182,19 @@ def _check_certificate(result: PlanResult, validator: PathValidator) -> tuple[bo
     return None, ""
 
 
-def verify_plan(plan: PlanResult | PlanFile, *, injections: int = 200, seed: int = 0, time_limit: float = 0.5,
+def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 200, seed: int = 0, time_limit: float = 0.5,
                 joints: list[int] | None = None, check_certificate: bool = True, progress: bool = False,
                 clock: str = "wall") -> VerifyReport:
-    """Check a plan (a `PlanFile` as read, with what it stores, or an in-memory result), then
-    inject `injections` single-joint locks at random times along its nominal path.
+    """Check a plan (a plan file's path or `PlanFile` as read, with what it stores, or an
+    in-memory result: then only its nominal path is stored), then inject `injections`
+    single-joint locks at random times along its nominal path. A bad file raises `PlanFileError`.
 
     Joints (0-based, default: the failure-prone ones) are cycled; times are uniform in [0, 1].
     Each recovery gets `time_limit` seconds of wall-clock or (clock="cpu") CPU time.
     """
     t_start = time.perf_counter()
+    if isinstance(plan, (str, Path)):
+        plan = read_plan_file(plan)
     if isinstance(plan, PlanFile):
         result, stored, found = plan.result, dict(plan.stored_paths), list(plan.inconsistencies)
     else:
