@@ -71,8 +71,28 @@ def test_necessary_condition_sampler_yields_feasible_starts():
     near[0:3] = [float(x) for x in seen[3] + 0.01]
     assert vss.sampleNear(st, near, 0.1)
     assert np.linalg.norm(np.array(st[0:3]) - seen[3] - 0.01) <= 0.1
-    # Planners get it through the allocator.
-    ctx.si.setValidStateSamplerAllocator(lambda si: NecessaryConditionSampler(si, sampler))
+    # Planners get it through the allocator: a stock PRM growing its roadmap draws every
+    # milestone from it, so each milestone is a feasible start sample (a free sample of M_s that
+    # meets the necessary condition), and every failure-prone hyperplane through it meets a goal
+    # arc. (With OMPL's default uniform valid-state sampler most milestones would fail this.)
+    allocator = lambda si: NecessaryConditionSampler(si, sampler)  # noqa: E731
+    ctx.keep.append(allocator)
+    ctx.si.setValidStateSamplerAllocator(allocator)
+    prm = og.PRM(ctx.si)
+    ctx.keep.append(prm)
+    prm.setProblemDefinition(ctx.setup.getProblemDefinition())
+    prm.setup()
+    prm.growRoadmap(0.1)
+    data = ob.PlannerData(ctx.si)
+    prm.getPlannerData(data)
+    milestones = np.array([data.getVertex(i).getState()[0:3] for i in range(data.numVertices())])
+    assert len(milestones) > 20
+    assert checker.tolerant(milestones).all()
+    feasible = ctx.starts[sampler.order]
+    assert sampler.feasible[sampler.order].all()
+    gap = np.abs(milestones[:, None] - feasible[None]).max(axis=2).min(axis=1)
+    assert gap.max() == 0.0  # exactly the sampler's states
+    assert task_errors_batch(sc.robot, milestones, sc.start).max() < 1e-9  # on the start manifold
 
 
 def test_motion_validator_checks_straight_motions_at_the_resolution():
