@@ -112,8 +112,14 @@ def test_windows_hit_every_hyperplane_exactly():
     arcs = free_arcs(goal_m, np.ones(len(goal_m.samples), dtype=bool))
     from ft_ompl.kinematics import Kinematics, task_errors_batch
 
-    sampler = StartSampler(start.samples, arcs, [0, 1, 2], robot.wraps, kin=Kinematics(robot), goal=goal_m and TaskPoint(position=[-50.0, 150.0]))
+    target = TaskPoint(position=[-50.0, 150.0])
+    sampler = StartSampler(start.samples, arcs, [0, 1, 2], robot.wraps, kin=Kinematics(robot), goal=target)
     assert sampler.feasible.any()
+    # Without the goal the crossings are only interpolated between arc samples (2° apart), so they
+    # leave the manifold by far more than the tolerance checked below: the projection matters.
+    plain = StartSampler(start.samples, arcs, [0, 1, 2], robot.wraps)
+    _, w0 = next(iter(plain))
+    assert task_errors_batch(robot, w0.samples, target).max() > 1e-6
     count = 0
     for s, window in sampler:
         theta = window.theta_s
