@@ -84,15 +84,23 @@ def test_open_curves_end_exactly_on_limits():
     limits = np.radians([[-90, 90], [-135, 135], [-160, 160]])
     robot = planar_robot([0.45, 0.50, 0.45], limits=limits)
     target = TaskPoint(position=[0.6, 0.3])
+    # Without limits the self-motion of this point is one closed curve that leaves the limit box
+    # (it passes q1 = 0 inside the box and reaches beyond q2 = 135°), so the limits certainly cut it:
+    # every piece inside the limits is an open curve ending on a limit at both ends.
+    free = trace_manifolds(planar_robot([0.45, 0.50, 0.45]), target, method="closed_form")
+    assert len(free) == 1 and free[0].closed
+    assert not planar_robot([0.45, 0.50, 0.45], limits=limits).within_limits(free[0].samples).all()
+    assert planar_robot([0.45, 0.50, 0.45], limits=limits).within_limits(free[0].samples).any()
     for method in ("continuation", "closed_form"):
         manifolds = trace_manifolds(robot, target, method=method)
-        assert manifolds
+        assert len(manifolds) >= 1
+        assert not any(m.closed for m in manifolds)
         for m in manifolds:
             assert robot.within_limits(m.samples, tol=1e-9).all()
-            if not m.closed:
-                for end in (m.samples[0], m.samples[-1]):
-                    gap = np.minimum(np.abs(end - limits[:, 0]), np.abs(end - limits[:, 1])).min()
-                    assert gap < 1e-8
+            assert m.ends == ("limit", "limit")
+            for end in (m.samples[0], m.samples[-1]):
+                gap = np.minimum(np.abs(end - limits[:, 0]), np.abs(end - limits[:, 1])).min()
+                assert gap < 1e-8
 
 
 def test_closed_form_and_continuation_agree_with_limits():
