@@ -109,11 +109,32 @@ def test_waypoints_bend_the_fixed_path():
     sc = planar_scenario((200, 0), (100, 100), waypoints=[(200, 100)])
     assert len(sc.waypoints) == 1
     result = plan_pk(sc)
-    via = np.array([p.position for p in result.plan.points]) if result.plan else None
-    if result.plan is None:  # the bent path may be intolerant; the path itself is still the polyline
-        pts = cartesian_path([sc.start, *sc.waypoints, sc.goal], 10.0)
-        via = np.array([p.position for p in pts])
-    assert np.min(np.linalg.norm(via - [200.0, 100.0], axis=1)) < 1e-9
+    # No obstacles: the bent path (200, 0) -> (200, 100) -> (100, 100) is tolerated.
+    assert result.status is PlanStatus.CERTIFIED
+    cert = result.plan
+    via = np.array([p.position for p in cert.points])
+    # The fixed path is the polyline through the waypoint: it starts and ends at the task points,
+    # passes the waypoint, its first leg lies on x = 200 and its second on y = 100, step <= 10.
+    assert via[0] == pytest.approx([200.0, 0.0]) and via[-1] == pytest.approx([100.0, 100.0])
+    corner = int(np.argmin(np.linalg.norm(via - [200.0, 100.0], axis=1)))
+    assert np.linalg.norm(via[corner] - [200.0, 100.0]) < 1e-9
+    assert via[: corner + 1, 0] == pytest.approx(200.0) and np.all(np.diff(via[: corner + 1, 1]) > 0)
+    assert via[corner:, 1] == pytest.approx(100.0) and np.all(np.diff(via[corner:, 0]) < 0)
+    assert np.linalg.norm(np.diff(via, axis=0), axis=1).max() <= 10.0 + 1e-9
+    # The plan's path follows it: the tips of the chosen postures are the path points in order,
+    # every point is visited, and the arm goes from M_s to M_g at the collision resolution.
+    q = result.path
+    tips = task_points_batch(sc.robot, q[cert.nodes])[0]
+    assert np.abs(tips - via[cert.node_point]).max() < 1e-6
+    assert np.array_equal(np.unique(cert.node_point), np.arange(len(via)))
+    assert np.all(np.diff(cert.node_point) >= 0)
+    assert task_errors_batch(sc.robot, q[:1], sc.start)[0] < 1e-9
+    assert task_errors_batch(sc.robot, q[-1:], sc.goal)[0] < 1e-9
+    assert np.abs(np.diff(q, axis=0)).max() <= sc.planner.collision_resolution + 1e-12
+    # Between the chosen postures the tip stays near the bent path, far from the straight chord
+    # (the chord's midpoint (150, 50) is 50·√2 from the corner).
+    all_tips = task_points_batch(sc.robot, q)[0]
+    assert np.min(np.linalg.norm(all_tips - [200.0, 100.0], axis=1)) < 1.0
 
 
 def test_plan_method_pk_through_ompl_and_the_plan_file_round_trip(solved, tmp_path, capsys):
