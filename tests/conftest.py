@@ -26,11 +26,13 @@ def random_configurations(robot, rng, count):
 def viz_plans(tmp_path_factory):
     """Plan files for the viewer tests, one per method, planned once per session.
 
-    "surface" and "rrtconnect" are real plans of planar3r_scattered; "pk" is a Paredis–Khosla-like
-    file built from the surface plan (no certificate, per-failure alternate trajectories taken from
-    the certificate's recovery paths); "pa10" is a PA-10 plan file without a path (its status as
-    such plans have, no_feasible_start, written directly: a path-less plan file); "pa10_plan" a real
-    certified PA-10 plan."""
+    "surface" and "rrtconnect" are real plans of planar3r_scattered; "pk" is a real certified
+    Paredis–Khosla plan of planar3r_far_start as `plan_to_json` writes it (its certificate under
+    "pk"); "alternates" is that same plan as a generic fixed-path file in the viewer's `alternates`
+    layout (no certificate; four of the pk plan's own alternate trajectories, from its chosen
+    postures, located by `t` or by `index` into the nominal path); "pa10" is a PA-10 plan file
+    without a path (its status as such plans have, no_feasible_start, written directly: a
+    path-less plan file); "pa10_plan" a real certified PA-10 plan."""
     import json
     from pathlib import Path
 
@@ -48,18 +50,25 @@ def viz_plans(tmp_path_factory):
     for name, result in (("surface", surface), ("rrtconnect", rrt)):
         files[name] = out / f"{name}.json"
         files[name].write_text(json.dumps(plan_to_json(result)))
-    pk = plan_to_json(surface)
-    pk.update(method="pk", surface=None, window=None)
-    pk.pop("box", None)
-    alternates = []
-    for k, (t, joint) in enumerate(((0.25, 0), (0.5, 1), (0.75, 2), (0.5, 0))):
-        rec = surface.plan.recover(t, joint)
-        entry = {"joint": joint + 1, "path": rec.configurations.tolist()}
-        entry.update({"t": t} if k % 2 == 0 else {"index": int(round(t * (len(surface.path) - 1)))})
-        alternates.append(entry)
-    pk["alternates"] = alternates
+    pk_result = plan(load_scenario(scenarios / "planar3r_far_start.toml"), "pk")
+    assert pk_result.status is PlanStatus.CERTIFIED and pk_result.method == "pk"
+    pk = json.loads(json.dumps(plan_to_json(pk_result)))
     files["pk"] = out / "pk.json"
     files["pk"].write_text(json.dumps(pk))
+    path = np.array(pk["nominal_path"])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]) / (
+        np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    nodes = pk["pk"]["nodes"]
+    alternates = []
+    for k, (t, joint) in enumerate(((0.25, 0), (0.5, 1), (0.75, 2), (0.5, 0))):
+        node = min(range(len(nodes)), key=lambda i: abs(arc[nodes[i]] - t))  # the chosen posture nearest t
+        entry = {"joint": joint + 1, "path": pk["pk"]["alternate_trajectories"][str(joint + 1)][node]}
+        entry.update({"t": float(arc[nodes[node]])} if k % 2 == 0 else {"index": int(nodes[node])})
+        alternates.append(entry)
+    generic = {key: value for key, value in pk.items() if key != "pk"}
+    generic["alternates"] = alternates
+    files["alternates"] = out / "alternates.json"
+    files["alternates"].write_text(json.dumps(generic))
     pa10 = load_scenario(scenarios / "pa10_down.toml")
     files["pa10"] = out / "pa10.json"
     files["pa10"].write_text(json.dumps(plan_to_json(PlanResult(

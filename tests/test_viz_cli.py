@@ -15,16 +15,18 @@ def _run(argv):
         return exc.code
 
 
-@pytest.mark.parametrize("name", ["surface", "rrtconnect", "pk", "pa10", "scenario"])
+@pytest.mark.parametrize("name", ["surface", "rrtconnect", "pk", "alternates", "pa10", "scenario"])
 def test_view_html_from_every_method_and_a_scenario(viz_plans, tmp_path, capsys, name):
     out = tmp_path / f"{name}.html"
     assert _run(["view", str(viz_plans["files"][name]), "--html", str(out), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["html"] == str(out) and out.stat().st_size == data["bytes"] > 0.8e6
-    assert (data["failure"] is not None) == (name in ("surface", "pk"))
-    assert (data["frames"] > 0) == (name in ("surface", "rrtconnect", "pk"))
-    if name == "pk":
-        assert data["method"] == "pk" and data["failure"]["recovery"] == "plan file"
+    assert (data["failure"] is not None) == (name in ("surface", "pk", "alternates"))
+    assert (data["frames"] > 0) == (name in ("surface", "rrtconnect", "pk", "alternates"))
+    if name in ("pk", "alternates"):
+        # A real pk plan file recovers through its certificate; the generic file through its list.
+        assert data["method"] == "pk"
+        assert data["failure"]["recovery"] == ("certificate" if name == "pk" else "plan file")
 
 
 def test_view_failure_projection_and_figure(viz_plans, tmp_path, capsys):

@@ -48,7 +48,7 @@ def test_certified_failure_uses_the_certificate(viz_plans):
     assert load_view(viz_plans["files"]["surface"], show_failure=False).failure is None
 
 
-@pytest.mark.parametrize("name", ["surface", "rrtconnect", "pk", "pa10", "scenario", "pa10_scenario"])
+@pytest.mark.parametrize("name", ["surface", "rrtconnect", "pk", "alternates", "pa10", "scenario", "pa10_scenario"])
 def test_view_accepts_every_plan_file_and_a_scenario(viz_plans, name):
     c = load_view(viz_plans["files"][name])
     n = c.robot.n
@@ -62,37 +62,60 @@ def test_view_accepts_every_plan_file_and_a_scenario(viz_plans, name):
     else:
         assert c.path.shape[1] == n and c.method == json.loads(viz_plans["files"][name].read_text())["method"]
     assert (c.plan is not None) == (name == "surface")
-    assert (c.failure is not None) == (name in ("surface", "pk"))
+    assert (c.failure is not None) == (name in ("surface", "pk", "alternates"))
     # Manifolds are traced for the planar 3R (closed form), not for the PA-10 unless asked.
     assert (c.start_manifolds is not None) == (c.robot.n == 3)
 
 
 def test_pk_alternates_are_the_recovery_paths(viz_plans):
     files = viz_plans["files"]
-    c = load_view(files["pk"], failure=(0.5, 1))
+    c = load_view(files["alternates"], failure=(0.5, 1))
     assert len(c.alternates) == 4 and {a.joint for a in c.alternates} == {0, 1, 2}
     fv = c.failure
-    stored = json.loads(files["pk"].read_text())["alternates"][1]  # joint 2, given by index
+    data = json.loads(files["alternates"].read_text())
+    stored = data["alternates"][1]  # joint 2, given by index
+    path = np.array(data["nominal_path"])
     assert fv.source == "plan file" and fv.joint == 1 and fv.valid  # checked by the viewer
     assert fv.after == pytest.approx(np.array(stored["path"]))
-    assert fv.t == pytest.approx(0.5, abs=0.05)
+    # It starts at the posture of the path index it was given, the failure time is that index's
+    # fraction of the path's joint-space length, and the locked joint stays at its value there.
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert fv.t == pytest.approx(steps[: stored["index"]].sum() / steps.sum(), abs=1e-12)
+    assert fv.t == pytest.approx(0.5, abs=0.1)
+    assert fv.after[0] == pytest.approx(path[stored["index"]], abs=1e-12)
+    assert np.all(fv.after[:, 1] == path[stored["index"], 1])
+    assert float(task_errors_batch(c.robot, fv.after[-1:], c.scenario.goal)[0]) < 1e-6
     # Default: the file's first alternate.
-    first = load_view(files["pk"]).failure
-    assert (first.t, first.joint) == (0.25, 0)
+    first = load_view(files["alternates"]).failure
+    assert (first.t, first.joint) == (data["alternates"][0]["t"], 0)
+
+
+def test_real_pk_plan_file_recovers_through_its_certificate(viz_plans):
+    """The layout `plan_to_json` writes for pk: the certificate under "pk", no top-level list."""
+    f = viz_plans["files"]["pk"]
+    data = json.loads(f.read_text())
+    assert "alternates" not in data and set(data["pk"]["alternate_trajectories"]) == {"1", "2", "3"}
+    c = load_view(f, failure=(0.5, 1))
+    assert c.method == "pk" and c.plan is None and c.alternates == ()
+    fv = c.failure
+    assert fv.source == "certificate" and fv.valid and fv.joint == 1
+    assert np.all(fv.after[:, 1] == fv.value)  # the locked joint never moves
+    assert float(task_errors_batch(c.robot, fv.after[-1:], c.scenario.goal)[0]) < 1e-6
+    assert fv.before[0] == pytest.approx(c.path[0]) and fv.before[-1] == pytest.approx(fv.after[0])
 
 
 def test_a_bad_alternate_is_reported(viz_plans, tmp_path):
-    data = json.loads(viz_plans["files"]["pk"].read_text())
+    data = json.loads(viz_plans["files"]["alternates"].read_text())
     for e in data["alternates"]:
         e["path"] = [[q[0] + 0.01 * k, *q[1:]] for k, q in enumerate(e["path"])]  # joint 1 drifts
     f = tmp_path / "pk_bad.json"
     f.write_text(json.dumps(data))
-    fv = load_view(f, failure=(0.25, 0)).failure
+    fv = load_view(f, failure=(data["alternates"][0]["t"], 0)).failure
     assert fv.valid is False and "moves the locked joint 1" in fv.note
 
 
 def test_pk_alternates_as_a_table_per_joint(viz_plans, tmp_path):
-    data = json.loads(viz_plans["files"]["pk"].read_text())
+    data = json.loads(viz_plans["files"]["alternates"].read_text())
     by_joint = {}
     for e in data.pop("alternates"):
         by_joint.setdefault(str(e.pop("joint")), []).append(e)
@@ -141,7 +164,7 @@ def test_bad_choices(viz_plans):
         load_view(f, failure=(1.5, 0))
     with pytest.raises(ViewError, match="between 1 and 3"):
         load_view(f, failure=(0.5, 3))
-    data = json.loads(viz_plans["files"]["pk"].read_text())
+    data = json.loads(viz_plans["files"]["alternates"].read_text())
     data["alternates"][0]["path"] = [[0.0, 1.0]]
     bad = f.parent / "bad_pk.json"
     bad.write_text(json.dumps(data))
