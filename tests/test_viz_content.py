@@ -132,9 +132,17 @@ def test_plain_plan_failure_has_no_recovery_but_locked_joint_goals(viz_plans):
     assert fv.source == "none" and fv.after is None
     assert fv.configuration == pytest.approx(c.path[0])
     assert "no certificate" in fv.note
-    if len(fv.targets):  # free goal configurations with joint 3 at its locked value
-        assert np.all(fv.targets[:, 2] == fv.value)
-        assert np.all(task_errors_batch(c.robot, fv.targets, c.scenario.goal) < 1e-6)
+    # A lock of joint 3 at the path's end: the end is a free goal configuration with q3 at the
+    # locked value, so it is itself a target. With q3 locked the arm is a 2R (l1, |l2 + l3 e^{iq3}|),
+    # which has at most two (mirror) solutions for the goal: one or two targets, all locked, on the goal.
+    end = load_view(viz_plans["files"]["rrtconnect"], failure=(1.0, 2)).failure
+    assert end.source == "none" and end.after is None
+    assert end.configuration == pytest.approx(c.path[-1]) and end.value == pytest.approx(c.path[-1][2], abs=1e-12)
+    assert 1 <= len(end.targets) <= 2
+    assert np.all(end.targets[:, 2] == end.value)
+    assert np.all(task_errors_batch(c.robot, end.targets, c.scenario.goal) < 1e-6)
+    assert min(torus_distance(q, end.configuration, c.robot.wraps) for q in end.targets) < 1e-9
+    assert f"{len(end.targets)} free goal configuration(s) with the joint locked" in end.note
 
 
 def test_result_objects_without_files(viz_plans):
