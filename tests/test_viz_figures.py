@@ -43,7 +43,30 @@ def test_projection_panel_draws_the_certificate(viz_plans):
 
 def test_panels_compose_into_other_figures(viz_plans):
     content = load_view(viz_plans["files"]["pa10_scenario"])
+    sc, n = content.scenario, content.robot.n
     fig = plt.figure()
-    draw_workspace(fig.add_subplot(1, 2, 1, projection="3d"), content)
-    draw_joint_space(fig.add_subplot(1, 2, 2, projection="3d"), content)
+    ws = fig.add_subplot(1, 2, 1, projection="3d")
+    js = fig.add_subplot(1, 2, 2, projection="3d")
+    draw_workspace(ws, content)
+    draw_joint_space(js, content)
+    # Workspace: one wireframe per sphere, every vertex on that sphere; then the task frames' axes.
+    assert len(sc.obstacles) == 10 and len(ws.collections) == len(sc.obstacles) + 6
+    for o, wire in zip(sc.obstacles, ws.collections):
+        pts = np.concatenate([np.asarray(seg) for seg in wire._segments3d])
+        assert np.linalg.norm(pts - o.center, axis=1) == pytest.approx(o.radius, rel=1e-9)
+    # The arm at the start (green) and goal (red) configurations: base, n joints and the tool tip,
+    # the tip on the task point; the task points themselves are marked.
+    lines = {(line.get_color(), len(line.get_data_3d()[0])): np.array(line.get_data_3d()).T for line in ws.lines}
+    assert set(lines) == {("#2ca02c", n + 2), ("#d62728", n + 2), ("#2ca02c", 1), ("#d62728", 1)}
+    for color, q, tp in (("#2ca02c", content.start_config, sc.start), ("#d62728", content.goal_config, sc.goal)):
+        arm = lines[(color, n + 2)]
+        assert arm == pytest.approx(content.robot.chain_points_at(q), abs=1e-12)
+        assert arm[-1] == pytest.approx(tp.position, abs=1e-6) and lines[(color, 1)][0] == pytest.approx(tp.position)
+        assert arm[0] == pytest.approx([0.0, 0.0, 0.0])
+    # Joint space: the two configurations as points, projected on q1..q3, in degrees.
+    marks = {tuple(np.round(c.get_facecolor()[0][:3], 3)): np.array(c._offsets3d).T[0] for c in js.collections}
+    assert len(js.collections) == 2 and not js.lines  # no manifolds traced for the 7-joint arm, no plan
+    assert marks[(0.173, 0.627, 0.173)] == pytest.approx(np.degrees(content.start_config[:3]))
+    assert marks[(0.839, 0.153, 0.157)] == pytest.approx(np.degrees(content.goal_config[:3]))
+    assert (js.get_xlabel(), js.get_ylabel(), js.get_zlabel()) == ("q1 (deg)", "q2 (deg)", "q3 (deg)")
     plt.close(fig)
