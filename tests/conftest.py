@@ -81,3 +81,29 @@ def viz_plans(tmp_path_factory):
     files["pa10_plan"] = out / "pa10_plan.json"
     files["pa10_plan"].write_text(json.dumps(plan_to_json(pa10_plan)))
     return {"files": files, "surface": surface, "rrtconnect": rrt}
+
+
+def png_pixels(path, size=None):
+    """The RGB pixels (H, W, 3) of a figure file, after checking that it decodes as a PNG, has
+    `size` = (width, height) in pixels when given, and is not blank (not one flat colour)."""
+    from PIL import Image
+
+    with Image.open(path) as image:
+        assert image.format == "PNG"
+        if size is not None:
+            assert image.size == tuple(size)
+        pixels = np.asarray(image.convert("RGB"), dtype=float)
+    assert pixels.std() > 5.0 and (pixels < 250).any(axis=2).mean() > 0.01  # not blank
+    return pixels
+
+
+def colour_fraction(pixels, colour, tol=12):
+    """Fraction of the pixels within `tol` (0–255, every channel) of a matplotlib colour."""
+    from matplotlib.colors import to_rgb
+
+    return float((np.abs(pixels - 255.0 * np.array(to_rgb(colour))).max(axis=2) <= tol).mean())
+
+
+def saturated_fraction(pixels, spread=40):
+    """Fraction of coloured pixels (channels differ by more than `spread`): not white, grey or black."""
+    return float((np.ptp(pixels, axis=2) > spread).mean())

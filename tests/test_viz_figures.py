@@ -11,16 +11,30 @@ import pytest  # noqa: E402
 from ft_ompl.viz.content import load_view  # noqa: E402
 from ft_ompl.viz.figures import draw_joint_space, draw_projection, draw_workspace, plot_plan, plot_view  # noqa: E402
 
+from conftest import colour_fraction, png_pixels  # noqa: E402
+
 
 @pytest.mark.parametrize("name", ["surface", "rrtconnect", "pk", "pa10"])
 def test_plot_view_writes_a_figure(viz_plans, tmp_path, name):
     out = plot_view(load_view(viz_plans["files"][name]), tmp_path / f"{name}.png")
     assert out.stat().st_size > 20_000
+    # A 15 x 9.6 in figure at 100 dpi; the start (green) and goal (red) marks and manifolds are drawn.
+    pixels = png_pixels(out, (1500, 960))
+    assert colour_fraction(pixels, "#2ca02c") > 1e-4 and colour_fraction(pixels, "#d62728") > 1e-4
+    if name != "pa10":  # a nominal path (blues: the arm snapshots and the path in joint space)
+        assert colour_fraction(pixels, "#1f77b4", tol=40) > 1e-4
 
 
 def test_plot_plan_from_a_result(viz_plans, tmp_path):
     out = plot_plan(viz_plans["surface"], tmp_path / "plan.png", failure=(0.4, 2))
     assert out.stat().st_size > 20_000
+    pixels = png_pixels(out, (1500, 960))
+    # The certificate: surface web (purple) and window (amber), and the recovery path (orange).
+    assert colour_fraction(pixels, "#9467bd") > 1e-4 and colour_fraction(pixels, "#ff9900") > 1e-4
+    assert colour_fraction(pixels, "#ff7f0e") > 5e-5
+    # The same plan without a failure shown has no recovery path: (almost) no recovery orange.
+    plain = png_pixels(plot_view(load_view(viz_plans["files"]["surface"], show_failure=False), tmp_path / "p.png"))
+    assert colour_fraction(plain, "#ff7f0e") < 1e-5 and colour_fraction(plain, "#9467bd") > 1e-4
 
 
 def test_projection_panel_draws_the_certificate(viz_plans):
