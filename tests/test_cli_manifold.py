@@ -8,6 +8,8 @@ from ft_ompl.cli import main
 from ft_ompl.kinematics import Kinematics, TaskPoint
 from ft_ompl.scenario import load_scenario
 
+from conftest import colour_fraction, png_pixels, saturated_fraction
+
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
 
 
@@ -29,6 +31,9 @@ def test_manifold_json_contract(capsys, tmp_path):
         assert err < 1e-9  # radians in, the goal out
     assert 0.0 <= out["free_fraction"] <= 1.0
     assert (tmp_path / "m.png").stat().st_size > 1000
+    # plot_manifolds: 6.4 x 5.6 in at 120 dpi; the free samples drawn green.
+    pixels = png_pixels(tmp_path / "m.png", (768, 672))
+    assert colour_fraction(pixels, "tab:green") > 1e-3
 
 
 def test_measure_contract_scenario_and_robot(capsys, tmp_path):
@@ -39,6 +44,9 @@ def test_measure_contract_scenario_and_robot(capsys, tmp_path):
     assert out["kappa"] == pytest.approx([2 * np.pi] * 3, abs=1e-9)
     out = _json(capsys, ["measure", "--robot", "planar3r", "--map", str(tmp_path / "k.png"), "--grid", "5", "--json"])
     assert len(out["kappa_min"]) == 5 and (tmp_path / "k.png").exists()
+    # plot_kappa_map: 6.0 x 5.2 in at 120 dpi, the reachable cells coloured (viridis).
+    pixels = png_pixels(tmp_path / "k.png", (720, 624))
+    assert saturated_fraction(pixels) > 0.2
 
 
 @pytest.mark.parametrize("argv", [

@@ -7,6 +7,8 @@ import pytest
 from ft_ompl import cli
 from ft_ompl.cli import main
 
+from conftest import colour_fraction, png_pixels
+
 
 def _run(argv):
     try:
@@ -37,6 +39,9 @@ def test_view_failure_projection_and_figure(viz_plans, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "joint 3 locks" in text and "x = q3" in text and str(out) in text
     assert fig.stat().st_size > 20_000
+    pixels = png_pixels(fig, (1500, 960))  # plot_view's figure: start, goal, surface, recovery drawn
+    for colour in ("#2ca02c", "#d62728", "#9467bd", "#ff7f0e"):
+        assert colour_fraction(pixels, colour) > 5e-5, colour
     assert _run(["view", str(viz_plans["files"]["surface"]), "--html", str(out), "--no-failure", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["failure"] is None
 
@@ -92,3 +97,6 @@ def test_plan_plot_draws_the_plan(tmp_path, capsys):
     fig = tmp_path / "plan.png"
     assert _run(["plan", str(scenario), "--plot", str(fig)]) == 0
     assert "plot:" in capsys.readouterr().out and fig.stat().st_size > 20_000
+    pixels = png_pixels(fig, (1500, 960))
+    for colour in ("#2ca02c", "#d62728", "#9467bd", "#ff9900"):  # start, goal, surface, window
+        assert colour_fraction(pixels, colour) > 5e-5, colour
