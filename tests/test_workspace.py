@@ -24,6 +24,8 @@ from ft_ompl.workspace import (
     optimize_workspace,
 )
 
+from conftest import png_pixels
+
 D = math.radians
 
 
@@ -189,16 +191,23 @@ def _random_design(rng, k):
     return WorkspaceDesign.symmetric(links, artificial, physical)
 
 
-def _random_designs(count, seed=2024):
-    """The first `count` random designs with a non-empty W_F (most random limit sets have none)."""
-    rng = np.random.default_rng(seed)
-    out, k = [], 0
-    while len(out) < count:
-        d = _random_design(rng, k)
-        k += 1
-        if grid_workspace(d, GridOptions(rings=60, angle_bins=360, error_estimate=False, per_joint=False)).area > 0:
-            out.append(d)
-    return out
+@pytest.fixture(scope="module")
+def random_design():
+    """random_design(k): the k-th random design with a non-empty W_F (most random limit sets have
+    none), drawn in order from one rng seeded 2024 — generated when a test first asks for it, not
+    at collection time, and kept for the module's later tests."""
+    rng = np.random.default_rng(2024)
+    found, drawn = [], [0]
+
+    def get(k):
+        while len(found) <= k:
+            d = _random_design(rng, drawn[0])
+            drawn[0] += 1
+            if grid_workspace(d, GridOptions(rings=60, angle_bins=360, error_estimate=False, per_joint=False)).area > 0:
+                found.append(d)
+        return found[k]
+
+    return get
 
 
 def _agree(design):
@@ -213,20 +222,17 @@ def _agree(design):
     return x
 
 
-_RANDOM = _random_designs(30)
-
-
 @pytest.mark.parametrize("k", range(6))
-def test_boundary_and_grid_methods_agree_on_random_designs(k):
-    x = _agree(_RANDOM[k])
+def test_boundary_and_grid_methods_agree_on_random_designs(random_design, k):
+    x = _agree(random_design(k))
     assert x.relative_difference <= 0.01
     assert x.max_disagreement_distance <= x.cell_size
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("k", range(30))
-def test_boundary_and_grid_methods_agree_on_30_random_designs(k):
-    x = _agree(_RANDOM[k])
+def test_boundary_and_grid_methods_agree_on_30_random_designs(random_design, k):
+    x = _agree(random_design(k))
     assert x.relative_difference <= 0.01
     assert x.max_disagreement_distance <= x.cell_size
 
@@ -293,12 +299,39 @@ def test_equal_link_optimum_is_found_from_independent_starts():
 def test_figures_are_written(tmp_path, quick_optimum):
     from ft_ompl.viz.workspace_plot import plot_slices, plot_workspace
 
+    from matplotlib.colors import to_rgba
+
     design = WorkspaceDesign.symmetric([0.45, 0.5, 0.45], [D(60), D(100), D(120)], [D(90), D(135), D(160)])
-    plot_workspace(boundary_workspace(design), tmp_path / "b.png")
+    boundary = boundary_workspace(design)
+    assert boundary.area > 0
+    fig_b = plot_workspace(boundary, tmp_path / "b.png")
     plot_workspace(grid_workspace(design, GridOptions(rings=100, angle_bins=720)), tmp_path / "g.png")
-    plot_slices(quick_optimum, tmp_path / "s.png")
+    fig_s = plot_slices(quick_optimum, tmp_path / "s.png")
     for name in ("b.png", "g.png", "s.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+        pixels = png_pixels(tmp_path / name)
+        assert min(pixels.shape[:2]) > 300
+    # W_F is drawn (solid green) in both workspace figures, inside the reach; its patch in the
+    # boundary figure is W_F's own polygon, whose bounding box must hold the area.
+    green = {}
+    for name in ("b.png", "g.png"):
+        px = png_pixels(tmp_path / name)
+        green[name] = ((px[..., 1] > px[..., 0] + 30) & (px[..., 1] > px[..., 2] + 30)).mean()
+    # The two methods draw the same region at the same scale: about as many green pixels.
+    assert green["b.png"] > 1e-3 and green["g.png"] == pytest.approx(green["b.png"], rel=0.25), green
+    wf = [p for p in fig_b.axes[0].patches if p.get_facecolor() == pytest.approx(to_rgba("tab:green", 0.55))]
+    assert len(wf) == 1
+    xy = wf[0].get_path().vertices
+    assert np.linalg.norm(xy, axis=1).max() <= design.reach * (1 + 1e-9)
+    assert np.ptp(xy[:, 0]) * np.ptp(xy[:, 1]) >= boundary.area
+    # Slices through the optimum: one panel per variable, each curve passing through the optimum's
+    # area at the optimum's value (the red mark), in degrees for the half-ranges.
+    assert len(fig_s.axes) == len(quick_optimum.slices)
+    for ax, sl in zip(fig_s.axes, quick_optimum.slices):
+        scale = 180 / math.pi if sl.name.startswith("a") else 1.0
+        curve, mark = ax.lines[0], ax.lines[-1]
+        assert curve.get_xdata() == pytest.approx(sl.values * scale) and curve.get_ydata() == pytest.approx(sl.areas)
+        assert mark.get_xdata() == pytest.approx([sl.optimum * scale]) and mark.get_ydata() == pytest.approx([quick_optimum.area])
 
 
 def test_cli_workspace_json_contract(capsys, tmp_path):
@@ -312,6 +345,8 @@ def test_cli_workspace_json_contract(capsys, tmp_path):
     assert out["method"] == "both" and out["cross_check"]["agrees"]
     assert out["area"] == pytest.approx(out["grid"]["area"], rel=0.01)
     assert len(out["per_joint_area"]) == 3 and plot.stat().st_size > 0
+    px = png_pixels(plot)
+    assert ((px[..., 1] > px[..., 0] + 30) & (px[..., 1] > px[..., 2] + 30)).mean() > 0.01  # W_F drawn
     assert main(["workspace", "--links", "1", "1", "1", "--artificial-deg", "18", "111", "111",
                  "--failure-prone", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
