@@ -208,15 +208,22 @@ def test_cpu_time_termination_condition():
 
 
 def test_one_setup_serves_every_study_method_in_turn():
+    from ft_ompl.kinematics import task_errors_batch
     from ft_ompl.plan import run_method, scenario_setup
 
     sc = study_scenario(11, 4, 1)
     ctx = scenario_setup(sc)
     runs = {m: run_method(sc, ctx, m, 2.0, clock="cpu") for m in ("surface", "pk", "rrtconnect")}
     assert runs["rrtconnect"].method == "rrtconnect" and runs["rrtconnect"].path is not None
-    if runs["surface"].path is not None:  # the RRTConnect path is its own, not the previous solution
-        assert runs["rrtconnect"].path.shape != runs["surface"].path.shape or \
-            not np.allclose(runs["rrtconnect"].path, runs["surface"].path)
+    # Both certifying methods solve this scenario, so each leaves a solution in the shared setup.
+    assert runs["surface"].status.value == "certified" and runs["pk"].status.value == "certified"
+    for method, run in runs.items():  # every path goes from the start manifold to the goal manifold
+        assert task_errors_batch(sc.robot, run.path[:1], sc.start)[0] < 1e-6, method
+        assert task_errors_batch(sc.robot, run.path[-1:], sc.goal)[0] < 1e-6, method
+    # The RRTConnect path is its own, not a previous method's solution left in the setup.
+    for other in ("surface", "pk"):
+        assert runs["rrtconnect"].path.shape != runs[other].path.shape or \
+            not np.allclose(runs["rrtconnect"].path, runs[other].path)
     assert runs["rrtconnect"].status.value == "unprotected"
 
 
