@@ -167,6 +167,8 @@ def fixture_db(tmp_path):
 
 
 def test_report_from_a_fixture_database_has_every_table_and_plot(fixture_db, tmp_path, capsys):
+    from conftest import png_pixels, saturated_fraction
+
     out_dir = tmp_path / "report"
     assert main(["report", str(fixture_db), "--out", str(out_dir), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -181,6 +183,8 @@ def test_report_from_a_fixture_database_has_every_table_and_plot(fixture_db, tmp
     for p in out["plots"]:
         data = Path(p).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+        # plot_study_curves: 6.4 x 4.2 in at 120 dpi, coloured curves over the obstacle counts.
+        assert saturated_fraction(png_pixels(p, (768, 504))) > 1e-3, p
     summary = summarize(StudyStore(fixture_db).records())
     row = summary["per_count"]["10"]
     recs = StudyStore(fixture_db).records([10])
