@@ -8,8 +8,6 @@ from ft_ompl.cli import main
 from ft_ompl.kinematics import Kinematics, TaskPoint
 from ft_ompl.scenario import load_scenario
 
-from conftest import colour_fraction, png_pixels, saturated_fraction
-
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
 
 
@@ -19,6 +17,8 @@ def _json(capsys, argv):
 
 
 def test_manifold_json_contract(capsys, tmp_path):
+    from conftest import colour_fraction, png_pixels
+
     path = SCENARIOS / "planar3r_scattered.toml"
     out = _json(capsys, ["manifold", str(path), "--which", "goal", "--json", "--plot", str(tmp_path / "m.png")])
     sc = load_scenario(path)
@@ -37,6 +37,8 @@ def test_manifold_json_contract(capsys, tmp_path):
 
 
 def test_measure_contract_scenario_and_robot(capsys, tmp_path):
+    from conftest import png_pixels, saturated_fraction
+
     out = _json(capsys, ["measure", str(SCENARIOS / "pa10_down.toml"), "--json"])
     assert out["globally_intolerant"] == [4]
     assert out["kappa"][3] < 1e-8 and out["kappa_min"] == pytest.approx(min(out["kappa"]))

@@ -7,8 +7,6 @@ import pytest
 from ft_ompl import cli
 from ft_ompl.cli import main
 
-from conftest import colour_fraction, png_pixels
-
 
 def _run(argv):
     try:
@@ -32,6 +30,8 @@ def test_view_html_from_every_method_and_a_scenario(viz_plans, tmp_path, capsys,
 
 
 def test_view_failure_projection_and_figure(viz_plans, tmp_path, capsys):
+    from conftest import colour_fraction, png_pixels
+
     out, fig = tmp_path / "f.html", tmp_path / "f.png"
     argv = ["view", str(viz_plans["files"]["surface"]), "--html", str(out), "--failure", "0.2", "3",
             "--joints", "3", "1", "2", "--plot", str(fig)]
@@ -91,6 +91,8 @@ def test_view_bad_input_exit_2_one_line(viz_plans, capsys, args):
 
 
 def test_plan_plot_draws_the_plan(tmp_path, capsys):
+    from conftest import colour_fraction, png_pixels
+
     from pathlib import Path
 
     scenario = Path(__file__).parent.parent / "scenarios" / "planar3r_corridor.toml"

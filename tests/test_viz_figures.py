@@ -11,11 +11,11 @@ import pytest  # noqa: E402
 from ft_ompl.viz.content import load_view  # noqa: E402
 from ft_ompl.viz.figures import draw_joint_space, draw_projection, draw_workspace, plot_plan, plot_view  # noqa: E402
 
-from conftest import colour_fraction, png_pixels  # noqa: E402
-
 
 @pytest.mark.parametrize("name", ["surface", "rrtconnect", "pk", "pa10"])
 def test_plot_view_writes_a_figure(viz_plans, tmp_path, name):
+    from conftest import colour_fraction, png_pixels
+
     out = plot_view(load_view(viz_plans["files"][name]), tmp_path / f"{name}.png")
     assert out.stat().st_size > 20_000
     # A 15 x 9.6 in figure at 100 dpi; the start (green) and goal (red) marks and manifolds are drawn.
@@ -26,6 +26,8 @@ def test_plot_view_writes_a_figure(viz_plans, tmp_path, name):
 
 
 def test_plot_plan_from_a_result(viz_plans, tmp_path):
+    from conftest import colour_fraction, png_pixels
+
     out = plot_plan(viz_plans["surface"], tmp_path / "plan.png", failure=(0.4, 2))
     assert out.stat().st_size > 20_000
     pixels = png_pixels(out, (1500, 960))

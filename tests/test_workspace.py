@@ -24,8 +24,6 @@ from ft_ompl.workspace import (
     optimize_workspace,
 )
 
-from conftest import png_pixels
-
 D = math.radians
 
 
@@ -297,6 +295,8 @@ def test_equal_link_optimum_is_found_from_independent_starts():
 
 
 def test_figures_are_written(tmp_path, quick_optimum):
+    from conftest import png_pixels
+
     from ft_ompl.viz.workspace_plot import plot_slices, plot_workspace
 
     from matplotlib.colors import to_rgba
@@ -335,6 +335,8 @@ def test_figures_are_written(tmp_path, quick_optimum):
 
 
 def test_cli_workspace_json_contract(capsys, tmp_path):
+    from conftest import png_pixels
+
     plot = tmp_path / "w.png"
     args = ["workspace", "--links", "1", "1", "1", "--artificial-deg", "18", "111", "111", "--method", "both",
             "--rings", "200", "--angle-bins", "1440", "--plot", str(plot), "--json"]
