@@ -78,6 +78,12 @@ def test_spatial_manifolds_stay_on_the_pose(catalog, rng):
                 assert robot.within_limits(m.samples, tol=1e-9).all(), name
                 if not m.closed:
                     assert "limit" in m.ends, (name, m.ends)
+                    # Open curves (all of them for the iiwa, Panda and xArm here) are spaced at the
+                    # step too; only the two end steps, cut short at the limit, may be shorter.
+                    gaps = np.linalg.norm(np.diff(m.samples, axis=0), axis=1)
+                    assert gaps.max() <= 1.5 * H, name
+                    if len(gaps) > 2:
+                        assert gaps[1:-1].min() >= 0.5 * H, name
 
 
 def test_open_curves_end_exactly_on_limits():
