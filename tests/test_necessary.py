@@ -139,6 +139,18 @@ def test_windows_hit_every_hyperplane_exactly():
     assert margins == sorted(margins, reverse=True)
 
 
+@pytest.mark.xfail(strict=True, reason="crossing_events counts a crossing within rounding of an interior sample on both "
+                   "segments (found in planar3r_scattered's goal manifold); remove this mark when fixed")
+def test_a_monotone_polyline_crosses_a_level_near_a_sample_once():
+    # q decreases strictly along the polyline, so it meets any level at most once. A level one
+    # part in 10^15 above the middle sample lies inside the first segment only.
+    poly = np.array([[-0.01128657], [-0.04236937208447228], [-0.07327285]])
+    wraps = np.array([False])
+    for level in (-0.04236937208447228, -0.04236937208447221, -0.04236937208447128):
+        events = crossing_events(poly, np.array([level]), [0], wraps)
+        assert len(events.position) == 1, (level, events.position)
+
+
 def test_crossing_exactly_at_a_sample_is_counted_once():
     poly = np.array([[0.0, 0.0], [1.0, 0.5], [2.0, 1.0], [1.0, 1.5]])
     wraps = np.array([False, False])

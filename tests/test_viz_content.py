@@ -138,7 +138,14 @@ def test_plain_plan_failure_has_no_recovery_but_locked_joint_goals(viz_plans):
     end = load_view(viz_plans["files"]["rrtconnect"], failure=(1.0, 2)).failure
     assert end.source == "none" and end.after is None
     assert end.configuration == pytest.approx(c.path[-1]) and end.value == pytest.approx(c.path[-1][2], abs=1e-12)
-    assert 1 <= len(end.targets) <= 2
+    # (Counted as distinct configurations: post_failure_configurations can return one twice when the
+    # lock value lies within rounding of a goal-manifold sample — crossing_events counts that
+    # crossing on both segments of the sample, see test_necessary.)
+    distinct = []
+    for q in end.targets:
+        if all(torus_distance(q, d, c.robot.wraps) > 1e-9 for d in distinct):
+            distinct.append(q)
+    assert 1 <= len(distinct) <= 2
     assert np.all(end.targets[:, 2] == end.value)
     assert np.all(task_errors_batch(c.robot, end.targets, c.scenario.goal) < 1e-6)
     assert min(torus_distance(q, end.configuration, c.robot.wraps) for q in end.targets) < 1e-9
