@@ -167,6 +167,8 @@ def fixture_db(tmp_path):
 
 
 def test_report_from_a_fixture_database_has_every_table_and_plot(fixture_db, tmp_path, capsys):
+    from conftest import png_pixels, saturated_fraction
+
     out_dir = tmp_path / "report"
     assert main(["report", str(fixture_db), "--out", str(out_dir), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -181,6 +183,8 @@ def test_report_from_a_fixture_database_has_every_table_and_plot(fixture_db, tmp
     for p in out["plots"]:
         data = Path(p).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+        # plot_study_curves: 6.4 x 4.2 in at 120 dpi, coloured curves over the obstacle counts.
+        assert saturated_fraction(png_pixels(p, (768, 504))) > 1e-3, p
     summary = summarize(StudyStore(fixture_db).records())
     row = summary["per_count"]["10"]
     recs = StudyStore(fixture_db).records([10])
@@ -208,6 +212,7 @@ def test_cpu_time_termination_condition():
 
 
 def test_one_setup_serves_every_study_method_in_turn():
+    from ft_ompl.kinematics import task_errors_batch
     from ft_ompl.ompl_bridge.setup import scenario_setup
     from ft_ompl.plan import run_method
 
@@ -215,9 +220,15 @@ def test_one_setup_serves_every_study_method_in_turn():
     ctx = scenario_setup(sc)
     runs = {m: run_method(sc, ctx, m, 2.0, clock="cpu") for m in ("surface", "pk", "rrtconnect")}
     assert runs["rrtconnect"].method == "rrtconnect" and runs["rrtconnect"].path is not None
-    if runs["surface"].path is not None:  # the RRTConnect path is its own, not the previous solution
-        assert runs["rrtconnect"].path.shape != runs["surface"].path.shape or \
-            not np.allclose(runs["rrtconnect"].path, runs["surface"].path)
+    # Both certifying methods solve this scenario, so each leaves a solution in the shared setup.
+    assert runs["surface"].status.value == "certified" and runs["pk"].status.value == "certified"
+    for method, run in runs.items():  # every path goes from the start manifold to the goal manifold
+        assert task_errors_batch(sc.robot, run.path[:1], sc.start)[0] < 1e-6, method
+        assert task_errors_batch(sc.robot, run.path[-1:], sc.goal)[0] < 1e-6, method
+    # The RRTConnect path is its own, not a previous method's solution left in the setup.
+    for other in ("surface", "pk"):
+        assert runs["rrtconnect"].path.shape != runs[other].path.shape or \
+            not np.allclose(runs["rrtconnect"].path, runs[other].path)
     assert runs["rrtconnect"].status.value == "unprotected"
 
 

@@ -15,19 +15,23 @@ def _run(argv):
         return exc.code
 
 
-@pytest.mark.parametrize("name", ["surface", "rrtconnect", "pk", "pa10", "scenario"])
+@pytest.mark.parametrize("name", ["surface", "rrtconnect", "pk", "alternates", "pa10", "scenario"])
 def test_view_html_from_every_method_and_a_scenario(viz_plans, tmp_path, capsys, name):
     out = tmp_path / f"{name}.html"
     assert _run(["view", str(viz_plans["files"][name]), "--html", str(out), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["html"] == str(out) and out.stat().st_size == data["bytes"] > 0.8e6
-    assert (data["failure"] is not None) == (name in ("surface", "pk"))
-    assert (data["frames"] > 0) == (name in ("surface", "rrtconnect", "pk"))
-    if name == "pk":
-        assert data["method"] == "pk" and data["failure"]["recovery"] == "plan file"
+    assert (data["failure"] is not None) == (name in ("surface", "pk", "alternates"))
+    assert (data["frames"] > 0) == (name in ("surface", "rrtconnect", "pk", "alternates"))
+    if name in ("pk", "alternates"):
+        # A real pk plan file recovers through its certificate; the generic file through its list.
+        assert data["method"] == "pk"
+        assert data["failure"]["recovery"] == ("certificate" if name == "pk" else "plan file")
 
 
 def test_view_failure_projection_and_figure(viz_plans, tmp_path, capsys):
+    from conftest import colour_fraction, png_pixels
+
     out, fig = tmp_path / "f.html", tmp_path / "f.png"
     argv = ["view", str(viz_plans["files"]["surface"]), "--html", str(out), "--failure", "0.2", "3",
             "--joints", "3", "1", "2", "--plot", str(fig)]
@@ -35,6 +39,9 @@ def test_view_failure_projection_and_figure(viz_plans, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "joint 3 locks" in text and "x = q3" in text and str(out) in text
     assert fig.stat().st_size > 20_000
+    pixels = png_pixels(fig, (1500, 960))  # plot_view's figure: start, goal, surface, recovery drawn
+    for colour in ("#2ca02c", "#d62728", "#9467bd", "#ff7f0e"):
+        assert colour_fraction(pixels, colour) > 5e-5, colour
     assert _run(["view", str(viz_plans["files"]["surface"]), "--html", str(out), "--no-failure", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["failure"] is None
 
@@ -84,9 +91,14 @@ def test_view_bad_input_exit_2_one_line(viz_plans, capsys, args):
 
 
 def test_plan_plot_draws_the_plan(tmp_path, capsys):
+    from conftest import colour_fraction, png_pixels
+
     from pathlib import Path
 
     scenario = Path(__file__).parent.parent / "scenarios" / "planar3r_corridor.toml"
     fig = tmp_path / "plan.png"
     assert _run(["plan", str(scenario), "--plot", str(fig)]) == 0
     assert "plot:" in capsys.readouterr().out and fig.stat().st_size > 20_000
+    pixels = png_pixels(fig, (1500, 960))
+    for colour in ("#2ca02c", "#d62728", "#9467bd", "#ff9900"):  # start, goal, surface, window
+        assert colour_fraction(pixels, colour) > 5e-5, colour
