@@ -1,0 +1,670 @@
+"""Compiled loops of the certified recoverability grid (DESIGN.md section 14).
+
+Everything here works on a regular grid of closed boxes over the joint space of a planar 3R:
+joint j has `count[j]` boxes of side `step[j]` (radians) starting at `origin[j]`; a joint that
+wraps covers exactly 2π, so box `count[j] - 1` touches box 0. Box arrays are uint8, shaped
+(count[0], count[1], count[2]) and passed flattened (C order), 1 = the property holds.
+
+Kernels:
+- `classify_free`: conservative and optimistic free tests of every box, one q3 column per
+  (q1, q2) cell by interval arithmetic on the blocked directions of each link;
+- `apply_recoverability`: per lock joint and slab, 8-connected components of the slab's free
+  boxes (union-find over runs), which hold a goal configuration, and the FT bits;
+- `bfs_chain`: breadth-first search of a chain of touching (26-connected) boxes;
+- `segment_ok`: exact traversal of a straight segment through the grid, corner and edge
+  touches included (every closed box the segment meets must be set).
+
+Units: radians for joint values, the scenario's length unit for links and obstacles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+TWO_PI = 2.0 * math.pi
+_ANG_EPS = 1e-9  # radians: widens conservative blocked intervals, shrinks optimistic ones
+_START = 28  # BFS parent code of a start box
+_GOAL = 254  # BFS mark of a not yet reached goal box
+
+
+@njit(cache=True, inline="always")
+def _wrap(x):
+    """x wrapped to [-π, π)."""
+    return (x + math.pi) % TWO_PI - math.pi
+
+
+@njit(cache=True, inline="always")
+def blocked_half_width(dist, rho, length):
+    """Half-width (rad) of the closed interval of directions φ, centred on the direction of the
+    disk centre, for which the segment base + t (cos φ, sin φ), t ∈ [0, length], comes within
+    `rho` of the centre, seen from a base at distance `dist` > rho. -1 when no direction does.
+
+    The distance from the centre to the segment grows with the angle β between the segment and
+    the centre's direction, so the blocked set is |β| ≤ β_max: the tangent angle asin(rho/dist)
+    when the tangent point is within reach (dist² − rho² ≤ length²), else the angle at which the
+    segment's end touches the disk (law of cosines)."""
+    tan2 = dist * dist - rho * rho
+    if tan2 <= length * length:
+        return math.asin(rho / dist)
+    arg = (dist * dist + length * length - rho * rho) / (2.0 * dist * length)
+    if arg > 1.0:
+        return -1.0
+    return math.acos(arg)
+
+
+@njit(cache=True, inline="always")
+def _link_blocked(bx, by, e, phi, w, length, reach, ox, oy, orad, conservative):
+    """Is a link with base in the disk (bx, by; e), direction in [phi − w, phi + w] and the given
+    length blocked by any obstacle disk? conservative=True: "may collide" (some configuration
+    could touch, the box is not certified free); False: "certainly collides" (every one does)."""
+    for m in range(ox.shape[0]):
+        vx = ox[m] - bx
+        vy = oy[m] - by
+        dist = math.hypot(vx, vy)
+        if conservative:
+            rho = orad[m] + e
+        else:
+            rho = orad[m] - e - 1e-9 * reach
+            if rho <= 0.0:
+                continue
+        if dist - rho > length:
+            continue  # culled: out of the link's reach
+        if dist <= rho:
+            return True
+        beta = blocked_half_width(dist, rho, length)
+        if beta < 0.0:
+            continue
+        off = abs(_wrap(phi - math.atan2(vy, vx)))
+        if conservative:
+            if off <= beta + w + _ANG_EPS:
+                return True
+        else:
+            if off + w <= beta - _ANG_EPS:
+                return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _clear_range(col, n, origin, step, wraps, center, half):
+    """Set col[i] = 0 for the boxes whose centre q satisfies |q − center| ≤ half modulo 2π."""
+    if half < 0.0:
+        return
+    if wraps:
+        lo = math.ceil((center - half - origin) / step - 0.5)
+        hi = math.floor((center + half - origin) / step - 0.5)
+        if hi - lo + 1 >= n:
+            for i in range(n):
+                col[i] = 0
+            return
+        for i in range(lo, hi + 1):
+            col[i % n] = 0
+        return
+    top = origin + n * step
+    m0 = math.floor((origin - center - half) / TWO_PI) - 1
+    m1 = math.ceil((top - center + half) / TWO_PI) + 1
+    for m in range(m0, m1 + 1):
+        c = center + m * TWO_PI
+        lo = max(0, math.ceil((c - half - origin) / step - 0.5))
+        hi = min(n - 1, math.floor((c + half - origin) / step - 0.5))
+        for i in range(lo, hi + 1):
+            col[i] = 0
+
+
+@njit(cache=True)
+def classify_free(origin, step, count, wraps, links, link_radius, ox, oy, orad, cons_out, opt_out):
+    """Conservative and optimistic free bits of every box (DESIGN.md section 14).
+
+    Over a box of half-widths d = step / 2 around its centre, link 1's base is fixed, link 2's
+    base (joint 2) is within l1·d1 of its centre position and link 3's base (joint 3) within
+    l1·d1 + l2·(d1 + d2) (arc length bounds chord length); link k's direction is within
+    d1 + … + dk of its centre direction. A link is conservatively blocked when its direction
+    window meets the blocked interval of the disk inflated by the base uncertainty (and the link
+    radius), optimistically blocked when the window lies inside the blocked interval of the disk
+    deflated by it. Links 1 and 2 do not depend on q3, so each (q1, q2) cell classifies its whole
+    q3 column: link 3's blocked directions become one interval of q3 centres per obstacle.
+
+    cons_out, opt_out: (count0, count1, count2) uint8, written (1 = free)."""
+    l1, l2, l3 = links[0], links[1], links[2]
+    reach = l1 + l2 + l3
+    rad = orad + link_radius
+    d0, d1, d2 = 0.5 * step[0], 0.5 * step[1], 0.5 * step[2]
+    n2 = count[2]
+    for i0 in range(count[0]):
+        q1 = origin[0] + (i0 + 0.5) * step[0]
+        c1 = _link_blocked(0.0, 0.0, 0.0, q1, d0, l1, reach, ox, oy, rad, True)
+        o1 = _link_blocked(0.0, 0.0, 0.0, q1, d0, l1, reach, ox, oy, rad, False)
+        p2x = l1 * math.cos(q1)
+        p2y = l1 * math.sin(q1)
+        e2 = l1 * d0
+        e3 = l1 * d0 + l2 * (d0 + d1)
+        for i1 in range(count[1]):
+            q2 = origin[1] + (i1 + 0.5) * step[1]
+            phi2 = q1 + q2
+            cons = cons_out[i0, i1]
+            opt = opt_out[i0, i1]
+            c2 = c1 or _link_blocked(p2x, p2y, e2, phi2, d0 + d1, l2, reach, ox, oy, rad, True)
+            o2 = o1 or _link_blocked(p2x, p2y, e2, phi2, d0 + d1, l2, reach, ox, oy, rad, False)
+            for i2 in range(n2):
+                cons[i2] = 0 if c2 else 1
+                opt[i2] = 0 if o2 else 1
+            p3x = p2x + l2 * math.cos(phi2)
+            p3y = p2y + l2 * math.sin(phi2)
+            w3 = d0 + d1 + d2
+            for m in range(ox.shape[0]):
+                vx = ox[m] - p3x
+                vy = oy[m] - p3y
+                dist = math.hypot(vx, vy)
+                alpha = math.atan2(vy, vx)
+                if not c2:
+                    rho = rad[m] + e3
+                    if dist - rho <= l3:
+                        if dist <= rho:
+                            cons[:] = 0
+                        else:
+                            beta = blocked_half_width(dist, rho, l3)
+                            if beta >= 0.0:
+                                _clear_range(cons, n2, origin[2], step[2], wraps[2], alpha - phi2,
+                                             beta + w3 + _ANG_EPS)
+                if not o2:
+                    rho = rad[m] - e3 - 1e-9 * reach
+                    if rho > 0.0 and dist - rho <= l3:
+                        if dist <= rho:
+                            opt[:] = 0
+                        else:
+                            beta = blocked_half_width(dist, rho, l3)
+                            if beta >= 0.0:
+                                _clear_range(opt, n2, origin[2], step[2], wraps[2], alpha - phi2,
+                                             beta - w3 - _ANG_EPS)
+
+
+# --- union-find -------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _find(parent, x):
+    root = x
+    while parent[root] != root:
+        root = parent[root]
+    while parent[x] != root:
+        nxt = parent[x]
+        parent[x] = root
+        x = nxt
+    return root
+
+
+@njit(cache=True, inline="always")
+def _union(parent, a, b):
+    ra = _find(parent, a)
+    rb = _find(parent, b)
+    if ra != rb:
+        if ra < rb:
+            parent[rb] = ra
+        else:
+            parent[ra] = rb
+
+
+@njit(cache=True)
+def label_slice(free2, wrap_a, wrap_b, labels, run_buf):
+    """Label the 8-connected components of a 2-D slice of closed boxes (closed boxes sharing a
+    corner share a point), with wrap-around on the axes that wrap. Union-find over runs of free
+    boxes along axis b. labels (na, nb) int32 is written: component id ≥ 0 or -1 (not free).
+    run_buf: (na * nb // 2 + na + 1, 3) int32 scratch. Returns the number of components."""
+    na, nb = free2.shape
+    nruns = 0
+    row_first = np.empty(na + 1, np.int32)
+    for a in range(na):
+        row_first[a] = nruns
+        b = 0
+        while b < nb:
+            if free2[a, b]:
+                s = b
+                while b < nb and free2[a, b]:
+                    b += 1
+                run_buf[nruns, 0] = a
+                run_buf[nruns, 1] = s
+                run_buf[nruns, 2] = b - 1
+                nruns += 1
+            else:
+                b += 1
+    row_first[na] = nruns
+    parent = np.arange(nruns).astype(np.int32)
+    for a in range(na):
+        f, l = row_first[a], row_first[a + 1]
+        # the seam of axis b: the row's last and first runs touch
+        if wrap_b and l - f >= 2 and run_buf[f, 1] == 0 and run_buf[l - 1, 2] == nb - 1:
+            _union(parent, f, l - 1)
+        if a + 1 < na:
+            a2 = a + 1
+        elif wrap_a and na > 2:
+            a2 = 0
+        else:
+            continue
+        f2, l2 = row_first[a2], row_first[a2 + 1]
+        for r in range(f, l):
+            s1, e1 = run_buf[r, 1], run_buf[r, 2]
+            for r2 in range(f2, l2):
+                s2, e2 = run_buf[r2, 1], run_buf[r2, 2]
+                touch = s2 <= e1 + 1 and s1 <= e2 + 1
+                if not touch and wrap_b:
+                    touch = (e1 == nb - 1 and s2 == 0) or (e2 == nb - 1 and s1 == 0)
+                if touch:
+                    _union(parent, r, r2)
+    # compact labels
+    comp = np.full(nruns, -1, np.int32)
+    ncomp = 0
+    for a in range(na):
+        for b in range(nb):
+            labels[a, b] = -1
+    for r in range(nruns):
+        root = _find(parent, r)
+        if comp[root] < 0:
+            comp[root] = ncomp
+            ncomp += 1
+        lab = comp[root]
+        for b in range(run_buf[r, 1], run_buf[r, 2] + 1):
+            labels[run_buf[r, 0], b] = lab
+    return ncomp
+
+
+@njit(cache=True, inline="always")
+def _cell(u, n, wraps):
+    """Index of the box containing grid coordinate u (floor), wrapped or -1 when outside."""
+    i = math.floor(u)
+    if wraps:
+        return i % n
+    if i == n and u <= n + 1e-9:
+        return n - 1  # the closed upper face of the last box
+    if i < 0 or i >= n:
+        return -1
+    return i
+
+
+@njit(cache=True)
+def goal_segments(p0, p1, joint, origin, step, count, wraps):
+    """Clip every goal-manifold polyline segment (p0[k] → p1[k], unwrapped radians) to the slabs of
+    `joint` it crosses. Returns (S, 8) float rows: slab, u_lo, u_hi (the covered lock range in
+    slab units, within [0, 1]), then the two other joints' grid coordinates at both clipped ends
+    (a0, b0, a1, b1), then the segment id; rows sorted by slab."""
+    ja = 1 if joint == 0 else 0
+    jb = 1 if joint == 2 else 2
+    rows = []
+    for k in range(p0.shape[0]):
+        u0 = (p0[k, joint] - origin[joint]) / step[joint]
+        du = (p1[k, joint] - p0[k, joint]) / step[joint]
+        if wraps[joint]:
+            u0 = u0 % count[joint]
+        u1 = u0 + du
+        lo, hi = min(u0, u1), max(u0, u1)
+        for s in range(math.floor(lo - 1e-9), math.floor(hi + 1e-9) + 1):
+            # parameter range of the segment inside the closed slab [s, s + 1]
+            if abs(du) < 1e-15:
+                if u0 < s - 1e-12 or u0 > s + 1 + 1e-12:
+                    continue
+                t0, t1 = 0.0, 1.0
+            else:
+                ta = (s - u0) / du
+                tb = (s + 1 - u0) / du
+                t0 = max(0.0, min(ta, tb))
+                t1 = min(1.0, max(ta, tb))
+                if t0 > t1:
+                    continue
+            if wraps[joint]:
+                slab = s % count[joint]
+            else:
+                if s < 0 or s >= count[joint]:
+                    continue
+                slab = s
+            ulo = min(u0 + t0 * du, u0 + t1 * du) - s
+            uhi = max(u0 + t0 * du, u0 + t1 * du) - s
+            row = np.empty(8)
+            row[0] = slab
+            row[1] = max(0.0, ulo)
+            row[2] = min(1.0, uhi)
+            for e in range(2):
+                t = t0 if e == 0 else t1
+                qa = p0[k, ja] + t * (p1[k, ja] - p0[k, ja])
+                qb = p0[k, jb] + t * (p1[k, jb] - p0[k, jb])
+                row[3 + 2 * e] = (qa - origin[ja]) / step[ja]
+                row[4 + 2 * e] = (qb - origin[jb]) / step[jb]
+            row[7] = k
+            rows.append(row)
+    out = np.empty((len(rows), 8))
+    for r in range(len(rows)):
+        out[r] = rows[r]
+    if out.shape[0]:
+        order = np.argsort(out[:, 0], kind="mergesort")
+        out = out[order]
+    return out
+
+
+@njit(cache=True)
+def apply_recoverability(free, ft, joint, count, wraps, segs, conservative, tol):
+    """Clear ft where a box of `free` is not recoverable for a lock of `joint` (DESIGN.md §14).
+
+    For each slab of `joint` (boxes with one value range [a, b] of the locked joint), label the
+    8-connected components of the slab's free boxes. Conservative (free = certified free boxes):
+    a component is goal-connected when goal-manifold segments whose both clipped ends lie in its
+    boxes cover every lock value c of [a, b] (the goal configuration with q_joint = c then lies in
+    the component for every c: the recovery exists whatever the exact lock value). Optimistic
+    (free = not provably blocked): when any goal segment of the slab meets one of its boxes
+    (bounding box widened by `tol` grid units). A free box of a component that is not
+    goal-connected loses its ft bit. `segs` comes from `goal_segments` (sorted by slab).
+    Returns the number of slabs with at least one recoverable box."""
+    ja = 1 if joint == 0 else 0
+    jb = 1 if joint == 2 else 2
+    na, nb, ns = count[ja], count[jb], count[joint]
+    labels = np.empty((na, nb), np.int32)
+    run_buf = np.empty((na * nb // 2 + na + 1, 3), np.int32)
+    free2 = np.empty((na, nb), np.uint8)
+    ptr = 0
+    good_slabs = 0
+    for s in range(ns):
+        start = ptr
+        while ptr < segs.shape[0] and segs[ptr, 0] == s:
+            ptr += 1
+        stop = ptr
+        if start == stop:
+            # no goal configuration has its lock value in this slab: nothing here recovers
+            if joint == 0:
+                ft[s, :, :] = 0
+            elif joint == 1:
+                ft[:, s, :] = 0
+            else:
+                ft[:, :, s] = 0
+            continue
+        # slice of the slab
+        any_free = False
+        for a in range(na):
+            for b in range(nb):
+                if joint == 0:
+                    v = free[s, a, b]
+                elif joint == 1:
+                    v = free[a, s, b]
+                else:
+                    v = free[a, b, s]
+                free2[a, b] = v
+                any_free = any_free or v != 0
+        if not any_free:
+            continue
+        ncomp = label_slice(free2, wraps[ja], wraps[jb], labels, run_buf)
+        ok = np.zeros(ncomp, np.bool_)
+        if conservative:
+            # per component, the union of covered lock ranges must be [0, 1]
+            lab = np.full(stop - start, -1, np.int64)
+            for r in range(start, stop):
+                ia0 = _cell(segs[r, 3], na, wraps[ja])
+                ib0 = _cell(segs[r, 4], nb, wraps[jb])
+                ia1 = _cell(segs[r, 5], na, wraps[ja])
+                ib1 = _cell(segs[r, 6], nb, wraps[jb])
+                if ia0 < 0 or ib0 < 0 or ia1 < 0 or ib1 < 0:
+                    continue
+                l0 = labels[ia0, ib0]
+                if l0 >= 0 and l0 == labels[ia1, ib1]:
+                    lab[r - start] = l0
+            for c in range(ncomp):
+                idx = np.nonzero(lab == c)[0]
+                if idx.size == 0:
+                    continue
+                lo = segs[start + idx, 1]
+                hi = segs[start + idx, 2]
+                order = np.argsort(lo)
+                reach = 0.0
+                for o in order:
+                    if lo[o] > reach + 1e-12:
+                        break
+                    reach = max(reach, hi[o])
+                ok[c] = reach >= 1.0 - 1e-12
+        else:
+            for r in range(start, stop):
+                amin = min(segs[r, 3], segs[r, 5]) - tol
+                amax = max(segs[r, 3], segs[r, 5]) + tol
+                bmin = min(segs[r, 4], segs[r, 6]) - tol
+                bmax = max(segs[r, 4], segs[r, 6]) + tol
+                for ua in range(math.floor(amin), math.floor(amax) + 1):
+                    ia = _cell(ua + 0.5, na, wraps[ja])
+                    if ia < 0:
+                        continue
+                    for ub in range(math.floor(bmin), math.floor(bmax) + 1):
+                        ib = _cell(ub + 0.5, nb, wraps[jb])
+                        if ib < 0:
+                            continue
+                        l0 = labels[ia, ib]
+                        if l0 >= 0:
+                            ok[l0] = True
+        if ok.any():
+            good_slabs += 1
+        for a in range(na):
+            for b in range(nb):
+                l0 = labels[a, b]
+                if l0 >= 0 and not ok[l0]:
+                    if joint == 0:
+                        ft[s, a, b] = 0
+                    elif joint == 1:
+                        ft[a, s, b] = 0
+                    else:
+                        ft[a, b, s] = 0
+    return good_slabs
+
+
+# --- search -------------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _step(i, d, n, wraps):
+    j = i + d
+    if wraps:
+        return j % n
+    if j < 0 or j >= n:
+        return -1
+    return j
+
+
+@njit(cache=True)
+def bfs_chain(ok, count, wraps, starts, goals, mark):
+    """Breadth-first search over boxes with ok = 1, 26-connected (face, edge or corner: closed
+    boxes that touch share a point), wrapping on unlimited joints, from any start box (flat
+    indices) to any goal box. mark: scratch uint8 array of ok's size (zeroed here).
+    Returns the chain of flat box indices from a start to a goal (empty when none is reachable)
+    and the number of boxes expanded."""
+    n0, n1, n2 = count[0], count[1], count[2]
+    flat_ok = ok.ravel()
+    m = mark.ravel()
+    m[:] = 0
+    for g in goals:
+        if flat_ok[g]:
+            m[g] = _GOAL
+    nok = 0
+    for i in range(flat_ok.size):
+        if flat_ok[i]:
+            nok += 1
+    queue = np.empty(nok + 1, np.int64)
+    head, tail = 0, 0
+    found = -1
+    for s in starts:
+        if not flat_ok[s]:
+            continue
+        if m[s] == _GOAL:
+            found = s
+            m[s] = _START
+            break
+        if m[s] == 0:
+            m[s] = _START
+            queue[tail] = s
+            tail += 1
+    while found < 0 and head < tail:
+        b = queue[head]
+        head += 1
+        i0 = b // (n1 * n2)
+        i1 = (b // n2) % n1
+        i2 = b % n2
+        for code in range(27):
+            if code == 13:
+                continue
+            d0 = code // 9 - 1
+            d1 = (code // 3) % 3 - 1
+            d2 = code % 3 - 1
+            j0 = _step(i0, d0, n0, wraps[0])
+            j1 = _step(i1, d1, n1, wraps[1])
+            j2 = _step(i2, d2, n2, wraps[2])
+            if j0 < 0 or j1 < 0 or j2 < 0:
+                continue
+            nb = (j0 * n1 + j1) * n2 + j2
+            if not flat_ok[nb]:
+                continue
+            if m[nb] == _GOAL:
+                m[nb] = code + 1
+                found = nb
+                break
+            if m[nb] == 0:
+                m[nb] = code + 1
+                queue[tail] = nb
+                tail += 1
+    if found < 0:
+        return np.zeros(0, np.int64), head
+    chain = [found]
+    b = found
+    while m[b] != _START:
+        code = m[b] - 1
+        d0 = code // 9 - 1
+        d1 = (code // 3) % 3 - 1
+        d2 = code % 3 - 1
+        i0 = b // (n1 * n2)
+        i1 = (b // n2) % n1
+        i2 = b % n2
+        b = ((_step(i0, -d0, n0, wraps[0]) * n1 + _step(i1, -d1, n1, wraps[1])) * n2
+             + _step(i2, -d2, n2, wraps[2]))
+        chain.append(b)
+    out = np.empty(len(chain), np.int64)
+    for k in range(len(chain)):
+        out[k] = chain[len(chain) - 1 - k]
+    return out, head
+
+
+@njit(cache=True)
+def bfs_chain_2d(ok2, wrap_a, wrap_b, start, goals):
+    """The same search in a 2-D slice (8-connected): flat indices of a chain of ok2 cells from
+    `start` to one of `goals` (empty when unreachable)."""
+    na, nb = ok2.shape
+    flat = ok2.ravel()
+    m = np.zeros(flat.size, np.uint8)
+    for g in goals:
+        if flat[g]:
+            m[g] = _GOAL
+    if not flat[start]:
+        return np.zeros(0, np.int64)
+    queue = np.empty(flat.size + 1, np.int64)
+    head, tail = 0, 0
+    found = -1
+    if m[start] == _GOAL:
+        found = start
+    m[start] = _START
+    queue[tail] = start
+    tail += 1
+    while found < 0 and head < tail:
+        c = queue[head]
+        head += 1
+        a, b = c // nb, c % nb
+        for code in range(9):
+            if code == 4:
+                continue
+            da, db = code // 3 - 1, code % 3 - 1
+            ja = _step(a, da, na, wrap_a)
+            jb = _step(b, db, nb, wrap_b)
+            if ja < 0 or jb < 0:
+                continue
+            nc = ja * nb + jb
+            if not flat[nc]:
+                continue
+            if m[nc] == _GOAL:
+                m[nc] = code + 1
+                found = nc
+                break
+            if m[nc] == 0:
+                m[nc] = code + 1
+                queue[tail] = nc
+                tail += 1
+    if found < 0:
+        return np.zeros(0, np.int64)
+    chain = [found]
+    c = found
+    while m[c] != _START:
+        code = m[c] - 1
+        da, db = code // 3 - 1, code % 3 - 1
+        a, b = c // nb, c % nb
+        c = _step(a, -da, na, wrap_a) * nb + _step(b, -db, nb, wrap_b)
+        chain.append(c)
+    out = np.empty(len(chain), np.int64)
+    for k in range(len(chain)):
+        out[k] = chain[len(chain) - 1 - k]
+    return out
+
+
+@njit(cache=True, inline="always")
+def _point_ok(ok, count, wraps, u, fixed_axis, fixed_index, tol):
+    """Every closed box containing grid point u (within tol) is ok; a point outside the grid of a
+    joint with limits is not. On `fixed_axis` (≥ 0) only box `fixed_index` counts."""
+    lo = np.empty(3, np.int64)
+    hi = np.empty(3, np.int64)
+    for k in range(3):
+        if k == fixed_axis:
+            lo[k] = fixed_index
+            hi[k] = fixed_index
+            continue
+        r = math.floor(u[k] + 0.5)
+        if abs(u[k] - r) <= tol:
+            lo[k], hi[k] = r - 1, r
+        else:
+            lo[k] = math.floor(u[k])
+            hi[k] = lo[k]
+        if not wraps[k]:
+            if u[k] < -tol or u[k] > count[k] + tol:
+                return False
+            lo[k] = max(lo[k], 0)
+            hi[k] = min(hi[k], count[k] - 1)
+    for i0 in range(lo[0], hi[0] + 1):
+        for i1 in range(lo[1], hi[1] + 1):
+            for i2 in range(lo[2], hi[2] + 1):
+                j0 = i0 % count[0] if wraps[0] else i0
+                j1 = i1 % count[1] if wraps[1] else i1
+                j2 = i2 % count[2] if wraps[2] else i2
+                if not ok[j0, j1, j2]:
+                    return False
+    return True
+
+
+@njit(cache=True)
+def segment_ok(ok, count, wraps, ua, ub, fixed_axis, fixed_index):
+    """True iff every closed box the straight segment ua → ub (grid coordinates, unwrapped)
+    meets is ok: exact traversal — the segment is cut at every grid plane it crosses, the box
+    of each piece's midpoint is tested, and at each cut every box containing the cut point
+    (edge and corner touches included, within 1e-9 grid units) is tested."""
+    ts = [0.0, 1.0]
+    for k in range(3):
+        if k == fixed_axis:
+            continue
+        a, b = ua[k], ub[k]
+        if b == a:
+            continue
+        lo, hi = min(a, b), max(a, b)
+        for p in range(math.ceil(lo), math.floor(hi) + 1):
+            t = (p - a) / (b - a)
+            if 0.0 < t < 1.0:
+                ts.append(t)
+    tarr = np.sort(np.array(ts))
+    u = np.empty(3)
+    for idx in range(tarr.size):
+        t = tarr[idx]
+        for k in range(3):
+            u[k] = ua[k] + t * (ub[k] - ua[k])
+        if not _point_ok(ok, count, wraps, u, fixed_axis, fixed_index, 1e-9):
+            return False
+        if idx + 1 < tarr.size:
+            tm = 0.5 * (t + tarr[idx + 1])
+            for k in range(3):
+                u[k] = ua[k] + tm * (ub[k] - ua[k])
+            if not _point_ok(ok, count, wraps, u, fixed_axis, fixed_index, 0.0):
+                return False
+    return True
