@@ -95,23 +95,31 @@ def test_grid_tiles_the_limits_and_wraps_unlimited_joints():
     assert box[1, 1] == -1  # outside the limits
 
 
-def test_segment_traversal_counts_edge_and_corner_touches():
+def test_segment_traversal_is_exact_at_faces_edges_and_corners():
     count = np.array([4, 4, 4])
     wraps = np.array([False, False, False])
     ok = np.ones((4, 4, 4), np.uint8)
-    ok[2, 1, 1] = 0
-    # through the corner shared by boxes (1,1,1) and (2,2,2) (also a corner of (2,1,1))
-    a, b = np.array([1.5, 1.5, 1.5]), np.array([2.5, 2.5, 2.5])
-    assert not kernels.segment_ok(ok, count, wraps, a, b, -1, -1)
-    # along the edge x = 2, y = 2 (touches (2,1,1) only through ... no: it shares x=2 face of (1,1,1))
+    ok[2, 1, 1] = ok[2, 1, 2] = 0
+    # through the corner shared by boxes (1,1,1) and (2,2,2) (and by the two boxes that are not
+    # ok): every point lies in an ok box
+    assert kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.5, 1.5]), np.array([2.5, 2.5, 2.5]), -1, -1)
+    # entering (2,1,2) or (2,1,1) for a moment, however short, is not
+    assert not kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.5, 1.5]), np.array([2.5, 2.4999, 2.5]), -1, -1)
+    assert not kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.5, 1.5]), np.array([2.001, 1.5, 1.5]), -1, -1)
+    # on the face x = 2 between boxes (1,1,0) and (2,1,0): valid while one of the two is ok
     ok[:] = 1
     ok[2, 1, 0] = 0
-    a, b = np.array([2.0, 1.2, 0.5]), np.array([2.0, 1.8, 0.5])  # on the face between x-boxes 1 and 2
-    assert not kernels.segment_ok(ok, count, wraps, a, b, -1, -1)
-    assert kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.2, 0.5]), np.array([1.9, 1.8, 0.5]), -1, -1)
-    # a segment leaving the grid of a joint with limits is invalid
+    on_face = (np.array([2.0, 1.2, 0.5]), np.array([2.0, 1.8, 0.5]))
+    assert kernels.segment_ok(ok, count, wraps, *on_face, -1, -1)
+    ok[1, 1, 0] = 0
+    assert not kernels.segment_ok(ok, count, wraps, *on_face, -1, -1)
+    # a segment leaving the grid of a joint with limits is invalid; wrapping joints wrap
     ok[:] = 1
     assert not kernels.segment_ok(ok, count, wraps, np.array([3.5, 1.0, 1.0]), np.array([4.2, 1.0, 1.0]), -1, -1)
+    ok[0, 1, 1] = 0
+    wrap0 = np.array([True, False, False])
+    assert not kernels.segment_ok(ok, count, wrap0, np.array([3.5, 1.5, 1.5]), np.array([4.2, 1.5, 1.5]), -1, -1)
+    assert kernels.segment_ok(ok, count, wrap0, np.array([3.5, 2.5, 1.5]), np.array([4.2, 2.5, 1.5]), -1, -1)
 
 
 # --- the map against the exact checker ------------------------------------------------------------
@@ -250,8 +258,10 @@ def test_grid_certifies_the_scenario_without_failure_surface(no_surface_plan):
     assert task_errors_batch(sc.robot, path[-1:], sc.goal)[0] < 1e-9
     assert np.abs(np.diff(path, axis=0)).max() <= math.radians(1.0) + 1e-9
     rmap = result.plan.rmap
-    for a, b in zip(path[:-1], path[1:]):  # every box of every segment is conservative FT
-        boxes = np.vstack([rmap.boxes_containing(x) for x in densify(np.vstack([a, b]), rmap.spec.h / 8)])
+    # every point of every segment lies in a conservative FT box
+    assert all(rmap.segment_ok(a, b) for a, b in zip(path[:-1], path[1:]))
+    for x in densify(path, rmap.spec.h / 8):
+        boxes = rmap.boxes_containing(x)
         assert rmap.ft_cons[boxes[:, 0], boxes[:, 1], boxes[:, 2]].any()
     fine = densify(path, math.radians(0.05))
     assert CollisionChecker(sc.robot, sc.obstacles).is_free_batch(fine).all()

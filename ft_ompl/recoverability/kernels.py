@@ -603,9 +603,9 @@ def bfs_chain_2d(ok2, wrap_a, wrap_b, start, goals):
 
 
 @njit(cache=True, inline="always")
-def _point_ok(ok, count, wraps, u, fixed_axis, fixed_index, tol):
-    """Every closed box containing grid point u (within tol) is ok; a point outside the grid of a
-    joint with limits is not. On `fixed_axis` (≥ 0) only box `fixed_index` counts."""
+def _point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, tol):
+    """Some closed box containing grid point u (within tol on each axis) is ok; a point outside
+    the grid of a joint with limits is in none. On `fixed_axis` (≥ 0) only box `fixed_index`."""
     lo = np.empty(3, np.int64)
     hi = np.empty(3, np.int64)
     for k in range(3):
@@ -630,17 +630,21 @@ def _point_ok(ok, count, wraps, u, fixed_axis, fixed_index, tol):
                 j0 = i0 % count[0] if wraps[0] else i0
                 j1 = i1 % count[1] if wraps[1] else i1
                 j2 = i2 % count[2] if wraps[2] else i2
-                if not ok[j0, j1, j2]:
-                    return False
-    return True
+                if ok[j0, j1, j2]:
+                    return True
+    return False
 
 
 @njit(cache=True)
 def segment_ok(ok, count, wraps, ua, ub, fixed_axis, fixed_index):
-    """True iff every closed box the straight segment ua → ub (grid coordinates, unwrapped)
-    meets is ok: exact traversal — the segment is cut at every grid plane it crosses, the box
-    of each piece's midpoint is tested, and at each cut every box containing the cut point
-    (edge and corner touches included, within 1e-9 grid units) is tested."""
+    """True iff every point of the straight segment ua → ub (grid coordinates, unwrapped) lies in
+    a closed box that is ok — exact traversal: the segment is cut at every grid plane it crosses;
+    each piece between two cuts lies in the closed boxes containing its midpoint (one box, or two
+    when the piece runs inside a grid plane), so the piece is valid iff one of them is ok, and a
+    cut point belongs to the closures of both pieces around it. A segment through a shared edge
+    or corner of two ok boxes is therefore valid, one that touches a box that is not ok only at
+    points also covered by ok boxes too; one that enters a box that is not ok is not. (The cut
+    tolerance of 1e-9 grid units is far below the conservative tests' angular margin.)"""
     ts = [0.0, 1.0]
     for k in range(3):
         if k == fixed_axis:
@@ -655,16 +659,37 @@ def segment_ok(ok, count, wraps, ua, ub, fixed_axis, fixed_index):
                 ts.append(t)
     tarr = np.sort(np.array(ts))
     u = np.empty(3)
-    for idx in range(tarr.size):
-        t = tarr[idx]
+    for k in range(3):
+        u[k] = ua[k]
+    if not _point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, 1e-9):
+        return False
+    for idx in range(tarr.size - 1):
+        if tarr[idx + 1] - tarr[idx] <= 0.0:
+            continue
+        tm = 0.5 * (tarr[idx] + tarr[idx + 1])
         for k in range(3):
-            u[k] = ua[k] + t * (ub[k] - ua[k])
-        if not _point_ok(ok, count, wraps, u, fixed_axis, fixed_index, 1e-9):
+            u[k] = ua[k] + tm * (ub[k] - ua[k])
+        if not _point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, 0.0):
             return False
-        if idx + 1 < tarr.size:
-            tm = 0.5 * (t + tarr[idx + 1])
-            for k in range(3):
-                u[k] = ua[k] + tm * (ub[k] - ua[k])
-            if not _point_ok(ok, count, wraps, u, fixed_axis, fixed_index, 0.0):
-                return False
     return True
+
+
+@njit(cache=True)
+def point_ok_q(ok, origin, step, count, wraps, q):
+    """Configuration q (rad) lies in some closed box that is ok (the per-state test of the OMPL
+    checker, compiled so a call costs microseconds)."""
+    u = np.empty(3)
+    for k in range(3):
+        u[k] = (q[k] - origin[k]) / step[k]
+    return _point_in_ok_box(ok, count, wraps, u, -1, -1, 1e-9)
+
+
+@njit(cache=True)
+def segment_ok_q(ok, origin, step, count, wraps, qa, qb):
+    """`segment_ok` for a segment given in radians."""
+    ua = np.empty(3)
+    ub = np.empty(3)
+    for k in range(3):
+        ua[k] = (qa[k] - origin[k]) / step[k]
+        ub[k] = (qb[k] - origin[k]) / step[k]
+    return segment_ok(ok, count, wraps, ua, ub, -1, -1)
