@@ -341,6 +341,64 @@ def goal_segments(p0, p1, joint, origin, step, count, wraps):
 
 
 @njit(cache=True)
+def _slab_goal_ok(labels, ncomp, segs, start, stop, na, nb, wrap_a, wrap_b, conservative, tol):
+    """(ncomp,) bool: which components of one labelled slab are goal-connected (see
+    `apply_recoverability`)."""
+    ok = np.zeros(ncomp, np.bool_)
+    if conservative:
+        # per component, the union of the covered lock ranges must be [0, 1]
+        lab = np.full(stop - start, -1, np.int64)
+        for r in range(start, stop):
+            ia0 = _cell(segs[r, 3], na, wrap_a)
+            ib0 = _cell(segs[r, 4], nb, wrap_b)
+            ia1 = _cell(segs[r, 5], na, wrap_a)
+            ib1 = _cell(segs[r, 6], nb, wrap_b)
+            if ia0 < 0 or ib0 < 0 or ia1 < 0 or ib1 < 0:
+                continue
+            l0 = labels[ia0, ib0]
+            if l0 >= 0 and l0 == labels[ia1, ib1]:
+                lab[r - start] = l0
+        keys = np.empty(stop - start)
+        for r in range(stop - start):
+            keys[r] = lab[r] * 4.0 + segs[start + r, 1]  # sort by component, then lower end
+        order = np.argsort(keys)
+        cur = -1
+        reach = 0.0
+        for o in order:
+            c = lab[o]
+            if c < 0:
+                continue
+            if c != cur:
+                cur = c
+                reach = 0.0
+            if segs[start + o, 1] <= reach + 1e-12:
+                reach = max(reach, segs[start + o, 2])
+                if reach >= 1.0 - 1e-12:
+                    ok[c] = True
+    else:
+        for r in range(start, stop):
+            amin = min(segs[r, 3], segs[r, 5]) - tol
+            amax = max(segs[r, 3], segs[r, 5]) + tol
+            bmin = min(segs[r, 4], segs[r, 6]) - tol
+            bmax = max(segs[r, 4], segs[r, 6]) + tol
+            for ua in range(math.floor(amin), math.floor(amax) + 1):
+                ia = _cell(ua + 0.5, na, wrap_a)
+                if ia < 0:
+                    continue
+                for ub in range(math.floor(bmin), math.floor(bmax) + 1):
+                    ib = _cell(ub + 0.5, nb, wrap_b)
+                    if ib < 0:
+                        continue
+                    l0 = labels[ia, ib]
+                    if l0 >= 0:
+                        ok[l0] = True
+    return ok
+
+
+_BLOCK = 16  # slabs gathered at once, so every pass over the 3-D arrays runs in memory order
+
+
+@njit(cache=True)
 def apply_recoverability(free, ft, joint, count, wraps, segs, conservative, tol):
     """Clear ft where a box of `free` is not recoverable for a lock of `joint` (DESIGN.md §14).
 
@@ -351,102 +409,93 @@ def apply_recoverability(free, ft, joint, count, wraps, segs, conservative, tol)
     the component for every c: the recovery exists whatever the exact lock value). Optimistic
     (free = not provably blocked): when any goal segment of the slab meets one of its boxes
     (bounding box widened by `tol` grid units). A free box of a component that is not
-    goal-connected loses its ft bit. `segs` comes from `goal_segments` (sorted by slab).
-    Returns the number of slabs with at least one recoverable box."""
+    goal-connected loses its ft bit; slabs that no goal configuration reaches lose all; slabs
+    without FT boxes left are skipped. `segs` comes from `goal_segments` (sorted by slab).
+    Returns the number of slabs labelled."""
     ja = 1 if joint == 0 else 0
     jb = 1 if joint == 2 else 2
     na, nb, ns = count[ja], count[jb], count[joint]
+    n0, n1, n2 = ft.shape
+    # boxes still FT per slab (one sequential pass)
+    alive = np.zeros(ns, np.int64)
+    for i0 in range(n0):
+        for i1 in range(n1):
+            for i2 in range(n2):
+                if ft[i0, i1, i2]:
+                    if joint == 0:
+                        alive[i0] += 1
+                    elif joint == 1:
+                        alive[i1] += 1
+                    else:
+                        alive[i2] += 1
+    first = np.zeros(ns + 1, np.int64)  # segs rows of slab s: first[s] .. first[s + 1]
+    for r in range(segs.shape[0]):
+        first[int(segs[r, 0]) + 1] += 1
+    for s in range(ns):
+        first[s + 1] += first[s]
     labels = np.empty((na, nb), np.int32)
     run_buf = np.empty((na * nb // 2 + na + 1, 3), np.int32)
-    free2 = np.empty((na, nb), np.uint8)
-    ptr = 0
-    good_slabs = 0
-    for s in range(ns):
-        start = ptr
-        while ptr < segs.shape[0] and segs[ptr, 0] == s:
-            ptr += 1
-        stop = ptr
-        if start == stop:
-            # no goal configuration has its lock value in this slab: nothing here recovers
+    buf = np.zeros((_BLOCK, na, nb), np.uint8)  # gathered free slices, then the keep mask
+    labelled = 0
+    for s0 in range(0, ns, _BLOCK):
+        s1 = min(ns, s0 + _BLOCK)
+        todo = False
+        for s in range(s0, s1):
+            if alive[s] > 0 and first[s + 1] > first[s]:
+                todo = True
+        if todo:
+            # gather in memory order
             if joint == 0:
-                ft[s, :, :] = 0
+                for i0 in range(s0, s1):
+                    for i1 in range(n1):
+                        for i2 in range(n2):
+                            buf[i0 - s0, i1, i2] = free[i0, i1, i2]
             elif joint == 1:
-                ft[:, s, :] = 0
+                for i0 in range(n0):
+                    for i1 in range(s0, s1):
+                        for i2 in range(n2):
+                            buf[i1 - s0, i0, i2] = free[i0, i1, i2]
             else:
-                ft[:, :, s] = 0
-            continue
-        # slice of the slab
-        any_free = False
-        for a in range(na):
-            for b in range(nb):
-                if joint == 0:
-                    v = free[s, a, b]
-                elif joint == 1:
-                    v = free[a, s, b]
-                else:
-                    v = free[a, b, s]
-                free2[a, b] = v
-                any_free = any_free or v != 0
-        if not any_free:
-            continue
-        ncomp = label_slice(free2, wraps[ja], wraps[jb], labels, run_buf)
-        ok = np.zeros(ncomp, np.bool_)
-        if conservative:
-            # per component, the union of covered lock ranges must be [0, 1]
-            lab = np.full(stop - start, -1, np.int64)
-            for r in range(start, stop):
-                ia0 = _cell(segs[r, 3], na, wraps[ja])
-                ib0 = _cell(segs[r, 4], nb, wraps[jb])
-                ia1 = _cell(segs[r, 5], na, wraps[ja])
-                ib1 = _cell(segs[r, 6], nb, wraps[jb])
-                if ia0 < 0 or ib0 < 0 or ia1 < 0 or ib1 < 0:
-                    continue
-                l0 = labels[ia0, ib0]
-                if l0 >= 0 and l0 == labels[ia1, ib1]:
-                    lab[r - start] = l0
-            for c in range(ncomp):
-                idx = np.nonzero(lab == c)[0]
-                if idx.size == 0:
-                    continue
-                lo = segs[start + idx, 1]
-                hi = segs[start + idx, 2]
-                order = np.argsort(lo)
-                reach = 0.0
-                for o in order:
-                    if lo[o] > reach + 1e-12:
-                        break
-                    reach = max(reach, hi[o])
-                ok[c] = reach >= 1.0 - 1e-12
+                for i0 in range(n0):
+                    for i1 in range(n1):
+                        for i2 in range(s0, s1):
+                            buf[i2 - s0, i0, i1] = free[i0, i1, i2]
+        for s in range(s0, s1):
+            k = s - s0
+            if alive[s] == 0:
+                buf[k, :, :] = 1  # nothing to clear
+                continue
+            if first[s + 1] == first[s] or not todo:
+                buf[k, :, :] = 0  # no goal configuration has its lock value in this slab
+                continue
+            ncomp = label_slice(buf[k], wraps[ja], wraps[jb], labels, run_buf)
+            labelled += 1
+            ok = _slab_goal_ok(labels, ncomp, segs, first[s], first[s + 1], na, nb, wraps[ja], wraps[jb],
+                               conservative, tol)
+            for a in range(na):
+                for b in range(nb):
+                    l0 = labels[a, b]
+                    buf[k, a, b] = 1 if (l0 < 0 or ok[l0]) else 0
+        # apply the keep mask in memory order
+        if joint == 0:
+            for i0 in range(s0, s1):
+                for i1 in range(n1):
+                    for i2 in range(n2):
+                        if not buf[i0 - s0, i1, i2]:
+                            ft[i0, i1, i2] = 0
+        elif joint == 1:
+            for i0 in range(n0):
+                for i1 in range(s0, s1):
+                    for i2 in range(n2):
+                        if not buf[i1 - s0, i0, i2]:
+                            ft[i0, i1, i2] = 0
         else:
-            for r in range(start, stop):
-                amin = min(segs[r, 3], segs[r, 5]) - tol
-                amax = max(segs[r, 3], segs[r, 5]) + tol
-                bmin = min(segs[r, 4], segs[r, 6]) - tol
-                bmax = max(segs[r, 4], segs[r, 6]) + tol
-                for ua in range(math.floor(amin), math.floor(amax) + 1):
-                    ia = _cell(ua + 0.5, na, wraps[ja])
-                    if ia < 0:
-                        continue
-                    for ub in range(math.floor(bmin), math.floor(bmax) + 1):
-                        ib = _cell(ub + 0.5, nb, wraps[jb])
-                        if ib < 0:
-                            continue
-                        l0 = labels[ia, ib]
-                        if l0 >= 0:
-                            ok[l0] = True
-        if ok.any():
-            good_slabs += 1
-        for a in range(na):
-            for b in range(nb):
-                l0 = labels[a, b]
-                if l0 >= 0 and not ok[l0]:
-                    if joint == 0:
-                        ft[s, a, b] = 0
-                    elif joint == 1:
-                        ft[a, s, b] = 0
-                    else:
-                        ft[a, b, s] = 0
-    return good_slabs
+            for i0 in range(n0):
+                for i1 in range(n1):
+                    for i2 in range(s0, s1):
+                        if not buf[i2 - s0, i0, i1]:
+                            ft[i0, i1, i2] = 0
+    return labelled
 
 
 # --- search -------------------------------------------------------------------------------------

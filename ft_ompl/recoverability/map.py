@@ -76,6 +76,13 @@ def _segments(manifolds: list[SelfMotionManifold]) -> tuple[np.ndarray, np.ndarr
     return np.ascontiguousarray(np.vstack(p0)), np.ascontiguousarray(np.vstack(p1))
 
 
+def _slab_cover(p0: np.ndarray, p1: np.ndarray, joint: int, spec: GridSpec) -> int:
+    """Number of slabs of `joint` that goal-manifold sample points fall in (a cheap estimate)."""
+    if not len(p0):
+        return 0
+    return len(np.unique(spec.box_of(p0)[:, joint]))
+
+
 @dataclass(eq=False)
 class RecoverabilityMap:
     """Free and FT bits of every box, both modes (see the module doc).
@@ -121,7 +128,10 @@ class RecoverabilityMap:
         ft_cons = free_cons.copy()
         ft_opt = free_opt.copy()
         p0, p1 = _segments(mg)
-        for joint in robot.failure_prone:
+        # The joint whose goal-manifold lock values cover the fewest slabs first: it clears the
+        # most boxes, and later joints skip slabs left without FT boxes.
+        order = sorted(robot.failure_prone, key=lambda j: _slab_cover(p0, p1, j, spec))
+        for joint in order:
             segs = kernels.goal_segments(p0, p1, joint, spec.origin, spec.step, spec.count, spec.wraps)
             kernels.apply_recoverability(free_cons, ft_cons, joint, spec.count, spec.wraps, segs, True, 0.0)
             kernels.apply_recoverability(free_opt, ft_opt, joint, spec.count, spec.wraps, segs, False,
