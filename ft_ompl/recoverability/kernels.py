@@ -19,6 +19,7 @@ Units: radians for joint values, the scenario's length unit for links and obstac
 
 from __future__ import annotations
 
+import heapq
 import math
 
 import numpy as np
@@ -590,6 +591,104 @@ def bfs_chain(ok, count, wraps, starts, goals, mark):
     for k in range(len(chain)):
         out[k] = chain[len(chain) - 1 - k]
     return out, head
+
+
+@njit(cache=True, inline="always")
+def _heuristic(i0, i1, i2, targets, count, wraps):
+    """Smallest Chebyshev distance (boxes, wrapping) to any of the target boxes (T, 3)."""
+    best = 1 << 60
+    for t in range(targets.shape[0]):
+        d = 0
+        for k in range(3):
+            i = i0 if k == 0 else (i1 if k == 1 else i2)
+            x = abs(i - targets[t, k])
+            if wraps[k]:
+                x = min(x, count[k] - x)
+            d = max(d, x)
+        best = min(best, d)
+    return best
+
+
+@njit(cache=True)
+def astar_chain(ok, count, wraps, starts, goals, targets, mark, weight):
+    """Weighted best-first search (f = steps + weight · Chebyshev distance to the nearest target
+    box) over the same 26-connected graph as `bfs_chain`, for the same answer — a chain exists
+    iff it returns one, since every reachable box is eventually expanded — but far fewer boxes
+    expanded when the free space is open. Returns (chain, boxes expanded)."""
+    n0, n1, n2 = count[0], count[1], count[2]
+    flat_ok = ok.ravel()
+    m = mark.ravel()
+    m[:] = 0
+    for g in goals:
+        if flat_ok[g]:
+            m[g] = _GOAL
+    heap = [(np.int64(0), np.int64(0), np.int64(0))]
+    heap.pop()
+    found = -1
+    tick = 0
+    for s in starts:
+        if not flat_ok[s]:
+            continue
+        if m[s] == _GOAL:
+            found = s
+            m[s] = _START
+            break
+        if m[s] == 0:
+            m[s] = _START
+            i0 = s // (n1 * n2)
+            i1 = (s // n2) % n1
+            i2 = s % n2
+            f = np.int64(weight * _heuristic(i0, i1, i2, targets, count, wraps))
+            heapq.heappush(heap, (f, np.int64(0), np.int64(s)))
+    expanded = 0
+    while found < 0 and len(heap) > 0:
+        f, g, b = heapq.heappop(heap)
+        expanded += 1
+        i0 = b // (n1 * n2)
+        i1 = (b // n2) % n1
+        i2 = b % n2
+        for code in range(27):
+            if code == 13:
+                continue
+            d0 = code // 9 - 1
+            d1 = (code // 3) % 3 - 1
+            d2 = code % 3 - 1
+            j0 = _step(i0, d0, n0, wraps[0])
+            j1 = _step(i1, d1, n1, wraps[1])
+            j2 = _step(i2, d2, n2, wraps[2])
+            if j0 < 0 or j1 < 0 or j2 < 0:
+                continue
+            nb = (j0 * n1 + j1) * n2 + j2
+            if not flat_ok[nb]:
+                continue
+            if m[nb] == _GOAL:
+                m[nb] = code + 1
+                found = nb
+                break
+            if m[nb] == 0:
+                m[nb] = code + 1
+                hn = _heuristic(j0, j1, j2, targets, count, wraps)
+                heapq.heappush(heap, (np.int64(g + 1 + weight * hn), np.int64(g + 1), np.int64(nb)))
+        tick += 1
+    if found < 0:
+        return np.zeros(0, np.int64), expanded
+    chain = [found]
+    b = found
+    while m[b] != _START:
+        code = m[b] - 1
+        d0 = code // 9 - 1
+        d1 = (code // 3) % 3 - 1
+        d2 = code % 3 - 1
+        i0 = b // (n1 * n2)
+        i1 = (b // n2) % n1
+        i2 = b % n2
+        b = ((_step(i0, -d0, n0, wraps[0]) * n1 + _step(i1, -d1, n1, wraps[1])) * n2
+             + _step(i2, -d2, n2, wraps[2]))
+        chain.append(b)
+    out = np.empty(len(chain), np.int64)
+    for k in range(len(chain)):
+        out[k] = chain[len(chain) - 1 - k]
+    return out, expanded
 
 
 @njit(cache=True)

@@ -259,7 +259,8 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
     stats.update({"start_boxes_conservative": len(starts), "goal_boxes_conservative": len(goals)})
     mark = np.empty(spec.shape, np.uint8)
     if len(starts) and len(goals):
-        chain, expanded = kernels.bfs_chain(rmap.ft_cons, spec.count, spec.wraps, starts, goals, mark)
+        chain, expanded = kernels.astar_chain(rmap.ft_cons, spec.count, spec.wraps, starts, goals,
+                                              _targets(spec, goals), mark, 2)
         stats["expanded_conservative"] = int(expanded)
         if len(chain):
             idx = spec.unflat(chain)
@@ -272,7 +273,8 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
     goals_o, _ = rmap.manifold_boxes("goal", conservative=False)
     stats.update({"start_boxes_optimistic": len(starts_o), "goal_boxes_optimistic": len(goals_o)})
     if len(starts_o) and len(goals_o):
-        chain, expanded = kernels.bfs_chain(rmap.ft_opt, spec.count, spec.wraps, starts_o, goals_o, mark)
+        chain, expanded = kernels.astar_chain(rmap.ft_opt, spec.count, spec.wraps, starts_o, goals_o,
+                                              _targets(spec, goals_o), mark, 2)
         stats["expanded_optimistic"] = int(expanded)
         if len(chain):
             return out(GridStatus.UNDECIDED, f"optimistic FT boxes join the start and goal manifolds but no "
@@ -281,6 +283,12 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
            "no optimistic FT box holds a goal-manifold configuration" if not len(goals_o) else
            "the optimistic FT boxes of the start and goal manifolds lie in different components")
     return out(GridStatus.INFEASIBLE, f"no failure-tolerant path exists: {why}")
+
+
+def _targets(spec, goals: np.ndarray, most: int = 32) -> np.ndarray:
+    """Up to `most` goal boxes (evenly spread over the list) that guide the best-first search."""
+    pick = np.unique(np.linspace(0, len(goals) - 1, min(most, len(goals))).round().astype(np.int64))
+    return np.ascontiguousarray(spec.unflat(goals[pick]))
 
 
 def _make_plan(scenario: Scenario, rmap: RecoverabilityMap, chain: np.ndarray, q_s: np.ndarray,
