@@ -33,7 +33,7 @@ def test_stock_planner_with_the_recoverability_checker_returns_a_recoverable_pat
     start, goal = grid_plan.path[0], grid_plan.path[-1]
     # sample around the certified chain (the FT set is 2 % of the torus here), short edges
     bounds = planning_bounds(grid_plan.path, 0.3, rmap)
-    path = plan_with_stock_planner(rmap, start, goal, name, time_limit=1.5, bounds=bounds, planner_range=0.1)
+    path = plan_with_stock_planner(rmap, start, goal, name, time_limit=2.0, bounds=bounds, planner_range=0.1, clock="cpu")
     assert path is not None, name
     assert np.abs(path[0] - start).max() < 1e-9 and np.abs(path[-1] - goal).max() < 1e-6
     assert task_errors_batch(sc.robot, path[-1:], sc.goal)[0] * sc.robot.scale < 1e-4

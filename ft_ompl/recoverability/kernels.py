@@ -791,8 +791,10 @@ def segment_ok(ok, count, wraps, ua, ub, fixed_axis, fixed_index):
     when the piece runs inside a grid plane), so the piece is valid iff one of them is ok, and a
     cut point belongs to the closures of both pieces around it. A segment through a shared edge
     or corner of two ok boxes is therefore valid, one that touches a box that is not ok only at
-    points also covered by ok boxes too; one that enters a box that is not ok is not. (The cut
-    tolerance of 1e-9 grid units is far below the conservative tests' angular margin.)"""
+    points also covered by ok boxes too; one that enters a box that is not ok is not. Points
+    within 1e-9 grid units of an ok box count as in it, so that a piece running along a face is
+    not lost to rounding (1e-9 grid units is 2·10⁻¹¹ rad at 1°, below the free tests' angular
+    margin of 1e-9 rad)."""
     ts = [0.0, 1.0]
     for k in range(3):
         if k == fixed_axis:
@@ -817,7 +819,7 @@ def segment_ok(ok, count, wraps, ua, ub, fixed_axis, fixed_index):
         tm = 0.5 * (tarr[idx] + tarr[idx + 1])
         for k in range(3):
             u[k] = ua[k] + tm * (ub[k] - ua[k])
-        if not _point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, 0.0):
+        if not _point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, 1e-9):
             return False
     return True
 
