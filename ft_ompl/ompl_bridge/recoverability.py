@@ -17,7 +17,6 @@ from ompl import geometric as og
 
 from ft_ompl.ompl_bridge.planners import termination_condition
 from ft_ompl.ompl_bridge.space import joint_bounds, joint_space
-from ft_ompl.recoverability import kernels
 from ft_ompl.recoverability.map import RecoverabilityMap
 
 __all__ = ["RecoverabilityValidityChecker", "RecoverabilityMotionValidator", "STOCK_PLANNERS",
@@ -31,13 +30,12 @@ class RecoverabilityValidityChecker(ob.StateValidityChecker):
     def __init__(self, si: ob.SpaceInformation, rmap: RecoverabilityMap) -> None:
         super().__init__(si)
         self.rmap = rmap
-        spec = rmap.spec
-        self._args = (rmap.ft_cons, spec.origin, spec.step, spec.count, spec.wraps)
+        self._lazy = rmap.lazy_cons  # slabs are computed as the planner's states need them
         self.calls = 0
 
     def isValid(self, state) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
-        return bool(kernels.point_ok_q(*self._args, np.array(state[0:3])))
+        return bool(self._lazy.points(np.array(state[0:3]))[0])
 
 
 class RecoverabilityMotionValidator(ob.MotionValidator):
@@ -47,13 +45,12 @@ class RecoverabilityMotionValidator(ob.MotionValidator):
     def __init__(self, si: ob.SpaceInformation, rmap: RecoverabilityMap) -> None:
         super().__init__(si)
         self.rmap = rmap
-        spec = rmap.spec
-        self._args = (rmap.ft_cons, spec.origin, spec.step, spec.count, spec.wraps)
+        self._lazy = rmap.lazy_cons
         self.calls = 0
 
     def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
-        return bool(kernels.segment_ok_q(*self._args, np.array(s1[0:3]), np.array(s2[0:3])))
+        return self._lazy.segment_ok(np.array(s1[0:3]), np.array(s2[0:3]))
 
 
 STOCK_PLANNERS = {

@@ -843,3 +843,239 @@ def segment_ok_q(ok, origin, step, count, wraps, qa, qb):
         ua[k] = (qa[k] - origin[k]) / step[k]
         ub[k] = (qb[k] - origin[k]) / step[k]
     return segment_ok(ok, count, wraps, ua, ub, -1, -1)
+
+
+# --- lazy recoverability: per (joint, slab) on first use ------------------------------------------
+
+
+@njit(cache=True)
+def ensure_slab(free, rec, done, joint, s, count, wraps, segs, first, conservative, tol):
+    """Compute, once, which free boxes of slab s of `joint` are recoverable (bit `joint` of rec),
+    as `apply_recoverability` does for every slab. segs: `goal_segments` rows of all joints,
+    sorted by (joint, slab); first[joint, s] .. first[joint, s + 1] are slab s's rows."""
+    if done[joint, s]:
+        return
+    done[joint, s] = 1
+    lo, hi = first[joint, s], first[joint, s + 1]
+    if lo == hi:
+        return  # no goal configuration has its lock value in this slab
+    ja = 1 if joint == 0 else 0
+    jb = 1 if joint == 2 else 2
+    na, nb = count[ja], count[jb]
+    free2 = np.empty((na, nb), np.uint8)
+    any_free = False
+    for a in range(na):
+        for b in range(nb):
+            if joint == 0:
+                v = free[s, a, b]
+            elif joint == 1:
+                v = free[a, s, b]
+            else:
+                v = free[a, b, s]
+            free2[a, b] = v
+            any_free = any_free or v != 0
+    if not any_free:
+        return
+    labels = np.empty((na, nb), np.int32)
+    run_buf = np.empty((na * nb // 2 + na + 1, 3), np.int32)
+    ncomp = label_slice(free2, wraps[ja], wraps[jb], labels, run_buf)
+    ok = _slab_goal_ok(labels, ncomp, segs, lo, hi, na, nb, wraps[ja], wraps[jb], conservative, tol)
+    bit = np.uint8(1 << joint)
+    for a in range(na):
+        for b in range(nb):
+            l0 = labels[a, b]
+            if l0 >= 0 and ok[l0]:
+                if joint == 0:
+                    rec[s, a, b] |= bit
+                elif joint == 1:
+                    rec[a, s, b] |= bit
+                else:
+                    rec[a, b, s] |= bit
+
+
+@njit(cache=True)
+def ft_lazy(i0, i1, i2, free, rec, done, count, wraps, segs, first, fp, conservative, tol):
+    """Is box (i0, i1, i2) FT: free and recoverable for every failure-prone joint (fp: (3,)
+    bool), computing the slabs it needs on first use."""
+    if not free[i0, i1, i2]:
+        return False
+    for j in range(3):
+        if not fp[j]:
+            continue
+        s = i0 if j == 0 else (i1 if j == 1 else i2)
+        ensure_slab(free, rec, done, j, s, count, wraps, segs, first, conservative, tol)
+        if not (rec[i0, i1, i2] >> j) & 1:
+            return False
+    return True
+
+
+@njit(cache=True)
+def materialize(free, rec, done, count, wraps, segs, first, fp, conservative, tol, out):
+    """Every slab computed; out (uint8, free's shape) = the FT bits of every box."""
+    for j in range(3):
+        if fp[j]:
+            for s in range(count[j]):
+                ensure_slab(free, rec, done, j, s, count, wraps, segs, first, conservative, tol)
+    mask = 0
+    for j in range(3):
+        if fp[j]:
+            mask |= 1 << j
+    n0, n1, n2 = free.shape
+    for i0 in range(n0):
+        for i1 in range(n1):
+            for i2 in range(n2):
+                out[i0, i1, i2] = 1 if (free[i0, i1, i2] and (rec[i0, i1, i2] & mask) == mask) else 0
+
+
+@njit(cache=True)
+def _point_ft_lazy(u, free, rec, done, count, wraps, segs, first, fp, conservative, tol, ptol):
+    """`_point_in_ok_box` over the lazy FT bits."""
+    lo = np.empty(3, np.int64)
+    hi = np.empty(3, np.int64)
+    for k in range(3):
+        r = math.floor(u[k] + 0.5)
+        if abs(u[k] - r) <= ptol:
+            lo[k], hi[k] = r - 1, r
+        else:
+            lo[k] = math.floor(u[k])
+            hi[k] = lo[k]
+        if not wraps[k]:
+            if u[k] < -ptol or u[k] > count[k] + ptol:
+                return False
+            lo[k] = max(lo[k], 0)
+            hi[k] = min(hi[k], count[k] - 1)
+    for i0 in range(lo[0], hi[0] + 1):
+        for i1 in range(lo[1], hi[1] + 1):
+            for i2 in range(lo[2], hi[2] + 1):
+                j0 = i0 % count[0] if wraps[0] else i0
+                j1 = i1 % count[1] if wraps[1] else i1
+                j2 = i2 % count[2] if wraps[2] else i2
+                if ft_lazy(j0, j1, j2, free, rec, done, count, wraps, segs, first, fp, conservative, tol):
+                    return True
+    return False
+
+
+@njit(cache=True)
+def segment_ok_lazy(ua, ub, free, rec, done, count, wraps, segs, first, fp, conservative, tol):
+    """`segment_ok` over the lazy FT bits (grid coordinates)."""
+    ts = [0.0, 1.0]
+    for k in range(3):
+        a, b = ua[k], ub[k]
+        if b == a:
+            continue
+        lo, hi = min(a, b), max(a, b)
+        for p in range(math.ceil(lo), math.floor(hi) + 1):
+            t = (p - a) / (b - a)
+            if 0.0 < t < 1.0:
+                ts.append(t)
+    tarr = np.sort(np.array(ts))
+    u = np.empty(3)
+    for k in range(3):
+        u[k] = ua[k]
+    if not _point_ft_lazy(u, free, rec, done, count, wraps, segs, first, fp, conservative, tol, 1e-9):
+        return False
+    for idx in range(tarr.size - 1):
+        if tarr[idx + 1] - tarr[idx] <= 0.0:
+            continue
+        tm = 0.5 * (tarr[idx] + tarr[idx + 1])
+        for k in range(3):
+            u[k] = ua[k] + tm * (ub[k] - ua[k])
+        if not _point_ft_lazy(u, free, rec, done, count, wraps, segs, first, fp, conservative, tol, 1e-9):
+            return False
+    return True
+
+
+@njit(cache=True)
+def astar_chain_lazy(free, rec, done, count, wraps, segs, first, fp, conservative, tol, starts, goals, targets,
+                     mark, weight):
+    """`astar_chain` over the lazy FT bits, testing FT when a box is taken from the queue (boxes
+    enter it when merely free): only the slabs of the boxes the search expands are computed.
+    A box that is not FT is dropped when taken, so the chain holds FT boxes only, and every FT
+    box reachable from a start is still expanded eventually (complete). goals must be sorted.
+    Returns (chain, boxes expanded)."""
+    n0, n1, n2 = count[0], count[1], count[2]
+    m = mark.ravel()
+    m[:] = 0
+    flat_free = free.ravel()
+    heap = [(np.int64(0), np.int64(0), np.int64(0))]
+    heap.pop()
+    found = -1
+    for s in starts:
+        if not flat_free[s] or m[s] != 0:
+            continue
+        m[s] = _START
+        i0 = s // (n1 * n2)
+        i1 = (s // n2) % n1
+        i2 = s % n2
+        f = np.int64(weight * _heuristic(i0, i1, i2, targets, count, wraps))
+        heapq.heappush(heap, (f, np.int64(0), np.int64(s)))
+    expanded = 0
+    while len(heap) > 0:
+        f, g, b = heapq.heappop(heap)
+        i0 = b // (n1 * n2)
+        i1 = (b // n2) % n1
+        i2 = b % n2
+        if not ft_lazy(i0, i1, i2, free, rec, done, count, wraps, segs, first, fp, conservative, tol):
+            continue
+        k = np.searchsorted(goals, b)
+        if k < goals.size and goals[k] == b:
+            found = b
+            break
+        expanded += 1
+        for code in range(27):
+            if code == 13:
+                continue
+            d0 = code // 9 - 1
+            d1 = (code // 3) % 3 - 1
+            d2 = code % 3 - 1
+            j0 = _step(i0, d0, n0, wraps[0])
+            j1 = _step(i1, d1, n1, wraps[1])
+            j2 = _step(i2, d2, n2, wraps[2])
+            if j0 < 0 or j1 < 0 or j2 < 0:
+                continue
+            nb = (j0 * n1 + j1) * n2 + j2
+            if m[nb] != 0 or not flat_free[nb]:
+                continue
+            m[nb] = code + 1
+            hn = _heuristic(j0, j1, j2, targets, count, wraps)
+            heapq.heappush(heap, (np.int64(g + 1 + weight * hn), np.int64(g + 1), np.int64(nb)))
+    if found < 0:
+        return np.zeros(0, np.int64), expanded
+    chain = [found]
+    b = found
+    while m[b] != _START:
+        code = m[b] - 1
+        d0 = code // 9 - 1
+        d1 = (code // 3) % 3 - 1
+        d2 = code % 3 - 1
+        i0 = b // (n1 * n2)
+        i1 = (b // n2) % n1
+        i2 = b % n2
+        b = ((_step(i0, -d0, n0, wraps[0]) * n1 + _step(i1, -d1, n1, wraps[1])) * n2
+             + _step(i2, -d2, n2, wraps[2]))
+        chain.append(b)
+    out = np.empty(len(chain), np.int64)
+    for k in range(len(chain)):
+        out[k] = chain[len(chain) - 1 - k]
+    return out, expanded
+
+
+@njit(cache=True)
+def ft_lazy_boxes(idx, free, rec, done, count, wraps, segs, first, fp, conservative, tol):
+    """(N,) bool `ft_lazy` of box indices (N, 3); rows with a negative index are False."""
+    out = np.zeros(idx.shape[0], np.bool_)
+    for r in range(idx.shape[0]):
+        if idx[r, 0] < 0 or idx[r, 1] < 0 or idx[r, 2] < 0:
+            continue
+        out[r] = ft_lazy(idx[r, 0], idx[r, 1], idx[r, 2], free, rec, done, count, wraps, segs, first, fp,
+                         conservative, tol)
+    return out
+
+
+@njit(cache=True)
+def points_ft_lazy(u, free, rec, done, count, wraps, segs, first, fp, conservative, tol):
+    """(N,) bool: grid points u (N, 3) lie in some FT box (within 1e-9 grid units)."""
+    out = np.zeros(u.shape[0], np.bool_)
+    for r in range(u.shape[0]):
+        out[r] = _point_ft_lazy(u[r], free, rec, done, count, wraps, segs, first, fp, conservative, tol, 1e-9)
+    return out

@@ -52,6 +52,7 @@ class MapOptions:
     h: float = math.radians(1.0)
     manifold_step: float = 1.0 / 8.0
     goal_tol: float = 0.1
+    lazy: bool = True  # compute each (joint, slab) on first use; False: every slab at build time
 
 
 def check_supported(robot: Robot, obstacles) -> None:
@@ -76,18 +77,68 @@ def _segments(manifolds: list[SelfMotionManifold]) -> tuple[np.ndarray, np.ndarr
     return np.ascontiguousarray(np.vstack(p0)), np.ascontiguousarray(np.vstack(p1))
 
 
-def _slab_cover(p0: np.ndarray, p1: np.ndarray, joint: int, spec: GridSpec) -> int:
-    """Number of slabs of `joint` that goal-manifold sample points fall in (a cheap estimate)."""
-    if not len(p0):
-        return 0
-    return len(np.unique(spec.box_of(p0)[:, joint]))
+class LazyFT:
+    """FT bits of one mode, computed per (joint, slab) on first use (DESIGN.md section 14: the
+    map is deterministic, so laziness changes no answer). `full()` computes every slab."""
+
+    def __init__(self, free: np.ndarray, spec: GridSpec, segs: np.ndarray, first: np.ndarray,
+                 failure_prone, conservative: bool, tol: float) -> None:
+        self.free = free
+        self.spec = spec
+        self.rec = np.zeros_like(free)
+        self.done = np.zeros((3, int(spec.count.max())), np.uint8)
+        fp = np.zeros(3, dtype=bool)
+        fp[list(failure_prone)] = True
+        self.args = (free, self.rec, self.done, spec.count, spec.wraps, segs, first, fp, bool(conservative), float(tol))
+        self._full: np.ndarray | None = None
+
+    def full(self) -> np.ndarray:
+        """(count0, count1, count2) uint8 FT bits of every box (computes every slab once)."""
+        if self._full is None:
+            out = np.empty(self.spec.shape, np.uint8)
+            kernels.materialize(*self.args, out)
+            self._full = out
+        return self._full
+
+    def boxes(self, idx: np.ndarray) -> np.ndarray:
+        """(N,) bool: boxes (N, 3) are FT (negative indices: False)."""
+        idx = np.ascontiguousarray(np.atleast_2d(idx), dtype=np.int64)
+        return kernels.ft_lazy_boxes(idx, *self.args)
+
+    def points(self, q: np.ndarray) -> np.ndarray:
+        """(N,) bool: configurations (N, 3) lie in some closed FT box."""
+        u = np.ascontiguousarray(self.spec.to_grid(np.atleast_2d(q)))
+        return kernels.points_ft_lazy(u, *self.args)
+
+    def segment_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Every point of the straight segment a → b (rad) lies in a closed FT box."""
+        return bool(kernels.segment_ok_lazy(np.ascontiguousarray(self.spec.to_grid(a), dtype=float),
+                                            np.ascontiguousarray(self.spec.to_grid(b), dtype=float), *self.args))
+
+    @property
+    def slabs_computed(self) -> int:
+        return int(self.done.sum())
+
+
+def _all_segments(p0: np.ndarray, p1: np.ndarray, spec: GridSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Goal segments of every joint, sorted by (joint, slab), and the offsets first[j, s]."""
+    rows, first = [], np.zeros((3, int(spec.count.max()) + 1), np.int64)
+    offset = 0
+    for j in range(3):
+        segs = kernels.goal_segments(p0, p1, j, spec.origin, spec.step, spec.count, spec.wraps)
+        slabs = segs[:, 0].astype(np.int64) if len(segs) else np.zeros(0, np.int64)
+        first[j] = offset + np.searchsorted(slabs, np.arange(first.shape[1]))
+        rows.append(segs)
+        offset += len(segs)
+    return np.ascontiguousarray(np.vstack(rows)), first
 
 
 @dataclass(eq=False)
 class RecoverabilityMap:
     """Free and FT bits of every box, both modes (see the module doc).
 
-    free_cons, free_opt, ft_cons, ft_opt: uint8 arrays of `spec.shape`. start_manifolds and
+    free_cons, free_opt: uint8 arrays of `spec.shape`; lazy_cons, lazy_opt the FT bits
+    (`ft_cons` / `ft_opt` compute and return them for every box). start_manifolds and
     goal_manifolds are the closed-form manifolds sampled at h·manifold_step."""
 
     robot: Robot
@@ -98,8 +149,8 @@ class RecoverabilityMap:
     spec: GridSpec
     free_cons: np.ndarray
     free_opt: np.ndarray
-    ft_cons: np.ndarray
-    ft_opt: np.ndarray
+    lazy_cons: LazyFT
+    lazy_opt: LazyFT
     start_manifolds: list[SelfMotionManifold]
     goal_manifolds: list[SelfMotionManifold]
     timings_ms: dict = field(default_factory=dict)
@@ -107,7 +158,7 @@ class RecoverabilityMap:
     @classmethod
     def build(cls, robot: Robot, obstacles, start: TaskPoint, goal: TaskPoint,
               options: MapOptions = MapOptions()) -> RecoverabilityMap:
-        """Classify every box (free tests, then recoverability per failure-prone joint)."""
+        """Free tests of every box; recoverability per (joint, slab) now or on first use."""
         check_supported(robot, obstacles)
         t0 = time.perf_counter()
         spec = grid_spec(robot, options.h)
@@ -125,27 +176,38 @@ class RecoverabilityMap:
         ms = planar3r_manifolds(robot, start, step=step)
         mg = planar3r_manifolds(robot, goal, step=step)
         t2 = time.perf_counter()
-        ft_cons = free_cons.copy()
-        ft_opt = free_opt.copy()
         p0, p1 = _segments(mg)
-        # The joint whose goal-manifold lock values cover the fewest slabs first: it clears the
-        # most boxes, and later joints skip slabs left without FT boxes.
-        order = sorted(robot.failure_prone, key=lambda j: _slab_cover(p0, p1, j, spec))
-        for joint in order:
-            segs = kernels.goal_segments(p0, p1, joint, spec.origin, spec.step, spec.count, spec.wraps)
-            kernels.apply_recoverability(free_cons, ft_cons, joint, spec.count, spec.wraps, segs, True, 0.0)
-            kernels.apply_recoverability(free_opt, ft_opt, joint, spec.count, spec.wraps, segs, False,
-                                         options.goal_tol)
+        segs, first = _all_segments(p0, p1, spec)
+        lazy_cons = LazyFT(free_cons, spec, segs, first, robot.failure_prone, True, 0.0)
+        lazy_opt = LazyFT(free_opt, spec, segs, first, robot.failure_prone, False, options.goal_tol)
+        if not options.lazy:
+            lazy_cons.full()
+            lazy_opt.full()
         t3 = time.perf_counter()
         timings = {"free_tests": 1e3 * (t1 - t0), "manifolds": 1e3 * (t2 - t1), "recoverability": 1e3 * (t3 - t2)}
         return cls(robot=robot, obstacles=tuple(obstacles), start=start, goal=goal, options=options, spec=spec,
-                   free_cons=free_cons, free_opt=free_opt, ft_cons=ft_cons, ft_opt=ft_opt,
+                   free_cons=free_cons, free_opt=free_opt, lazy_cons=lazy_cons, lazy_opt=lazy_opt,
                    start_manifolds=ms, goal_manifolds=mg, timings_ms=timings)
+
+    @property
+    def ft_cons(self) -> np.ndarray:
+        """Conservative FT bits of every box (computes every slab on first access)."""
+        return self.lazy_cons.full()
+
+    @property
+    def ft_opt(self) -> np.ndarray:
+        """Optimistic FT bits of every box (computes every slab on first access)."""
+        return self.lazy_opt.full()
 
     # --- queries ----------------------------------------------------------------------------
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in (self.free_cons, self.free_opt, self.ft_cons, self.ft_opt))
+        arrays = [self.free_cons, self.free_opt, self.lazy_cons.rec, self.lazy_opt.rec]
+        arrays += [x._full for x in (self.lazy_cons, self.lazy_opt) if x._full is not None]
+        return sum(a.nbytes for a in arrays)
+
+    def lazy(self, conservative: bool = True) -> LazyFT:
+        return self.lazy_cons if conservative else self.lazy_opt
 
     def boxes_containing(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         """(K, 3) every box whose closed set contains configuration q (within tol grid units)."""
@@ -164,13 +226,12 @@ class RecoverabilityMap:
 
     def is_ft(self, q: np.ndarray, *, conservative: bool = True) -> np.ndarray:
         """(N,) bool: the (floor) box of each configuration (N, 3) is FT in the given mode."""
-        q = np.atleast_2d(q)
-        idx = self.spec.box_of(q)
-        inside = (idx >= 0).all(axis=1)
-        arr = self.ft_cons if conservative else self.ft_opt
-        out = np.zeros(len(q), dtype=bool)
-        out[inside] = arr[idx[inside, 0], idx[inside, 1], idx[inside, 2]] != 0
-        return out
+        return self.lazy(conservative).boxes(self.spec.box_of(np.atleast_2d(q)))
+
+    def in_ft_box(self, q: np.ndarray, *, conservative: bool = True) -> np.ndarray:
+        """(N,) bool: each configuration lies in some closed FT box (faces, edges and corners
+        belong to every box around them)."""
+        return self.lazy(conservative).points(q)
 
     def is_free_box(self, q: np.ndarray, *, conservative: bool = True) -> np.ndarray:
         """(N,) bool: the (floor) box of each configuration is free in the given mode."""
@@ -183,15 +244,14 @@ class RecoverabilityMap:
         return out
 
     def segment_ok(self, a: np.ndarray, b: np.ndarray, *, conservative: bool = True) -> bool:
-        """Every closed box the straight joint-space segment a → b (rad) meets is FT."""
-        arr = self.ft_cons if conservative else self.ft_opt
-        return bool(kernels.segment_ok(arr, self.spec.count, self.spec.wraps, self.spec.to_grid(a),
-                                       self.spec.to_grid(b), -1, -1))
+        """Every point of the straight joint-space segment a → b (rad) lies in an FT box."""
+        return self.lazy(conservative).segment_ok(a, b)
 
     def manifold_boxes(self, which: str, *, conservative: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Boxes (flat indices) of the start or goal manifold that are FT in the mode, and one
-        manifold sample in each (conservative) — for optimistic mode every box within goal_tol
-        grid units of a sample, so a curve passing a box corner between samples is not missed."""
+        """Boxes (flat indices, sorted) that the start or goal manifold passes through, FT or not,
+        and one manifold sample in each (conservative: the floor boxes of the samples) — for the
+        optimistic mode every box within goal_tol grid units of a sample, so a curve passing a box
+        corner between samples is not missed (no sample returned then)."""
         manifolds = self.start_manifolds if which == "start" else self.goal_manifolds
         if not manifolds:
             return np.zeros(0, np.int64), np.zeros((0, 3))
@@ -199,25 +259,24 @@ class RecoverabilityMap:
         if conservative:
             idx = self.spec.box_of(q)
             ok = (idx >= 0).all(axis=1)
-            idx, q = idx[ok], q[ok]
-            keep = self.ft_cons[idx[:, 0], idx[:, 1], idx[:, 2]] != 0
-            flat, first = np.unique(self.spec.flat(idx[keep]), return_index=True)
-            return flat, q[keep][first]
+            flat, first = np.unique(self.spec.flat(idx[ok]), return_index=True)
+            return flat, q[ok][first]
         tol = self.options.goal_tol * self.spec.step
         flats = []
         for offset in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T:
             idx = self.spec.box_of(q + offset * tol)
             ok = (idx >= 0).all(axis=1)
             flats.append(self.spec.flat(idx[ok]))
-        flat = np.unique(np.concatenate(flats))
-        idx = self.spec.unflat(flat)
-        keep = self.ft_opt[idx[:, 0], idx[:, 1], idx[:, 2]] != 0
-        return flat[keep], np.zeros((0, 3))
+        return np.unique(np.concatenate(flats)), np.zeros((0, 3))
 
     def counts(self) -> dict:
-        """Numbers of free and FT boxes in both modes."""
-        return {"boxes": self.spec.size,
-                "free_conservative": int(np.count_nonzero(self.free_cons)),
-                "free_optimistic": int(np.count_nonzero(self.free_opt)),
-                "ft_conservative": int(np.count_nonzero(self.ft_cons)),
-                "ft_optimistic": int(np.count_nonzero(self.ft_opt))}
+        """Numbers of free boxes, slabs computed and (when every slab is) FT boxes, both modes."""
+        out = {"boxes": self.spec.size,
+               "free_conservative": int(np.count_nonzero(self.free_cons)),
+               "free_optimistic": int(np.count_nonzero(self.free_opt)),
+               "slabs_computed_conservative": self.lazy_cons.slabs_computed,
+               "slabs_computed_optimistic": self.lazy_opt.slabs_computed}
+        for name, lz in (("ft_conservative", self.lazy_cons), ("ft_optimistic", self.lazy_opt)):
+            if lz._full is not None:
+                out[name] = int(np.count_nonzero(lz._full))
+        return out

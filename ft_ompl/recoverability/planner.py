@@ -88,14 +88,15 @@ def _chain_points(rmap: RecoverabilityMap, chain: np.ndarray, q_start: np.ndarra
     return np.array(pts), shift
 
 
-def _shortcut(points: np.ndarray, ok) -> np.ndarray:
-    """Greedy shortcut: from each kept point jump to the farthest point the segment to which
-    passes `ok` (consecutive points always do: they lie in one closed box)."""
+def _shortcut(points: np.ndarray, ok, window: int = 24) -> np.ndarray:
+    """Greedy shortcut: from each kept point jump to the farthest point, at most `window` points
+    ahead, the segment to which passes `ok` (consecutive points always do: they lie in one closed
+    box). The window keeps the checks local: a lazy map computes the slabs a check crosses."""
     out = [0]
     i = 0
     n = len(points)
     while i < n - 1:
-        j = n - 1
+        j = min(n - 1, i + window)
         while j > i + 1 and not ok(points[i], points[j]):
             j -= 1
         out.append(j)
@@ -177,7 +178,7 @@ def recovery_path(rmap: RecoverabilityMap, q_fail: np.ndarray, joint: int) -> tu
     spec = rmap.spec
     c = float(q_fail[joint])
     boxes = rmap.boxes_containing(q_fail)
-    good = [b for b in boxes if rmap.ft_cons[b[0], b[1], b[2]]]
+    good = [b for b, ok in zip(boxes, rmap.lazy_cons.boxes(boxes)) if ok]
     if not good:
         return None, "the failure configuration is not in a conservative FT box"
     box = good[0]
@@ -243,7 +244,7 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
     t1 = time.perf_counter()
     timings = dict(rmap.timings_ms)
     timings["build"] = 1e3 * (t1 - t0)
-    stats = rmap.counts()
+    stats = {}
     stats["h_deg"] = math.degrees(rmap.options.h)
     spec = rmap.spec
 
@@ -256,11 +257,10 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
         return out(GridStatus.UNREACHABLE, f"the {which} has no configuration within the limits")
     starts, start_q = rmap.manifold_boxes("start", conservative=True)
     goals, goal_q = rmap.manifold_boxes("goal", conservative=True)
-    stats.update({"start_boxes_conservative": len(starts), "goal_boxes_conservative": len(goals)})
     mark = np.empty(spec.shape, np.uint8)
+    lz = rmap.lazy_cons
     if len(starts) and len(goals):
-        chain, expanded = kernels.astar_chain(rmap.ft_cons, spec.count, spec.wraps, starts, goals,
-                                              _targets(spec, goals), mark, 2)
+        chain, expanded = kernels.astar_chain_lazy(*lz.args, starts, goals, _targets(spec, goals), mark, 2)
         stats["expanded_conservative"] = int(expanded)
         if len(chain):
             idx = spec.unflat(chain)
@@ -268,17 +268,23 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
             q_g = goal_q[np.searchsorted(goals, chain[-1])]
             plan = _make_plan(scenario, rmap, idx, q_s, q_g)
             stats["chain_boxes"] = len(chain)
+            stats.update(rmap.counts())
             return out(GridStatus.CERTIFIED, "", plan)
     starts_o, _ = rmap.manifold_boxes("start", conservative=False)
     goals_o, _ = rmap.manifold_boxes("goal", conservative=False)
-    stats.update({"start_boxes_optimistic": len(starts_o), "goal_boxes_optimistic": len(goals_o)})
+    lo = rmap.lazy_opt
     if len(starts_o) and len(goals_o):
-        chain, expanded = kernels.astar_chain(rmap.ft_opt, spec.count, spec.wraps, starts_o, goals_o,
-                                              _targets(spec, goals_o), mark, 2)
+        chain, expanded = kernels.astar_chain_lazy(*lo.args, starts_o, goals_o, _targets(spec, goals_o), mark, 2)
         stats["expanded_optimistic"] = int(expanded)
+        stats.update(rmap.counts())
         if len(chain):
             return out(GridStatus.UNDECIDED, f"optimistic FT boxes join the start and goal manifolds but no "
                                              f"conservative chain exists at h = {math.degrees(rmap.options.h):g} deg")
+        # say which side is empty (this computes the slabs of the manifolds' boxes)
+        ok_s = lo.boxes(spec.unflat(starts_o))
+        ok_g = lo.boxes(spec.unflat(goals_o))
+        starts_o, goals_o = starts_o[ok_s], goals_o[ok_g]
+    stats.update(rmap.counts())
     why = ("no optimistic FT box holds a start-manifold configuration" if not len(starts_o) else
            "no optimistic FT box holds a goal-manifold configuration" if not len(goals_o) else
            "the optimistic FT boxes of the start and goal manifolds lie in different components")
@@ -296,7 +302,8 @@ def _make_plan(scenario: Scenario, rmap: RecoverabilityMap, chain: np.ndarray, q
     spec = rmap.spec
     axes = [0, 1, 2]
     pts, shift = _chain_points(rmap, chain, q_s, q_g, axes)
-    pts = _shortcut(pts, lambda a, b: bool(kernels.segment_ok(rmap.ft_cons, spec.count, spec.wraps, a, b, -1, -1)))
+    lz = rmap.lazy_cons
+    pts = _shortcut(pts, lambda a, b: bool(kernels.segment_ok_lazy(a, b, *lz.args)))
     q = spec.from_grid(pts)
     q[0] = q_s
     q[-1] = q_g + shift * spec.step  # whole turns on wrapping joints: the same goal configuration
