@@ -308,3 +308,17 @@ def test_a_goal_without_self_motion_is_proved_infeasible():
     result = plan_grid(sc, h=math.radians(3.0))
     assert result.status is GridStatus.INFEASIBLE
     assert result.path is None and "no failure-tolerant path" in result.reason
+
+
+@pytest.mark.parametrize("case", CASES[1:], ids=["radius", "limits"])
+def test_lazy_and_eager_maps_give_the_same_bits_and_outcome(case):
+    from ft_ompl.recoverability.planner import search_grid
+
+    sc = _case(case)
+    lazy = search_grid(sc, MapOptions(h=math.radians(4.0)))
+    eager = search_grid(sc, MapOptions(h=math.radians(4.0), lazy=False))
+    assert lazy.status is eager.status
+    computed = lazy.rmap.counts()["slabs_computed_conservative"]
+    assert computed <= eager.rmap.counts()["slabs_computed_conservative"]
+    assert np.array_equal(lazy.rmap.ft_cons, eager.rmap.ft_cons)  # materialises the lazy map
+    assert np.array_equal(lazy.rmap.ft_opt, eager.rmap.ft_opt)

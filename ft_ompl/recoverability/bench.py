@@ -45,8 +45,10 @@ def _warm_up() -> None:
 
 
 def bench_grid(per_count: int = 20, seed: int = 0, *, counts: tuple[int, ...] = tuple(range(0, 21, 2)),
-               h: float = math.radians(1.0), compare: bool = False, progress: bool = False) -> dict:
-    """Plan per_count scenarios per obstacle count; see the module doc. Times in ms."""
+               h: float = math.radians(1.0), compare: bool = False, compare_time_limit: float | None = None,
+               progress: bool = False) -> dict:
+    """Plan per_count scenarios per obstacle count; see the module doc. Times in ms.
+    compare_time_limit (s): the surface and pk methods' budget (default: the scenario's)."""
     _warm_up()
     out: dict = {"h_deg": math.degrees(h), "per_count": {}, "scenarios": []}
     if compare:
@@ -69,7 +71,7 @@ def bench_grid(per_count: int = 20, seed: int = 0, *, counts: tuple[int, ...] = 
             if compare:
                 for method in ("surface", "pk"):
                     t1 = time.perf_counter()
-                    res = plan_method(sc, method)
+                    res = plan_method(sc, method, time_limit=compare_time_limit)
                     row[method] = res.status.value
                     row[f"{method}_ms"] = 1e3 * (time.perf_counter() - t1)
             rows.append(row)
@@ -111,11 +113,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--counts", default="0:20:2", help="start:stop:step (inclusive)")
     ap.add_argument("--h-deg", type=float, default=1.0)
     ap.add_argument("--compare", action="store_true")
+    ap.add_argument("--compare-time-limit", type=float, default=None)
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     a, b, c = (int(x) for x in args.counts.split(":"))
     res = bench_grid(args.per, args.seed, counts=tuple(range(a, b + 1, c)), h=math.radians(args.h_deg),
-                     compare=args.compare, progress=True)
+                     compare=args.compare, compare_time_limit=args.compare_time_limit, progress=True)
     text = json.dumps({k: v for k, v in res.items() if k != "scenarios"}, indent=1)
     print(text)
     if args.json:
