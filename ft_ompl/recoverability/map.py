@@ -31,12 +31,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ft_ompl.collision import Sphere
+from ft_ompl.collision import CollisionChecker, Sphere
 from ft_ompl.kinematics import TaskPoint
 from ft_ompl.recoverability import kernels
 from ft_ompl.recoverability.boxes import GridSpec, grid_spec
 from ft_ompl.robot import Robot
 from ft_ompl.selfmotion import SelfMotionManifold, planar3r_manifolds
+from ft_ompl.validation import lever_arms
 
 __all__ = ["MapOptions", "RecoverabilityMap", "check_supported"]
 
@@ -120,6 +121,20 @@ class LazyFT:
         return int(self.done.sum())
 
 
+def _surely_colliding_segments(robot: Robot, obstacles, p0: np.ndarray, p1: np.ndarray, pad: np.ndarray) -> np.ndarray:
+    """(S,) bool: every configuration within `pad` (rad, per joint) of the segment p0 → p1
+    collides. While joint j moves by Δ_j no link point moves more than R_j Δ_j (`lever_arms`),
+    and the signed distance of a link to a disk is 1-Lipschitz in its points, so if the
+    clearance at one end plus Σ_j R_j (|p1_j − p0_j| + pad_j) is negative, nothing near the
+    segment is free (DESIGN.md section 15's bound, used the other way round)."""
+    if not len(p0):
+        return np.zeros(0, dtype=bool)
+    checker = CollisionChecker(robot, obstacles)
+    reach = lever_arms(robot)
+    move = (np.abs(p1 - p0) + pad) @ reach
+    return (checker.clearance_batch(p0) + move < 0) & (checker.clearance_batch(p1) + move < 0)
+
+
 def _all_segments(p0: np.ndarray, p1: np.ndarray, spec: GridSpec) -> tuple[np.ndarray, np.ndarray]:
     """Goal segments of every joint, sorted by (joint, slab), and the offsets first[j, s]."""
     rows, first = [], np.zeros((3, int(spec.count.max()) + 1), np.int64)
@@ -179,7 +194,11 @@ class RecoverabilityMap:
         p0, p1 = _segments(mg)
         segs, first = _all_segments(p0, p1, spec)
         lazy_cons = LazyFT(free_cons, spec, segs, first, robot.failure_prone, True, 0.0)
-        lazy_opt = LazyFT(free_opt, spec, segs, first, robot.failure_prone, False, options.goal_tol)
+        # The optimistic mode needs a *free* goal configuration in a component: drop goal
+        # segments that surely collide (clearance bound over the whole segment below zero).
+        keep = ~_surely_colliding_segments(robot, obstacles, p0, p1, options.goal_tol * spec.step)
+        segs_o, first_o = _all_segments(np.ascontiguousarray(p0[keep]), np.ascontiguousarray(p1[keep]), spec)
+        lazy_opt = LazyFT(free_opt, spec, segs_o, first_o, robot.failure_prone, False, options.goal_tol)
         if not options.lazy:
             lazy_cons.full()
             lazy_opt.full()
@@ -250,8 +269,9 @@ class RecoverabilityMap:
     def manifold_boxes(self, which: str, *, conservative: bool) -> tuple[np.ndarray, np.ndarray]:
         """Boxes (flat indices, sorted) that the start or goal manifold passes through, FT or not,
         and one manifold sample in each (conservative: the floor boxes of the samples) — for the
-        optimistic mode every box within goal_tol grid units of a sample, so a curve passing a box
-        corner between samples is not missed (no sample returned then)."""
+        optimistic mode every box within goal_tol grid units of a sample whose neighbourhood does
+        not surely collide, so a curve passing a box corner between samples is not missed (no
+        sample returned then; goal_tol exceeds half the sample spacing h/8)."""
         manifolds = self.start_manifolds if which == "start" else self.goal_manifolds
         if not manifolds:
             return np.zeros(0, np.int64), np.zeros((0, 3))
@@ -262,6 +282,10 @@ class RecoverabilityMap:
             flat, first = np.unique(self.spec.flat(idx[ok]), return_index=True)
             return flat, q[ok][first]
         tol = self.options.goal_tol * self.spec.step
+        # a neighbourhood that surely collides holds no free start/goal configuration
+        q = q[~_surely_colliding_segments(self.robot, self.obstacles, q, q, tol)]
+        if not len(q):
+            return np.zeros(0, np.int64), np.zeros((0, 3))
         flats = []
         for offset in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T:
             idx = self.spec.box_of(q + offset * tol)
