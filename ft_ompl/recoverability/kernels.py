@@ -119,9 +119,9 @@ def classify_free(origin, step, count, wraps, links, link_radius, ox, oy, orad, 
     """Conservative and optimistic free bits of every box (DESIGN.md section 14).
 
     Over a box of half-widths d = step / 2 around its centre, link 1's base is fixed, link 2's
-    base (joint 2) is within l1·d1 of its centre position and link 3's base (joint 3) within
-    l1·d1 + l2·(d1 + d2) (arc length bounds chord length); link k's direction is within
-    d1 + … + dk of its centre direction. A link is conservatively blocked when its direction
+    base (joint 2) is within l1·d1 of its centre position (arc length bounds chord length); link
+    k's direction is within d1 + … + dk of its centre direction (joint 3 within (|p3c| + l2·d2)·d1 + l2·d2 when the
+    distance of the centre's joint 3 from the base is |p3c|). A link is conservatively blocked when its direction
     window meets the blocked interval of the disk inflated by the base uncertainty (and the link
     radius), optimistically blocked when the window lies inside the blocked interval of the disk
     deflated by it. Links 1 and 2 do not depend on q3, so each (q1, q2) cell classifies its whole
@@ -140,7 +140,6 @@ def classify_free(origin, step, count, wraps, links, link_radius, ox, oy, orad, 
         p2x = l1 * math.cos(q1)
         p2y = l1 * math.sin(q1)
         e2 = l1 * d0
-        e3 = l1 * d0 + l2 * (d0 + d1)
         for i1 in range(count[1]):
             q2 = origin[1] + (i1 + 0.5) * step[1]
             phi2 = q1 + q2
@@ -153,6 +152,10 @@ def classify_free(origin, step, count, wraps, links, link_radius, ox, oy, orad, 
                 opt[i2] = 0 if o2 else 1
             p3x = p2x + l2 * math.cos(phi2)
             p3y = p2y + l2 * math.sin(phi2)
+            # joint 3 = R(q1) (l1 e_x + l2 u(q2)): turning q1 by ≤ d0 moves it by at most its
+            # distance from the base (≤ |p3c| + l2·d1 over the box) times d0, turning q2 by ≤ d1
+            # by at most l2·d1 (arc length bounds chord length)
+            e3 = (math.hypot(p3x, p3y) + l2 * d1) * d0 + l2 * d1
             w3 = d0 + d1 + d2
             for m in range(ox.shape[0]):
                 vx = ox[m] - p3x
