@@ -25,7 +25,7 @@ import tracemalloc
 import numpy as np
 
 from ft_ompl.recoverability.map import MapOptions
-from ft_ompl.recoverability.planner import GridStatus, search_grid
+from ft_ompl.recoverability.planner import GridStatus, decide, search_grid
 from ft_ompl.scenario import random_planar_scenario
 
 __all__ = ["bench_grid", "study_scenario"]
@@ -45,9 +45,10 @@ def _warm_up() -> None:
 
 
 def bench_grid(per_count: int = 20, seed: int = 0, *, counts: tuple[int, ...] = tuple(range(0, 21, 2)),
-               h: float = math.radians(1.0), compare: bool = False, compare_time_limit: float | None = None,
-               progress: bool = False) -> dict:
+               h: float = math.radians(1.0), realign: bool = True, compare: bool = False,
+               compare_time_limit: float | None = None, progress: bool = False) -> dict:
     """Plan per_count scenarios per obstacle count; see the module doc. Times in ms.
+    realign: as in `plan_grid` (shifted grids at the same h while undecided);
     compare_time_limit (s): the surface and pk methods' budget (default: the scenario's)."""
     _warm_up()
     out: dict = {"h_deg": math.degrees(h), "per_count": {}, "scenarios": []}
@@ -59,13 +60,13 @@ def bench_grid(per_count: int = 20, seed: int = 0, *, counts: tuple[int, ...] = 
             sc = study_scenario(seed, count, k)
             tracemalloc.start()
             t0, c0 = time.perf_counter(), time.process_time()
-            outcome = search_grid(sc, MapOptions(h=h))
+            outcome, timings = decide(sc, MapOptions(h=h), realign=realign)
             total = 1e3 * (time.perf_counter() - t0)
             cpu = 1e3 * (time.process_time() - c0)
             _, peak = tracemalloc.get_traced_memory()
             tracemalloc.stop()
             row = {"count": count, "index": k, "status": outcome.status.value, "total_ms": total, "cpu_ms": cpu,
-                   "build_ms": outcome.timings_ms["build"], "search_ms": outcome.timings_ms["search"],
+                   "build_ms": timings["build"], "search_ms": timings["search"], "attempts": timings["attempts"],
                    "peak_mb": peak / 2**20}
             del outcome
             if compare:
@@ -112,13 +113,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--counts", default="0:20:2", help="start:stop:step (inclusive)")
     ap.add_argument("--h-deg", type=float, default=1.0)
+    ap.add_argument("--no-realign", action="store_true")
     ap.add_argument("--compare", action="store_true")
     ap.add_argument("--compare-time-limit", type=float, default=None)
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     a, b, c = (int(x) for x in args.counts.split(":"))
     res = bench_grid(args.per, args.seed, counts=tuple(range(a, b + 1, c)), h=math.radians(args.h_deg),
-                     compare=args.compare, compare_time_limit=args.compare_time_limit, progress=True)
+                     realign=not args.no_realign, compare=args.compare, compare_time_limit=args.compare_time_limit, progress=True)
     text = json.dumps({k: v for k, v in res.items() if k != "scenarios"}, indent=1)
     print(text)
     if args.json:

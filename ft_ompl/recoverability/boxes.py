@@ -26,7 +26,7 @@ __all__ = ["GridSpec", "grid_spec", "locked_ik"]
 @dataclass(frozen=True, kw_only=True, eq=False)
 class GridSpec:
     """Boxes of the joint grid: joint j has `count[j]` closed boxes of side `step[j]` (rad)
-    starting at `origin[j]`; `wraps[j]` when the joint has no limits."""
+    starting at `origin[j]` (for a joint without limits, which wraps, origin ∈ [−π, −π + step))."""
 
     h: float
     origin: np.ndarray
@@ -77,16 +77,25 @@ class GridSpec:
                 "count": self.count.tolist(), "wraps": self.wraps.tolist()}
 
 
-def grid_spec(robot: Robot, h: float) -> GridSpec:
-    """The grid of boxes of side ≤ h (rad) over the robot's joint space (see the module doc)."""
+def grid_spec(robot: Robot, h: float, anchors: np.ndarray | None = None) -> GridSpec:
+    """The grid of boxes of side ≤ h (rad) over the robot's joint space (see the module doc).
+
+    anchors: (n,) joint values (rad; NaN: none) that a box boundary of a joint without limits
+    must pass through (the grid is shifted by less than one box): putting the extreme value of
+    a joint on the goal manifold on a slab boundary lets the slab below it be recoverable for
+    every lock value."""
     if not h > 0:
         raise ValueError(f"box side must be > 0, got {h}")
     origin, step, count = [], [], []
     for j in range(robot.n):
         if robot.wraps[j]:
             n = max(3, int(round(2 * math.pi / h)))
-            origin.append(-math.pi)
-            step.append(2 * math.pi / n)
+            st = 2 * math.pi / n
+            o = -math.pi
+            if anchors is not None and np.isfinite(anchors[j]):
+                o = -math.pi + ((anchors[j] + math.pi) % st)
+            origin.append(o)
+            step.append(st)
         else:
             lo, hi = (float(x) for x in robot.limits[j])
             n = max(1, int(math.ceil((hi - lo) / h - 1e-9)))

@@ -54,6 +54,7 @@ class MapOptions:
     manifold_step: float = 1.0 / 8.0
     goal_tol: float = 0.1
     lazy: bool = True  # compute each (joint, slab) on first use; False: every slab at build time
+    align: str = "none"  # "min" / "max": a slab boundary at each joint's extreme on the goal manifold
 
 
 def check_supported(robot: Robot, obstacles) -> None:
@@ -121,6 +122,21 @@ class LazyFT:
         return int(self.done.sum())
 
 
+def _anchors(manifolds: list[SelfMotionManifold], align: str, n: int) -> np.ndarray | None:
+    """Per joint, the largest ("max") or smallest ("min") value of the goal manifolds (NaN where
+    a manifold turns all the way round, so there is no extreme)."""
+    if align == "none" or not manifolds:
+        return None
+    if align not in ("min", "max"):
+        raise ValueError(f"align must be none, min or max, not {align!r}")
+    q = np.vstack([m.samples for m in manifolds])
+    out = q.max(axis=0) if align == "max" else q.min(axis=0)
+    full = np.zeros(n, dtype=bool)
+    for m in manifolds:
+        full |= np.ptp(m.closed_samples(), axis=0) >= 2 * np.pi - 1e-9
+    return np.where(full, np.nan, out)
+
+
 def _surely_colliding_segments(robot: Robot, obstacles, p0: np.ndarray, p1: np.ndarray, pad: np.ndarray) -> np.ndarray:
     """(S,) bool: every configuration within `pad` (rad, per joint) of the segment p0 → p1
     collides. While joint j moves by Δ_j no link point moves more than R_j Δ_j (`lever_arms`),
@@ -176,7 +192,9 @@ class RecoverabilityMap:
         """Free tests of every box; recoverability per (joint, slab) now or on first use."""
         check_supported(robot, obstacles)
         t0 = time.perf_counter()
-        spec = grid_spec(robot, options.h)
+        step = options.h * options.manifold_step
+        mg = planar3r_manifolds(robot, goal, step=step)
+        spec = grid_spec(robot, options.h, _anchors(mg, options.align, robot.n))
         links = np.array(robot.link_lengths, dtype=float)
         radius = max((c.radius for c in robot.capsules), default=0.0)
         centers = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 2)
@@ -187,9 +205,7 @@ class RecoverabilityMap:
                               np.ascontiguousarray(centers[:, 0]), np.ascontiguousarray(centers[:, 1]),
                               radii, free_cons, free_opt)
         t1 = time.perf_counter()
-        step = options.h * options.manifold_step
         ms = planar3r_manifolds(robot, start, step=step)
-        mg = planar3r_manifolds(robot, goal, step=step)
         t2 = time.perf_counter()
         p0, p1 = _segments(mg)
         segs, first = _all_segments(p0, p1, spec)

@@ -10,7 +10,8 @@
 - no chain of optimistic FT boxes (face, edge or corner adjacent) between boxes the start
   manifold and the goal manifold pass through → `infeasible`: no failure-tolerant path exists
   from this start to this goal (up to the sampling of the manifolds at h/8, see `map`);
-- otherwise `undecided` at this h; `refine` halves h that many times and tries again.
+- otherwise `undecided` at this h; `realign` retries with the grid shifted onto the goal
+  manifold's extreme joint values and `refine` halves h that many times.
 
 The certificate is a `GridPlan`: `nominal_path()`, `recover(t, joint)` (a search in the slice of
 the locked joint, exact lock value, ending exactly on the goal manifold by closed-form IK),
@@ -36,7 +37,8 @@ from ft_ompl.scenario import Scenario, scenario_from_dict
 from ft_ompl.surface import RecoveryPath
 from ft_ompl.validation import densify, point_at_fraction
 
-__all__ = ["GridStatus", "GridPlan", "GridOutcome", "plan_grid", "search_grid", "plan_status"]
+__all__ = ["GridStatus", "GridPlan", "GridOutcome", "plan_grid", "search_grid", "decide", "plan_status",
+           "recovery_path"]
 
 log = logging.getLogger(__name__)
 
@@ -155,7 +157,7 @@ class GridPlan:
         """h, the box chain, the nominal path and the guarantee (the map is recomputed on load)."""
         return {"method": "grid", "h_deg": math.degrees(self.h), "map_options": {
                     "h": self.rmap.options.h, "manifold_step": self.rmap.options.manifold_step,
-                    "goal_tol": self.rmap.options.goal_tol},
+                    "goal_tol": self.rmap.options.goal_tol, "align": self.rmap.options.align},
                 "grid": self.rmap.spec.to_json(), "chain": self.chain.tolist(), "nominal_path": self.path.tolist(),
                 "resolution_deg": math.degrees(self.resolution), "guarantee": self.guarantee}
 
@@ -311,28 +313,47 @@ def _make_plan(scenario: Scenario, rmap: RecoverabilityMap, chain: np.ndarray, q
     return GridPlan(scenario=scenario, rmap=rmap, chain=chain, path=densify(q, resolution), resolution=resolution)
 
 
-def plan_grid(scenario: Scenario, *, h: float = math.radians(1.0), refine: int = 0,
-              options: MapOptions | None = None) -> PlanResult:
-    """The grid method as a `PlanResult` (method "grid"): status certified / infeasible /
-    undecided (or unreachable); `plan` is the `GridPlan` when certified. `refine` halves h up to
-    that many times while the outcome is undecided (memory grows 8× per halving: 0.5° needs
-    about 1.7 GB)."""
-    options = options or MapOptions(h=h)
+def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: bool = True,
+           refine: int = 0) -> tuple[GridOutcome, dict]:
+    """`search_grid`, and while the outcome is undecided: the same h with the grid shifted so a
+    slab boundary lies on each joint's largest, then smallest, goal-manifold value (realign: the
+    slab holding an extreme is only partly recoverable, so it is never conservative FT), then h
+    halved (refine times). Returns the last outcome and the summed timings (ms) with "attempts"."""
     timings: dict = {}
-    t0 = time.perf_counter()
-    while True:
-        outcome = search_grid(scenario, options)
+    attempts = 0
+    ladder = []
+    h = options.h
+    for level in range(refine + 1):
+        for align in (("none", "max", "min") if realign else ("none",)):
+            ladder.append(MapOptions(h=h, manifold_step=options.manifold_step, goal_tol=options.goal_tol,
+                                     lazy=options.lazy, align=align))
+        h /= 2
+    for opts in ladder:
+        outcome = search_grid(scenario, opts)
+        attempts += 1
         for k, v in outcome.timings_ms.items():
             timings[k] = timings.get(k, 0.0) + v
-        if outcome.status is not GridStatus.UNDECIDED or refine <= 0:
+        if outcome.status is not GridStatus.UNDECIDED:
             break
-        refine -= 1
-        options = MapOptions(h=options.h / 2, manifold_step=options.manifold_step, goal_tol=options.goal_tol)
-        del outcome
+    timings["attempts"] = attempts
+    return outcome, timings
+
+
+def plan_grid(scenario: Scenario, *, h: float = math.radians(1.0), refine: int = 0, realign: bool = True,
+              options: MapOptions | None = None) -> PlanResult:
+    """The grid method as a `PlanResult` (method "grid"): status certified / infeasible /
+    undecided (or unreachable); `plan` is the `GridPlan` when certified; `reason` says why, and
+    at which h when undecided. While undecided, `realign` retries with shifted grids at the same
+    h and `refine` halves h up to that many times (memory grows 8× per halving: about 1.4 GB at
+    0.5°). Timings in ms; stats["attempts"] counts the maps built."""
+    options = options or MapOptions(h=h)
+    t0 = time.perf_counter()
+    outcome, timings = decide(scenario, options, realign=realign, refine=refine)
+    attempts = timings.pop("attempts")
     timings["total"] = 1e3 * (time.perf_counter() - t0)
     stats = dict(outcome.stats)
+    stats["attempts"] = attempts
     stats["guarantee"] = "continuum" if outcome.plan is not None else None
-    result = PlanResult(status=plan_status(outcome.status), method="grid", scenario=scenario,
-                        path=None if outcome.plan is None else outcome.plan.nominal_path(), plan=outcome.plan,
-                        reason=outcome.reason, stats=stats, timings_ms=timings)
-    return result
+    return PlanResult(status=plan_status(outcome.status), method="grid", scenario=scenario,
+                      path=None if outcome.plan is None else outcome.plan.nominal_path(), plan=outcome.plan,
+                      reason=outcome.reason, stats=stats, timings_ms=timings)
