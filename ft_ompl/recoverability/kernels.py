@@ -8,11 +8,13 @@ wraps covers exactly 2π, so box `count[j] - 1` touches box 0. Box arrays are ui
 Kernels:
 - `classify_free`: conservative and optimistic free tests of every box, one q3 column per
   (q1, q2) cell by interval arithmetic on the blocked directions of each link;
-- `apply_recoverability`: per lock joint and slab, 8-connected components of the slab's free
-  boxes (union-find over runs), which hold a goal configuration, and the FT bits;
-- `bfs_chain`: breadth-first search of a chain of touching (26-connected) boxes;
-- `segment_ok`: exact traversal of a straight segment through the grid, corner and edge
-  touches included (every closed box the segment meets must be set).
+- `goal_segments`, `label_slice`, `ensure_slab`, `ft_lazy`, `materialize`: per lock joint and
+  slab (computed on first use), 8-connected components of the slab's free boxes (union-find
+  over runs), which of them hold a goal configuration, and so the FT bits of the boxes;
+- `astar_chain_lazy`: best-first search of a chain of touching (26-connected) FT boxes;
+  `bfs_chain_2d` the same in the slice of a locked joint (recovery);
+- `segment_ok`, `segment_ok_lazy`: exact traversal of a straight segment through the grid
+  (every point must lie in a closed box that is set; faces, edges and corners are shared).
 
 Units: radians for joint values, the scenario's length unit for links and obstacles.
 """
@@ -347,7 +349,7 @@ def goal_segments(p0, p1, joint, origin, step, count, wraps):
 @njit(cache=True)
 def _slab_goal_ok(labels, ncomp, segs, start, stop, na, nb, wrap_a, wrap_b, conservative, tol):
     """(ncomp,) bool: which components of one labelled slab are goal-connected (see
-    `apply_recoverability`)."""
+    `ensure_slab`)."""
     ok = np.zeros(ncomp, np.bool_)
     if conservative:
         # per component, the union of the covered lock ranges must be [0, 1]
@@ -399,109 +401,6 @@ def _slab_goal_ok(labels, ncomp, segs, start, stop, na, nb, wrap_a, wrap_b, cons
     return ok
 
 
-_BLOCK = 16  # slabs gathered at once, so every pass over the 3-D arrays runs in memory order
-
-
-@njit(cache=True)
-def apply_recoverability(free, ft, joint, count, wraps, segs, conservative, tol):
-    """Clear ft where a box of `free` is not recoverable for a lock of `joint` (DESIGN.md §14).
-
-    For each slab of `joint` (boxes with one value range [a, b] of the locked joint), label the
-    8-connected components of the slab's free boxes. Conservative (free = certified free boxes):
-    a component is goal-connected when goal-manifold segments whose both clipped ends lie in its
-    boxes cover every lock value c of [a, b] (the goal configuration with q_joint = c then lies in
-    the component for every c: the recovery exists whatever the exact lock value). Optimistic
-    (free = not provably blocked): when any goal segment of the slab meets one of its boxes
-    (bounding box widened by `tol` grid units). A free box of a component that is not
-    goal-connected loses its ft bit; slabs that no goal configuration reaches lose all; slabs
-    without FT boxes left are skipped. `segs` comes from `goal_segments` (sorted by slab).
-    Returns the number of slabs labelled."""
-    ja = 1 if joint == 0 else 0
-    jb = 1 if joint == 2 else 2
-    na, nb, ns = count[ja], count[jb], count[joint]
-    n0, n1, n2 = ft.shape
-    # boxes still FT per slab (one sequential pass)
-    alive = np.zeros(ns, np.int64)
-    for i0 in range(n0):
-        for i1 in range(n1):
-            for i2 in range(n2):
-                if ft[i0, i1, i2]:
-                    if joint == 0:
-                        alive[i0] += 1
-                    elif joint == 1:
-                        alive[i1] += 1
-                    else:
-                        alive[i2] += 1
-    first = np.zeros(ns + 1, np.int64)  # segs rows of slab s: first[s] .. first[s + 1]
-    for r in range(segs.shape[0]):
-        first[int(segs[r, 0]) + 1] += 1
-    for s in range(ns):
-        first[s + 1] += first[s]
-    labels = np.empty((na, nb), np.int32)
-    run_buf = np.empty((na * nb // 2 + na + 1, 3), np.int32)
-    buf = np.zeros((_BLOCK, na, nb), np.uint8)  # gathered free slices, then the keep mask
-    labelled = 0
-    for s0 in range(0, ns, _BLOCK):
-        s1 = min(ns, s0 + _BLOCK)
-        todo = False
-        for s in range(s0, s1):
-            if alive[s] > 0 and first[s + 1] > first[s]:
-                todo = True
-        if todo:
-            # gather in memory order
-            if joint == 0:
-                for i0 in range(s0, s1):
-                    for i1 in range(n1):
-                        for i2 in range(n2):
-                            buf[i0 - s0, i1, i2] = free[i0, i1, i2]
-            elif joint == 1:
-                for i0 in range(n0):
-                    for i1 in range(s0, s1):
-                        for i2 in range(n2):
-                            buf[i1 - s0, i0, i2] = free[i0, i1, i2]
-            else:
-                for i0 in range(n0):
-                    for i1 in range(n1):
-                        for i2 in range(s0, s1):
-                            buf[i2 - s0, i0, i1] = free[i0, i1, i2]
-        for s in range(s0, s1):
-            k = s - s0
-            if alive[s] == 0:
-                buf[k, :, :] = 1  # nothing to clear
-                continue
-            if first[s + 1] == first[s] or not todo:
-                buf[k, :, :] = 0  # no goal configuration has its lock value in this slab
-                continue
-            ncomp = label_slice(buf[k], wraps[ja], wraps[jb], labels, run_buf)
-            labelled += 1
-            ok = _slab_goal_ok(labels, ncomp, segs, first[s], first[s + 1], na, nb, wraps[ja], wraps[jb],
-                               conservative, tol)
-            for a in range(na):
-                for b in range(nb):
-                    l0 = labels[a, b]
-                    buf[k, a, b] = 1 if (l0 < 0 or ok[l0]) else 0
-        # apply the keep mask in memory order
-        if joint == 0:
-            for i0 in range(s0, s1):
-                for i1 in range(n1):
-                    for i2 in range(n2):
-                        if not buf[i0 - s0, i1, i2]:
-                            ft[i0, i1, i2] = 0
-        elif joint == 1:
-            for i0 in range(n0):
-                for i1 in range(s0, s1):
-                    for i2 in range(n2):
-                        if not buf[i1 - s0, i0, i2]:
-                            ft[i0, i1, i2] = 0
-        else:
-            for i0 in range(n0):
-                for i1 in range(n1):
-                    for i2 in range(s0, s1):
-                        if not buf[i2 - s0, i0, i1]:
-                            ft[i0, i1, i2] = 0
-    return labelled
-
-
 # --- search -------------------------------------------------------------------------------------
 
 
@@ -513,87 +412,6 @@ def _step(i, d, n, wraps):
     if j < 0 or j >= n:
         return -1
     return j
-
-
-@njit(cache=True)
-def bfs_chain(ok, count, wraps, starts, goals, mark):
-    """Breadth-first search over boxes with ok = 1, 26-connected (face, edge or corner: closed
-    boxes that touch share a point), wrapping on unlimited joints, from any start box (flat
-    indices) to any goal box. mark: scratch uint8 array of ok's size (zeroed here).
-    Returns the chain of flat box indices from a start to a goal (empty when none is reachable)
-    and the number of boxes expanded."""
-    n0, n1, n2 = count[0], count[1], count[2]
-    flat_ok = ok.ravel()
-    m = mark.ravel()
-    m[:] = 0
-    for g in goals:
-        if flat_ok[g]:
-            m[g] = _GOAL
-    nok = 0
-    for i in range(flat_ok.size):
-        if flat_ok[i]:
-            nok += 1
-    queue = np.empty(nok + 1, np.int64)
-    head, tail = 0, 0
-    found = -1
-    for s in starts:
-        if not flat_ok[s]:
-            continue
-        if m[s] == _GOAL:
-            found = s
-            m[s] = _START
-            break
-        if m[s] == 0:
-            m[s] = _START
-            queue[tail] = s
-            tail += 1
-    while found < 0 and head < tail:
-        b = queue[head]
-        head += 1
-        i0 = b // (n1 * n2)
-        i1 = (b // n2) % n1
-        i2 = b % n2
-        for code in range(27):
-            if code == 13:
-                continue
-            d0 = code // 9 - 1
-            d1 = (code // 3) % 3 - 1
-            d2 = code % 3 - 1
-            j0 = _step(i0, d0, n0, wraps[0])
-            j1 = _step(i1, d1, n1, wraps[1])
-            j2 = _step(i2, d2, n2, wraps[2])
-            if j0 < 0 or j1 < 0 or j2 < 0:
-                continue
-            nb = (j0 * n1 + j1) * n2 + j2
-            if not flat_ok[nb]:
-                continue
-            if m[nb] == _GOAL:
-                m[nb] = code + 1
-                found = nb
-                break
-            if m[nb] == 0:
-                m[nb] = code + 1
-                queue[tail] = nb
-                tail += 1
-    if found < 0:
-        return np.zeros(0, np.int64), head
-    chain = [found]
-    b = found
-    while m[b] != _START:
-        code = m[b] - 1
-        d0 = code // 9 - 1
-        d1 = (code // 3) % 3 - 1
-        d2 = code % 3 - 1
-        i0 = b // (n1 * n2)
-        i1 = (b // n2) % n1
-        i2 = b % n2
-        b = ((_step(i0, -d0, n0, wraps[0]) * n1 + _step(i1, -d1, n1, wraps[1])) * n2
-             + _step(i2, -d2, n2, wraps[2]))
-        chain.append(b)
-    out = np.empty(len(chain), np.int64)
-    for k in range(len(chain)):
-        out[k] = chain[len(chain) - 1 - k]
-    return out, head
 
 
 @njit(cache=True, inline="always")
@@ -610,88 +428,6 @@ def _heuristic(i0, i1, i2, targets, count, wraps):
             d = max(d, x)
         best = min(best, d)
     return best
-
-
-@njit(cache=True)
-def astar_chain(ok, count, wraps, starts, goals, targets, mark, weight):
-    """Weighted best-first search (f = steps + weight · Chebyshev distance to the nearest target
-    box) over the same 26-connected graph as `bfs_chain`, for the same answer — a chain exists
-    iff it returns one, since every reachable box is eventually expanded — but far fewer boxes
-    expanded when the free space is open. Returns (chain, boxes expanded)."""
-    n0, n1, n2 = count[0], count[1], count[2]
-    flat_ok = ok.ravel()
-    m = mark.ravel()
-    m[:] = 0
-    for g in goals:
-        if flat_ok[g]:
-            m[g] = _GOAL
-    heap = [(np.int64(0), np.int64(0), np.int64(0))]
-    heap.pop()
-    found = -1
-    tick = 0
-    for s in starts:
-        if not flat_ok[s]:
-            continue
-        if m[s] == _GOAL:
-            found = s
-            m[s] = _START
-            break
-        if m[s] == 0:
-            m[s] = _START
-            i0 = s // (n1 * n2)
-            i1 = (s // n2) % n1
-            i2 = s % n2
-            f = np.int64(weight * _heuristic(i0, i1, i2, targets, count, wraps))
-            heapq.heappush(heap, (f, np.int64(0), np.int64(s)))
-    expanded = 0
-    while found < 0 and len(heap) > 0:
-        f, g, b = heapq.heappop(heap)
-        expanded += 1
-        i0 = b // (n1 * n2)
-        i1 = (b // n2) % n1
-        i2 = b % n2
-        for code in range(27):
-            if code == 13:
-                continue
-            d0 = code // 9 - 1
-            d1 = (code // 3) % 3 - 1
-            d2 = code % 3 - 1
-            j0 = _step(i0, d0, n0, wraps[0])
-            j1 = _step(i1, d1, n1, wraps[1])
-            j2 = _step(i2, d2, n2, wraps[2])
-            if j0 < 0 or j1 < 0 or j2 < 0:
-                continue
-            nb = (j0 * n1 + j1) * n2 + j2
-            if not flat_ok[nb]:
-                continue
-            if m[nb] == _GOAL:
-                m[nb] = code + 1
-                found = nb
-                break
-            if m[nb] == 0:
-                m[nb] = code + 1
-                hn = _heuristic(j0, j1, j2, targets, count, wraps)
-                heapq.heappush(heap, (np.int64(g + 1 + weight * hn), np.int64(g + 1), np.int64(nb)))
-        tick += 1
-    if found < 0:
-        return np.zeros(0, np.int64), expanded
-    chain = [found]
-    b = found
-    while m[b] != _START:
-        code = m[b] - 1
-        d0 = code // 9 - 1
-        d1 = (code // 3) % 3 - 1
-        d2 = code % 3 - 1
-        i0 = b // (n1 * n2)
-        i1 = (b // n2) % n1
-        i2 = b % n2
-        b = ((_step(i0, -d0, n0, wraps[0]) * n1 + _step(i1, -d1, n1, wraps[1])) * n2
-             + _step(i2, -d2, n2, wraps[2]))
-        chain.append(b)
-    out = np.empty(len(chain), np.int64)
-    for k in range(len(chain)):
-        out[k] = chain[len(chain) - 1 - k]
-    return out, expanded
 
 
 @njit(cache=True)
@@ -827,35 +563,20 @@ def segment_ok(ok, count, wraps, ua, ub, fixed_axis, fixed_index):
     return True
 
 
-@njit(cache=True)
-def point_ok_q(ok, origin, step, count, wraps, q):
-    """Configuration q (rad) lies in some closed box that is ok (the per-state test of the OMPL
-    checker, compiled so a call costs microseconds)."""
-    u = np.empty(3)
-    for k in range(3):
-        u[k] = (q[k] - origin[k]) / step[k]
-    return _point_in_ok_box(ok, count, wraps, u, -1, -1, 1e-9)
-
-
-@njit(cache=True)
-def segment_ok_q(ok, origin, step, count, wraps, qa, qb):
-    """`segment_ok` for a segment given in radians."""
-    ua = np.empty(3)
-    ub = np.empty(3)
-    for k in range(3):
-        ua[k] = (qa[k] - origin[k]) / step[k]
-        ub[k] = (qb[k] - origin[k]) / step[k]
-    return segment_ok(ok, count, wraps, ua, ub, -1, -1)
-
-
 # --- lazy recoverability: per (joint, slab) on first use ------------------------------------------
 
 
 @njit(cache=True)
 def ensure_slab(free, rec, done, joint, s, count, wraps, segs, first, conservative, tol):
-    """Compute, once, which free boxes of slab s of `joint` are recoverable (bit `joint` of rec),
-    as `apply_recoverability` does for every slab. segs: `goal_segments` rows of all joints,
-    sorted by (joint, slab); first[joint, s] .. first[joint, s + 1] are slab s's rows."""
+    """Compute, once, which free boxes of slab s of `joint` are recoverable (bit `joint` of rec;
+    DESIGN.md section 14). The slab's free boxes are labelled in 8-connected components.
+    Conservative (free = certified free boxes): a component is goal-connected when goal-manifold
+    segments whose both clipped ends lie in its boxes cover every lock value c of the slab's
+    range (the goal configuration with q_joint = c then lies in the component for every c: the
+    recovery exists whatever the exact lock value). Optimistic (free = not provably blocked):
+    when any goal segment of the slab meets one of its boxes (bounding box widened by `tol` grid
+    units). segs: `goal_segments` rows of all joints, sorted by (joint, slab);
+    first[joint, s] .. first[joint, s + 1] are slab s's rows."""
     if done[joint, s]:
         return
     done[joint, s] = 1
