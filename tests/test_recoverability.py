@@ -322,3 +322,13 @@ def test_lazy_and_eager_maps_give_the_same_bits_and_outcome(case):
     assert computed <= eager.rmap.counts()["slabs_computed_conservative"]
     assert np.array_equal(lazy.rmap.ft_cons, eager.rmap.ft_cons)  # materialises the lazy map
     assert np.array_equal(lazy.rmap.ft_opt, eager.rmap.ft_opt)
+
+
+def test_the_core_package_imports_no_ompl_and_no_viewer():
+    import subprocess
+    import sys
+
+    code = ("import sys, ft_ompl.recoverability, ft_ompl.recoverability.bench; "
+            "print(','.join(m for m in ('ompl', 'meshcat', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""

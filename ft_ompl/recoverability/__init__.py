@@ -2,7 +2,13 @@
 tolerance up to resolution, with continuum certificates and infeasibility proofs.
 
 Stages: `boxes` (grid and closed-form locked-joint IK), `kernels` (compiled loops), `map`
-(free and FT bits of every box, conservative and optimistic), `planner` (chain search,
-`GridPlan` certificate, `plan_grid`), `bench` (the study protocol). The OMPL validity checker
-and motion validator live in `ft_ompl.ompl_bridge.recoverability`.
+(free and FT bits of every box, conservative and optimistic, recoverability computed per
+(joint, slab) on first use), `planner` (chain search, `GridPlan` certificate, `plan_grid`),
+`bench` (the study protocol). The OMPL validity checker and motion validator live in
+`ft_ompl.ompl_bridge.recoverability`; nothing here imports OMPL or a viewer.
 """
+
+from ft_ompl.recoverability.map import MapOptions, RecoverabilityMap
+from ft_ompl.recoverability.planner import GridPlan, GridStatus, decide, plan_grid, search_grid
+
+__all__ = ["MapOptions", "RecoverabilityMap", "GridPlan", "GridStatus", "decide", "plan_grid", "search_grid"]
