@@ -328,7 +328,9 @@ def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: b
             ladder.append(MapOptions(h=h, manifold_step=options.manifold_step, goal_tol=options.goal_tol,
                                      lazy=options.lazy, align=align))
         h /= 2
+    outcome = None
     for opts in ladder:
+        outcome = None  # free the previous map before building the next
         outcome = search_grid(scenario, opts)
         attempts += 1
         for k, v in outcome.timings_ms.items():
