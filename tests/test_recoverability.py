@@ -332,3 +332,20 @@ def test_the_core_package_imports_no_ompl_and_no_viewer():
             "print(','.join(m for m in ('ompl', 'meshcat', 'matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("count", [4, 8, 12])
+def test_random_certified_grid_plans_survive_fault_injection(count):
+    from ft_ompl.recoverability.bench import study_scenario
+    from ft_ompl.verify import verify_plan
+
+    for k in range(10):
+        result = plan_grid(study_scenario(0, count, k))
+        if result.status is PlanStatus.CERTIFIED:
+            break
+    else:
+        pytest.skip("no certified plan among the first 10 scenarios")
+    report = verify_plan(result, injections=200, seed=count, time_limit=1.0, clock="cpu")
+    assert report.certificate_recovered == 200, [i.certificate_why for i in report.failures()][:5]
+    assert report.recovered == 200, [i.why for i in report.failures()][:5]
