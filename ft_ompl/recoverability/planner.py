@@ -314,11 +314,13 @@ def _make_plan(scenario: Scenario, rmap: RecoverabilityMap, chain: np.ndarray, q
 
 
 def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: bool = True,
-           refine: int = 0) -> tuple[GridOutcome, dict]:
+           refine: int = 0, budget: float = 10.0) -> tuple[GridOutcome, dict]:
     """`search_grid`, and while the outcome is undecided: the same h with the grid shifted so a
     slab boundary lies on each joint's largest, then smallest, goal-manifold value (realign: the
     slab holding an extreme is only partly recoverable, so it is never conservative FT), then h
-    halved (refine times). Returns the last outcome and the summed timings (ms) with "attempts"."""
+    halved (refine times). No further attempt starts when the CPU time spent so far plus the
+    last attempt's would exceed `budget` seconds. Returns the last outcome and the summed
+    timings (ms) with "attempts"."""
     timings: dict = {}
     attempts = 0
     ladder = []
@@ -329,9 +331,15 @@ def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: b
                                      lazy=options.lazy, align=align))
         h /= 2
     outcome = None
+    c0 = time.process_time()
+    last = 0.0
     for opts in ladder:
+        spent = time.process_time() - c0
+        if outcome is not None and spent + last > budget:
+            break
         outcome = None  # free the previous map before building the next
         outcome = search_grid(scenario, opts)
+        last = time.process_time() - c0 - spent
         attempts += 1
         for k, v in outcome.timings_ms.items():
             timings[k] = timings.get(k, 0.0) + v
@@ -342,15 +350,16 @@ def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: b
 
 
 def plan_grid(scenario: Scenario, *, h: float = math.radians(1.0), refine: int = 0, realign: bool = True,
-              options: MapOptions | None = None) -> PlanResult:
+              budget: float = 10.0, options: MapOptions | None = None) -> PlanResult:
     """The grid method as a `PlanResult` (method "grid"): status certified / infeasible /
     undecided (or unreachable); `plan` is the `GridPlan` when certified; `reason` says why, and
     at which h when undecided. While undecided, `realign` retries with shifted grids at the same
     h and `refine` halves h up to that many times (memory grows 8× per halving: about 1.4 GB at
-    0.5°). Timings in ms; stats["attempts"] counts the maps built."""
+    0.5°), within a CPU `budget` (s) for starting further attempts (see `decide`). Timings in
+    ms; stats["attempts"] counts the maps built."""
     options = options or MapOptions(h=h)
     t0 = time.perf_counter()
-    outcome, timings = decide(scenario, options, realign=realign, refine=refine)
+    outcome, timings = decide(scenario, options, realign=realign, refine=refine, budget=budget)
     attempts = timings.pop("attempts")
     timings["total"] = 1e3 * (time.perf_counter() - t0)
     stats = dict(outcome.stats)
