@@ -54,7 +54,7 @@ class MapOptions:
     manifold_step: float = 1.0 / 8.0
     goal_tol: float = 0.1
     lazy: bool = True  # compute each (joint, slab) on first use; False: every slab at build time
-    align: str = "none"  # "min" / "max": a slab boundary at each joint's extreme on the goal manifold
+    align: str = "none"  # "min" / "max" / per joint "+-0": a slab boundary at a goal-manifold extreme
 
 
 def check_supported(robot: Robot, obstacles) -> None:
@@ -123,14 +123,17 @@ class LazyFT:
 
 
 def _anchors(manifolds: list[SelfMotionManifold], align: str, n: int) -> np.ndarray | None:
-    """Per joint, the largest ("max") or smallest ("min") value of the goal manifolds (NaN where
-    a manifold turns all the way round, so there is no extreme)."""
+    """Per joint, the largest ("max", or "+" in a per-joint string such as "+-0") or smallest
+    ("min", "-") value of the goal manifolds; NaN for "0" and where a manifold turns all the
+    way round, so there is no extreme."""
     if align == "none" or not manifolds:
         return None
-    if align not in ("min", "max"):
-        raise ValueError(f"align must be none, min or max, not {align!r}")
+    per_joint = {"max": "+" * n, "min": "-" * n}.get(align, align)
+    if len(per_joint) != n or set(per_joint) - set("+-0"):
+        raise ValueError(f"align must be none, min, max or one of +, -, 0 per joint, not {align!r}")
     q = np.vstack([m.samples for m in manifolds])
-    out = q.max(axis=0) if align == "max" else q.min(axis=0)
+    choice = np.array([{"+": 1, "-": -1, "0": 0}[c] for c in per_joint])
+    out = np.where(choice > 0, q.max(axis=0), np.where(choice < 0, q.min(axis=0), np.nan))
     full = np.zeros(n, dtype=bool)
     for m in manifolds:
         full |= np.ptp(m.closed_samples(), axis=0) >= 2 * np.pi - 1e-9

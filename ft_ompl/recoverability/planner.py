@@ -317,7 +317,9 @@ def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: b
            refine: int = 0, budget: float = 10.0) -> tuple[GridOutcome, dict]:
     """`search_grid`, and while the outcome is undecided: the same h with the grid shifted so a
     slab boundary lies on each joint's largest, then smallest, goal-manifold value (realign: the
-    slab holding an extreme is only partly recoverable, so it is never conservative FT), then h
+    slab holding an extreme is only partly recoverable, so it is never conservative FT; mixed
+    per-joint alignments such as MapOptions(align="+-+") resolved none of the study's undecided
+    cases, so they are not tried), then h
     halved (refine times). No further attempt starts when the CPU time spent so far plus the
     last attempt's would exceed `budget` seconds. Returns the last outcome and the summed
     timings (ms) with "attempts"."""
