@@ -349,3 +349,18 @@ def test_random_certified_grid_plans_survive_fault_injection(count):
     report = verify_plan(result, injections=200, seed=count, time_limit=1.0, clock="cpu")
     assert report.certificate_recovered == 200, [i.certificate_why for i in report.failures()][:5]
     assert report.recovered == 200, [i.why for i in report.failures()][:5]
+
+
+@pytest.mark.parametrize("where", ["scattered", "study-6-0"])
+def test_failure_surface_paths_lie_in_optimistic_ft_boxes(where):
+    # An independent method's certified path is failure tolerant, so no state of it may lie
+    # outside the optimistic FT boxes (which would make grid "infeasible" proofs unsound).
+    from ft_ompl.plan import plan
+    from ft_ompl.recoverability.bench import study_scenario
+
+    sc = load_scenario(SCENARIOS / "planar3r_scattered.toml") if where == "scattered" else study_scenario(0, 6, 0)
+    surface = plan(sc, "surface", time_limit=10)
+    assert surface.status is PlanStatus.CERTIFIED
+    rmap = _build(sc, 1.0)
+    states = densify(surface.path, math.radians(0.25))
+    assert rmap.in_ft_box(states, conservative=False).all()
