@@ -364,3 +364,19 @@ def test_failure_surface_paths_lie_in_optimistic_ft_boxes(where):
     rmap = _build(sc, 1.0)
     states = densify(surface.path, math.radians(0.25))
     assert rmap.in_ft_box(states, conservative=False).all()
+
+
+@pytest.mark.parametrize("seed", [2, 4, 6, 9, 11])
+def test_connectivity_by_labelling_agrees_with_the_search(seed, monkeypatch):
+    # planar random scenarios, one with a limited joint: the outcome does not depend on whether
+    # the search runs to the end or hands over to the component labelling at once
+    from ft_ompl.recoverability import planner
+
+    sc = random_planar_scenario(np.random.default_rng(seed), 6)
+    if seed % 2:
+        sc = _variant(sc, limits_deg=[[-170, 170], [], []])
+    options = MapOptions(h=math.radians(5.0))
+    searched = planner.search_grid(sc, options)
+    monkeypatch.setattr(planner, "_MAX_EXPANDED", 1)
+    labelled = planner.search_grid(sc, options)
+    assert labelled.status is searched.status

@@ -711,12 +711,13 @@ def segment_ok_lazy(ua, ub, free, rec, done, count, wraps, segs, first, fp, cons
 
 @njit(cache=True)
 def astar_chain_lazy(free, rec, done, count, wraps, segs, first, fp, conservative, tol, starts, goals, targets,
-                     mark, weight):
+                     mark, weight, max_expanded):
     """`astar_chain` over the lazy FT bits, testing FT when a box is taken from the queue (boxes
     enter it when merely free): only the slabs of the boxes the search expands are computed.
     A box that is not FT is dropped when taken, so the chain holds FT boxes only, and every FT
     box reachable from a start is still expanded eventually (complete). goals must be sorted.
-    Returns (chain, boxes expanded)."""
+    Returns (chain, boxes expanded); expanded = -1 when it gave up after max_expanded boxes
+    (≤ 0: no limit) without an answer."""
     n0, n1, n2 = count[0], count[1], count[2]
     m = mark.ravel()
     m[:] = 0
@@ -746,6 +747,8 @@ def astar_chain_lazy(free, rec, done, count, wraps, segs, first, fp, conservativ
             found = b
             break
         expanded += 1
+        if max_expanded > 0 and expanded > max_expanded:
+            return np.zeros(0, np.int64), -1
         for code in range(27):
             if code == 13:
                 continue

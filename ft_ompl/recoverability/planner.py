@@ -262,8 +262,7 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
     mark = np.empty(spec.shape, np.uint8)
     lz = rmap.lazy_cons
     if len(starts) and len(goals):
-        chain, expanded = kernels.astar_chain_lazy(*lz.args, starts, goals, _targets(spec, goals), mark, 2)
-        stats["expanded_conservative"] = int(expanded)
+        chain, expanded = _search(lz, spec, starts, goals, mark, stats, "conservative")
         if len(chain):
             idx = spec.unflat(chain)
             q_s = start_q[np.searchsorted(starts, chain[0])]
@@ -276,8 +275,7 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
     goals_o, _ = rmap.manifold_boxes("goal", conservative=False)
     lo = rmap.lazy_opt
     if len(starts_o) and len(goals_o):
-        chain, expanded = kernels.astar_chain_lazy(*lo.args, starts_o, goals_o, _targets(spec, goals_o), mark, 2)
-        stats["expanded_optimistic"] = int(expanded)
+        chain, expanded = _search(lo, spec, starts_o, goals_o, mark, stats, "optimistic")
         stats.update(rmap.counts())
         if len(chain):
             return out(GridStatus.UNDECIDED, f"optimistic FT boxes join the start and goal manifolds but no "
@@ -291,6 +289,72 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
            "no optimistic FT box holds a goal-manifold configuration" if not len(goals_o) else
            "the optimistic FT boxes of the start and goal manifolds lie in different components")
     return out(GridStatus.INFEASIBLE, f"no failure-tolerant path exists: {why}")
+
+
+_MAX_EXPANDED = 300_000  # best-first boxes before deciding connectivity by labelling instead
+
+
+def _search(lz, spec, starts: np.ndarray, goals: np.ndarray, mark: np.ndarray, stats: dict,
+            mode: str) -> tuple[np.ndarray, int]:
+    """A chain of FT boxes from a start box to a goal box, or an empty one when there is none.
+
+    Best-first search first (few boxes when a chain exists); when it has expanded
+    `_MAX_EXPANDED` boxes without an answer, the FT bits of every box are computed and their
+    26-connected components labelled (wrapping): different components prove there is no chain
+    without flooding them box by box; the same component sends the search back, unbounded."""
+    targets = _targets(spec, goals)
+    chain, expanded = kernels.astar_chain_lazy(*lz.args, starts, goals, targets, mark, 2, _MAX_EXPANDED)
+    if expanded < 0:
+        stats[f"labelled_{mode}"] = True
+        if not _connected(lz.full(), spec, starts, goals):
+            return np.zeros(0, np.int64), _MAX_EXPANDED
+        chain, expanded = kernels.astar_chain_lazy(*lz.args, starts, goals, targets, mark, 2, 0)
+    stats[f"expanded_{mode}"] = int(expanded)
+    return chain, expanded
+
+
+def _connected(ft: np.ndarray, spec, starts: np.ndarray, goals: np.ndarray) -> bool:
+    """Some start box and some goal box are FT and in one 26-connected component of the FT
+    boxes, with wrap-around on joints without limits (scipy labels the box array; labels that
+    meet across a seam are joined as a graph)."""
+    from scipy import ndimage
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    labels, n = ndimage.label(ft, structure=np.ones((3, 3, 3), dtype=bool))
+    if n == 0:
+        return False
+    pairs = []
+    for k in range(3):
+        if not spec.wraps[k]:
+            continue
+        first = np.take(labels, 0, axis=k)
+        last = np.take(labels, int(spec.count[k]) - 1, axis=k)
+        others = [j for j in range(3) if j != k]
+        for da in (-1, 0, 1):
+            for db in (-1, 0, 1):
+                shifted = last
+                for axis, d, j in ((0, da, others[0]), (1, db, others[1])):
+                    if d == 0:
+                        continue
+                    shifted = np.roll(shifted, d, axis=axis)
+                    if not spec.wraps[j]:  # no wrap on this axis: drop the rolled-in row
+                        idx = [slice(None), slice(None)]
+                        idx[axis] = 0 if d > 0 else -1
+                        shifted = shifted.copy()
+                        shifted[tuple(idx)] = 0
+                both = (first > 0) & (shifted > 0)
+                if both.any():
+                    pairs.append(np.stack([first[both], shifted[both]], axis=1))
+    comp = np.arange(n + 1)
+    if pairs:
+        p = np.unique(np.vstack(pairs), axis=0)
+        graph = coo_matrix((np.ones(len(p)), (p[:, 0], p[:, 1])), shape=(n + 1, n + 1))
+        _, comp = connected_components(graph, directed=False)
+    flat = labels.ravel()
+    ls, lg = flat[starts], flat[goals]
+    cs, cg = set(comp[ls[ls > 0]].tolist()), set(comp[lg[lg > 0]].tolist())
+    return bool(cs & cg)
 
 
 def _targets(spec, goals: np.ndarray, most: int = 32) -> np.ndarray:
