@@ -383,9 +383,8 @@ def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: b
     slab boundary lies on each joint's largest, then smallest, goal-manifold value (realign: the
     slab holding an extreme is only partly recoverable, so it is never conservative FT; mixed
     per-joint alignments such as MapOptions(align="+-+") resolved none of the study's undecided
-    cases, so they are not tried), then h
-    halved (refine times). No further attempt starts when the CPU time spent so far plus the
-    last attempt's would exceed `budget` seconds. Returns the last outcome and the summed
+    cases, so they are not tried), then h halved (refine times). No further attempt starts when
+    the CPU time spent so far plus the last attempt's would exceed `budget` seconds. Returns the last outcome and the summed
     timings (ms) with "attempts"."""
     timings: dict = {}
     attempts = 0
