@@ -112,8 +112,14 @@ def test_windows_hit_every_hyperplane_exactly():
     arcs = free_arcs(goal_m, np.ones(len(goal_m.samples), dtype=bool))
     from ft_ompl.kinematics import Kinematics, task_errors_batch
 
-    sampler = StartSampler(start.samples, arcs, [0, 1, 2], robot.wraps, kin=Kinematics(robot), goal=goal_m and TaskPoint(position=[-50.0, 150.0]))
+    target = TaskPoint(position=[-50.0, 150.0])
+    sampler = StartSampler(start.samples, arcs, [0, 1, 2], robot.wraps, kin=Kinematics(robot), goal=target)
     assert sampler.feasible.any()
+    # Without the goal the crossings are only interpolated between arc samples (2° apart), so they
+    # leave the manifold by far more than the tolerance checked below: the projection matters.
+    plain = StartSampler(start.samples, arcs, [0, 1, 2], robot.wraps)
+    _, w0 = next(iter(plain))
+    assert task_errors_batch(robot, w0.samples, target).max() > 1e-6
     count = 0
     for s, window in sampler:
         theta = window.theta_s
@@ -131,6 +137,18 @@ def test_windows_hit_every_hyperplane_exactly():
     # Best margin first within each start.
     margins = [w.margin for w in sampler.windows_for(int(sampler.order[0]))]
     assert margins == sorted(margins, reverse=True)
+
+
+@pytest.mark.xfail(strict=True, reason="crossing_events counts a crossing within rounding of an interior sample on both "
+                   "segments (found in planar3r_scattered's goal manifold); remove this mark when fixed")
+def test_a_monotone_polyline_crosses_a_level_near_a_sample_once():
+    # q decreases strictly along the polyline, so it meets any level at most once. A level one
+    # part in 10^15 above the middle sample lies inside the first segment only.
+    poly = np.array([[-0.01128657], [-0.04236937208447228], [-0.07327285]])
+    wraps = np.array([False])
+    for level in (-0.04236937208447228, -0.04236937208447221, -0.04236937208447128):
+        events = crossing_events(poly, np.array([level]), [0], wraps)
+        assert len(events.position) == 1, (level, events.position)
 
 
 def test_crossing_exactly_at_a_sample_is_counted_once():
