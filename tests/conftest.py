@@ -53,7 +53,7 @@ def viz_plans(tmp_path_factory):
         files[name].write_text(json.dumps(plan_to_json(result)))
     pk_result = plan(load_scenario(scenarios / "planar3r_far_start.toml"), "pk")
     assert pk_result.status is PlanStatus.CERTIFIED and pk_result.method == "pk"
-    pk = json.loads(json.dumps(plan_to_json(pk_result)))
+    pk = json.loads(json.dumps(plan_to_json(pk_result, full=True)))
     files["pk"] = out / "pk.json"
     files["pk"].write_text(json.dumps(pk))
     path = np.array(pk["nominal_path"])
