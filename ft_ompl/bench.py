@@ -248,6 +248,33 @@ def bench_workspace_optimize(*, seed: int = 0) -> dict:
     }
 
 
+def bench_grid(*, seed: int = 0, per_count: int = 10) -> dict:
+    """The grid method on the study protocol (issue 13's targets: build + plan median ≤ 1.5 s,
+    max ≤ 10 s, ≤ 1 GB; certifies ≥ 97 % of what surface or pk certify, none of its
+    `infeasible` certified by them, undecided ≤ 5 %): per_count scenarios per obstacle count."""
+    from ft_ompl.recoverability.bench import bench_grid as run
+
+    res = run(per_count, seed, compare=True, compare_time_limit=10.0)
+    overall = res["overall"]
+    out = {"scenarios": overall["n"], "h_deg": res["h_deg"]}
+    for key in ("certified", "infeasible", "undecided", "unreachable"):
+        out[key] = overall[key]
+    out["undecided_share"] = overall["undecided"] / max(1, overall["n"])
+    for key in ("cpu_ms", "total_ms", "peak_mb"):
+        out[f"{key}_median"], out[f"{key}_max"] = overall[key]["median"], overall[key]["max"]
+    out["max_rss_mb"] = res["max_rss_mb"]
+    out["surface_or_pk_certified"] = overall["other_certified"]
+    out["grid_also_certified"] = overall["grid_also_certified"]
+    out["grid_only"] = sum(r["status"] == "certified" and r["surface"] != "certified" and r["pk"] != "certified"
+                           for r in res["scenarios"])
+    out["missed_by_grid"] = " ".join(f"{c}:{k}" for c, k, *_ in overall["missed_by_grid"]) or "none"
+    out["infeasible_but_certified_elsewhere"] = len(overall["infeasible_but_certified_elsewhere"])
+    for c, row in res["per_count"].items():
+        out[f"count {c}"] = (f"{row['certified']} certified, {row['infeasible']} infeasible, {row['undecided']} undecided; "
+                             f"CPU median {row['cpu_ms']['median']:.0f} ms, max {row['cpu_ms']['max']:.0f} ms")
+    return out
+
+
 BENCHMARKS: dict[str, Callable[..., dict]] = {
     "spatial": bench_spatial,
     "planner": bench_planner,
@@ -255,6 +282,8 @@ BENCHMARKS: dict[str, Callable[..., dict]] = {
     "collision": bench_collision,
     "kinematics": bench_kinematics,
     "workspace": bench_workspace,
+    # Minutes: 110 scenarios, each planned by grid, surface and pk.
+    "grid": bench_grid,
     # Minutes: a whole optimisation, kept apart from the quick benchmarks.
     "workspace-optimize": bench_workspace_optimize,
 }

@@ -5,6 +5,9 @@
 - "pk": the fixed-path baseline of Paredis and Khosla (`ft_ompl.baselines`): failure-tolerant
   postures along the straight Cartesian segment start -> goal (through the scenario's
   waypoints, if any); status `certified` or `no_tolerant_path`,
+- "grid": the resolution-complete recoverability grid (`ft_ompl.recoverability`, planar 3R arms):
+  `certified` (a continuum certificate), `infeasible` (a proof that no failure-tolerant path
+  exists) or `undecided` at the box size,
 - "rrtconnect": OMPL's RRTConnect from the free start manifold to the goal manifold (a plain,
   unprotected path: the comparison that fault injection is run on).
 
@@ -23,7 +26,7 @@ from typing import Callable
 import numpy as np
 from ompl import geometric as og
 
-from ft_ompl.ompl_bridge import FailureSurfacePlanner, ParedisKhoslaPlanner
+from ft_ompl.ompl_bridge import FailureSurfacePlanner, GridPlanner, ParedisKhoslaPlanner
 from ft_ompl.ompl_bridge.planners import termination_condition
 from ft_ompl.ompl_bridge.setup import ScenarioSetup, scenario_setup
 from ft_ompl.pipeline import ScenarioManifolds
@@ -62,6 +65,10 @@ def _plan_pk(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock: s
     return _solve_certifying(planner, ctx, time_limit, clock)
 
 
+def _plan_grid(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock: str = "wall") -> PlanResult:
+    return _solve_certifying(GridPlanner(ctx.si, scenario, budget=time_limit), ctx, time_limit, clock)
+
+
 def _plan_rrtconnect(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock: str = "wall") -> PlanResult:
     t0 = time.perf_counter()
     result = PlanResult(status=PlanStatus.NO_PATH, method="rrtconnect", scenario=scenario,
@@ -90,6 +97,7 @@ def _plan_rrtconnect(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, 
 METHODS: dict[str, Callable[..., PlanResult]] = {  # (scenario, setup, time_limit, clock)
     "surface": _plan_surface,
     "pk": _plan_pk,
+    "grid": _plan_grid,
     "rrtconnect": _plan_rrtconnect,
 }
 

@@ -16,12 +16,13 @@ import numpy as np
 if TYPE_CHECKING:  # annotations only: a result does not need its producers at run time
     from ft_ompl.baselines.paredis_khosla import PKPlan
     from ft_ompl.pipeline import FailurePlan
+    from ft_ompl.recoverability.planner import GridPlan
     from ft_ompl.scenario import Scenario
     from ft_ompl.selfmotion import TaskManifolds
 
 __all__ = ["PlanStatus", "PlanResult", "Certificate"]
 
-Certificate = Union["FailurePlan", "PKPlan"]  # what a certified plan carries: it can `recover(t, joint)`
+Certificate = Union["FailurePlan", "PKPlan", "GridPlan"]  # what a certified plan carries: it can `recover(t, joint)`
 
 
 class PlanStatus(str, enum.Enum):
@@ -34,12 +35,15 @@ class PlanStatus(str, enum.Enum):
     UNPROTECTED = "unprotected"  # a plain path (e.g. RRTConnect) without a failure-tolerance certificate
     NO_PATH = "no_path"  # a plain planner found no path
     NO_TOLERANT_PATH = "no_tolerant_path"  # the fixed-path baseline (pk) found no failure-tolerant joint path
+    INFEASIBLE = "infeasible"  # grid: a proof that no failure-tolerant path joins the start and goal manifolds
+    UNDECIDED = "undecided"  # grid: neither a certificate nor a proof at this box size (refine it)
 
 
 @dataclass
 class PlanResult:
     """A plan of any method. `path` is the nominal (pre-failure) path, at the resolution;
-    `certificate` is the `FailurePlan` (surface) or `PKPlan` (pk) of a certified plan."""
+    `certificate` is the `FailurePlan` (surface), `PKPlan` (pk) or `GridPlan` (grid) of a certified
+    plan."""
 
     status: PlanStatus
     method: str

@@ -26,6 +26,9 @@ class PlannerSettings:
         extremes and 0; each level halves the spacing).
     shapes: non-linear path families tried after the linear path, in order.
     conservative: certify the continuum of the surface with the clearance bound, not samples.
+    grid_step: side of the boxes of the recoverability grid (method "grid", rad).
+    grid_refine: how many times the grid method may halve `grid_step` while undecided (memory
+        grows 8x per halving).
     time_limit: wall-clock budget of one plan (s).
     seed: seed of every random choice (IK seeds, samplers), for reproducible plans.
     """
@@ -36,6 +39,8 @@ class PlannerSettings:
     alpha_levels: int = 4
     shapes: tuple[str, ...] = ("quadratic",)
     conservative: bool = False
+    grid_step: float = 1.0 * _DEG
+    grid_refine: int = 0
     time_limit: float = 30.0
     seed: int = 0
 
@@ -65,7 +70,7 @@ class PlannerSettings:
         return keys
 
 
-_ANGLE_KEYS = {"manifold_step", "collision_resolution"}
+_ANGLE_KEYS = {"manifold_step", "collision_resolution", "grid_step"}
 
 # [planner] keys that files may still carry but nothing reads any more: file key -> why. They
 # are accepted (with a warning) so that older scenario and plan files keep loading.

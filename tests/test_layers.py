@@ -22,6 +22,7 @@ NON_CORE_MODULES = {
     "ft_ompl.plan",  # runs the methods as OMPL planners
     "ft_ompl.verify",  # fault injection replans with OMPL's RRTConnect
     "ft_ompl.bench",  # times the OMPL planners
+    "ft_ompl.recoverability.bench",  # compares the grid with the OMPL-run methods on the study protocol
     "ft_ompl.study.runners",  # plans every study scenario with the OMPL methods
     "ft_ompl.study.report",  # draws the report's figures (matplotlib)
 }

@@ -15,11 +15,11 @@ from scipy import ndimage
 
 from ft_ompl.collision import CollisionChecker
 from ft_ompl.kinematics import task_errors_batch, tip_batch
-from ft_ompl.pipeline import PlanStatus
+from ft_ompl.result import PlanStatus
 from ft_ompl.recoverability import kernels
 from ft_ompl.recoverability.boxes import grid_spec, locked_ik
 from ft_ompl.recoverability.map import MapOptions, RecoverabilityMap
-from ft_ompl.recoverability.planner import GridPlan, GridStatus, plan_grid
+from ft_ompl.recoverability.planner import GridPlan, plan_grid
 from ft_ompl.scenario import load_scenario, random_planar_scenario, scenario_from_dict
 from ft_ompl.validation import densify
 
@@ -252,12 +252,12 @@ def no_surface_plan():
 def test_grid_certifies_the_scenario_without_failure_surface(no_surface_plan):
     result = no_surface_plan
     sc = result.scenario
-    assert result.status is PlanStatus.CERTIFIED and isinstance(result.plan, GridPlan)
+    assert result.status is PlanStatus.CERTIFIED and isinstance(result.certificate, GridPlan)
     path = result.path
     assert task_errors_batch(sc.robot, path[:1], sc.start)[0] < 1e-9
     assert task_errors_batch(sc.robot, path[-1:], sc.goal)[0] < 1e-9
     assert np.abs(np.diff(path, axis=0)).max() <= math.radians(1.0) + 1e-9
-    rmap = result.plan.rmap
+    rmap = result.certificate.rmap
     # every point of every segment lies in a conservative FT box
     assert all(rmap.segment_ok(a, b) for a, b in zip(path[:-1], path[1:]))
     for x in densify(path, rmap.spec.h / 8):
@@ -265,11 +265,11 @@ def test_grid_certifies_the_scenario_without_failure_surface(no_surface_plan):
         assert rmap.ft_cons[boxes[:, 0], boxes[:, 1], boxes[:, 2]].any()
     fine = densify(path, math.radians(0.05))
     assert CollisionChecker(sc.robot, sc.obstacles).is_free_batch(fine).all()
-    assert result.plan.guarantee.startswith("continuum")
+    assert result.certificate.guarantee.startswith("continuum")
 
 
 def test_grid_plan_own_recovery_paths_lock_exactly_and_reach_the_goal(no_surface_plan):
-    plan = no_surface_plan.plan
+    plan = no_surface_plan.certificate
     sc = no_surface_plan.scenario
     checker = CollisionChecker(sc.robot, sc.obstacles)
     for k, t in enumerate(np.linspace(0.0, 1.0, 15)):
@@ -292,7 +292,7 @@ def test_grid_plan_survives_200_fault_injections(no_surface_plan):
 
 
 def test_grid_plan_round_trips_through_json(no_surface_plan):
-    plan = no_surface_plan.plan
+    plan = no_surface_plan.certificate
     again = GridPlan.from_json(plan.to_json(), plan.scenario.source)
     assert np.array_equal(again.chain, plan.chain)
     assert np.array_equal(again.nominal_path(), plan.nominal_path())
@@ -306,7 +306,7 @@ def test_a_goal_without_self_motion_is_proved_infeasible():
             "task": {"start": [150, 0], "goal": [0, 300]}, "obstacles": []}
     sc = scenario_from_dict(data)
     result = plan_grid(sc, h=math.radians(3.0))
-    assert result.status is GridStatus.INFEASIBLE
+    assert result.status is PlanStatus.INFEASIBLE
     assert result.path is None and "no failure-tolerant path" in result.reason
 
 

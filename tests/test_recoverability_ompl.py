@@ -29,7 +29,7 @@ def grid_plan():
 @pytest.mark.parametrize("name", sorted(STOCK_PLANNERS))
 def test_stock_planner_with_the_recoverability_checker_returns_a_recoverable_path(grid_plan, name):
     sc = grid_plan.scenario
-    rmap = grid_plan.plan.rmap
+    rmap = grid_plan.certificate.rmap
     start, goal = grid_plan.path[0], grid_plan.path[-1]
     # sample around the certified chain (the FT set is 2 % of the torus here), short edges
     bounds = planning_bounds(grid_plan.path, 0.3, rmap)

@@ -18,7 +18,7 @@ def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
         spec = StudySpec(counts=counts, per_count=args.per, seed=args.seed,
                          methods=tuple(m.strip() for m in args.methods.split(",") if m.strip()),
                          time_limit=args.time_limit, pk_time_limit=args.pk_time_limit, injections=args.injections,
-                         injection_time_limit=args.injection_time_limit)
+                         injection_time_limit=args.injection_time_limit, grid_time_limit=args.grid_time_limit)
     except ValueError as exc:
         raise InputError(str(exc)) from None
     if args.workers is not None and args.workers < 0:
@@ -29,17 +29,18 @@ def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
         raise InputError(str(exc)) from None
     lines = [f"study {args.db}: {summary['scenarios']} scenarios ({summary['ran']} run now in {summary['wall_s']:.1f} s"
              + (f", {summary['errors']} failed" if summary["errors"] else "") + ")",
-             "obstacles     n    NC  surface     PK  RRTC-FT  surface ms   PK ms"]
+             "obstacles     n    NC  surface     PK    grid  infeas.  RRTC-FT  surface ms   PK ms"]
     pct = lambda x: "   –  " if x is None else f"{100 * x:5.1f}%"  # noqa: E731
     num = lambda x: "      –" if x is None else f"{x:7.1f}"  # noqa: E731
     for c, row in summary["per_count"].items():
         lines.append(f"{c:>9} {row['n']:>5} {pct(row['nc_rate'])} {pct(row['surface_rate'])} {pct(row['pk_rate'])} "
+                     f"{pct(row['grid_rate'])} {pct(row['grid_infeasible_rate'])} "
                      f"{pct(row['rrtconnect_ft_rate'])}     {num(row['surface_ms_mean'])} {num(row['pk_ms_mean'])}")
     return summary, "\n".join(lines)
 
 
 def add_study(p: argparse.ArgumentParser) -> None:
-    from ft_ompl.study import STUDY_METHODS
+    from ft_ompl.study import DEFAULT_STUDY_METHODS, STUDY_METHODS
 
     p.add_argument("--obstacles", default="0:20:2", help="obstacle counts, START:STOP:STEP (stop included) or 0,4,8 "
                                                           "(default 0:20:2)")
@@ -47,8 +48,8 @@ def add_study(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
     p.add_argument("--db", required=True, metavar="FILE", help="SQLite database; an existing one is resumed")
     p.add_argument("--workers", type=int, help="worker processes (default: CPU count; 0: in this process)")
-    p.add_argument("--methods", default=",".join(STUDY_METHODS), help=f"comma list from {','.join(STUDY_METHODS)} "
-                                                                       "(default all)")
+    p.add_argument("--methods", default=",".join(DEFAULT_STUDY_METHODS),
+                   help=f"comma list from {','.join(STUDY_METHODS)} (default {','.join(DEFAULT_STUDY_METHODS)})")
     p.add_argument("--scheduler", metavar="ADDR", help="run on a Dask distributed scheduler (e.g. tcp://host:8786); "
                                                         "start its workers with --nthreads 1")
     p.add_argument("--time-limit", type=float, default=2.0,
@@ -56,6 +57,8 @@ def add_study(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar (it goes to stderr, also with --json)")
     p.add_argument("--pk-time-limit", type=float, default=30.0,
                    help="budget of the Paredis-Khosla baseline, CPU s (default 30; its work is bounded)")
+    p.add_argument("--grid-time-limit", type=float, default=10.0,
+                   help="budget of the grid method for further maps while undecided, CPU s (default 10)")
     p.add_argument("--injections", type=int, default=20, help="fault injections per RRTConnect plan (default 20)")
     p.add_argument("--injection-time-limit", type=float, default=0.05,
                    help="budget of each injected recovery, CPU s (default 0.05)")

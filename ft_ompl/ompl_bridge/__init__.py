@@ -13,7 +13,8 @@ from ft_ompl.ompl_bridge.checkers import CollisionValidityChecker, FailureTolera
 from ft_ompl.ompl_bridge.goals import SelfMotionGoal, post_failure_goal  # noqa: E402
 from ft_ompl.ompl_bridge.motion import MonotonicMotionValidator  # noqa: E402
 from ft_ompl.ompl_bridge.samplers import NecessaryConditionSampler  # noqa: E402
-from ft_ompl.ompl_bridge.planners import FailureSurfacePlanner, ParedisKhoslaPlanner  # noqa: E402
+from ft_ompl.ompl_bridge.planners import FailureSurfacePlanner, GridPlanner, ParedisKhoslaPlanner  # noqa: E402
+from ft_ompl.ompl_bridge.recoverability import RecoverabilityMotionValidator, RecoverabilityValidityChecker  # noqa: E402
 
 __all__ = [
     "joint_space",
@@ -27,4 +28,7 @@ __all__ = [
     "NecessaryConditionSampler",
     "FailureSurfacePlanner",
     "ParedisKhoslaPlanner",
+    "GridPlanner",
+    "RecoverabilityValidityChecker",
+    "RecoverabilityMotionValidator",
 ]

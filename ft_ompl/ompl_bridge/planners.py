@@ -12,6 +12,11 @@ added as the nominal `PathGeometric`; the full result, certificate included, is
 way: its start preimage is the start manifold (given or traced), its goal preimage the
 `SelfMotionGoal`'s manifolds, and its path checks use the same motion validator.
 
+`GridPlanner` runs the resolution-complete grid method (`ft_ompl.recoverability.plan_grid`,
+planar 3R arms): certified, or a proof that no failure-tolerant path exists (`infeasible`, an
+OMPL INFEASIBLE status), or undecided at the box size (TIMEOUT when the budget cut it short).
+Its map traces the manifolds it needs itself, finer than the setup's.
+
 The start states are not read back with `ProblemDefinition.getStartState`: in the OMPL 2.0.1
 bindings the returned wrapper owns the C++ state and frees it when collected, so the problem
 definition later frees it a second time (a crash at exit).
@@ -27,10 +32,11 @@ from ft_ompl.baselines import plan_pk
 from ft_ompl.ompl_bridge.goals import SelfMotionGoal
 from ft_ompl.ompl_bridge.motion import MonotonicMotionValidator
 from ft_ompl.pipeline import make_validator, plan_surface
+from ft_ompl.recoverability import plan_grid
 from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.scenario import Scenario
 
-__all__ = ["FailureSurfacePlanner", "ParedisKhoslaPlanner", "path_geometric", "termination_condition"]
+__all__ = ["FailureSurfacePlanner", "ParedisKhoslaPlanner", "GridPlanner", "path_geometric", "termination_condition"]
 
 
 def termination_condition(seconds: float, clock: str = "wall") -> ob.PlannerTerminationCondition:
@@ -140,3 +146,22 @@ class ParedisKhoslaPlanner(_CertifyingPlanner):
 
     def _timed_out(self) -> bool:
         return self.result.stats.get("pk_failure") == "time limit"
+
+
+class GridPlanner(_CertifyingPlanner):
+    """The grid method (DESIGN.md section 14) as an OMPL planner. `budget` (CPU seconds) bounds
+    the further maps an undecided answer may try (realigned or refined grids); the termination
+    condition is checked between them. The full result, with its `GridPlan`, is `planner.result`."""
+
+    def __init__(self, si: ob.SpaceInformation, scenario: Scenario, *, budget: float | None = None,
+                 name: str = "RecoverabilityGrid") -> None:
+        super().__init__(si, scenario, name=name)
+        self.budget = scenario.planner.time_limit if budget is None else budget
+
+    def _plan(self, validator, should_stop, goal_manifolds) -> PlanResult:
+        settings = self.scenario.planner
+        return plan_grid(self.scenario, h=settings.grid_step, refine=settings.grid_refine, budget=self.budget,
+                         should_stop=should_stop)
+
+    def _timed_out(self) -> bool:
+        return self.result.status is PlanStatus.UNDECIDED

@@ -9,6 +9,6 @@ Stages: `boxes` (grid and closed-form locked-joint IK), `kernels` (compiled loop
 """
 
 from ft_ompl.recoverability.map import MapOptions, RecoverabilityMap
-from ft_ompl.recoverability.planner import GridPlan, GridStatus, decide, plan_grid, search_grid
+from ft_ompl.recoverability.planner import GridPlan, decide, plan_grid, search_grid
 
-__all__ = ["MapOptions", "RecoverabilityMap", "GridPlan", "GridStatus", "decide", "plan_grid", "search_grid"]
+__all__ = ["MapOptions", "RecoverabilityMap", "GridPlan", "decide", "plan_grid", "search_grid"]

@@ -1,19 +1,18 @@
 """Benchmark of the grid method on the study protocol (DESIGN.md sections 10 and 14).
 
 `bench_grid(per_count=…, seed=…)` plans `per_count` random planar-3R scenarios per obstacle count
-(links 100, disks of radius 20, `random_planar_scenario`) at h = 1° and reports, per count: build
+(links 100, disks of radius 20: `ft_ompl.study.study_scenario`, the study's own scenarios) at h = 1° and reports, per count: build
 and search times (median, max), total plan time (wall clock, and CPU time of this process: on a
 shared machine the wall clock also measures the neighbours), the peak of traced memory, and how many were
 certified / infeasible / undecided; with `compare=True` also whether `ft_ompl.plan.plan(sc,
 "surface")` and `plan(sc, "pk")` certify the same scenarios, and the completeness checks of
 issue 13 (grid certifies what they certify; no grid `infeasible` is certified by them).
 
-Run: python -m ft_ompl.recoverability.bench --per 20 --seed 0 [--compare] [--json OUT]
+Run: `ft-ompl bench grid` (10 scenarios per count, compared with surface and pk).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 import math
@@ -25,18 +24,12 @@ import tracemalloc
 import numpy as np
 
 from ft_ompl.recoverability.map import MapOptions
-from ft_ompl.recoverability.planner import GridStatus, decide, search_grid
-from ft_ompl.scenario import random_planar_scenario
+from ft_ompl.recoverability.planner import GRID_STATUSES, decide, search_grid
+from ft_ompl.study.scenarios import study_scenario
 
-__all__ = ["bench_grid", "study_scenario"]
+__all__ = ["bench_grid"]
 
 log = logging.getLogger(__name__)
-
-
-def study_scenario(seed: int, count: int, index: int):
-    """Scenario `index` of obstacle count `count` (seeded by SeedSequence([seed, count, index]))."""
-    rng = np.random.default_rng(np.random.SeedSequence([seed, count, index]))
-    return random_planar_scenario(rng, count, name=f"grid-bench-{seed}-{count}-{index}")
 
 
 def _warm_up() -> None:
@@ -92,7 +85,7 @@ def _summary(rows: list[dict], compare: bool) -> dict:
 
     s = {"n": len(rows), "total_ms": stat("total_ms"), "cpu_ms": stat("cpu_ms"), "build_ms": stat("build_ms"), "search_ms": stat("search_ms"),
          "peak_mb": stat("peak_mb")}
-    for st in GridStatus:
+    for st in GRID_STATUSES:
         s[st.value] = sum(r["status"] == st.value for r in rows)
     if compare:
         other = [r for r in rows if r["surface"] == "certified" or r["pk"] == "certified"]
@@ -105,29 +98,3 @@ def _summary(rows: list[dict], compare: bool) -> dict:
                   "grid_also_certified": len(other) - len(missed),
                   "missed_by_grid": missed, "infeasible_but_certified_elsewhere": wrong})
     return s
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--per", type=int, default=20)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--counts", default="0:20:2", help="start:stop:step (inclusive)")
-    ap.add_argument("--h-deg", type=float, default=1.0)
-    ap.add_argument("--no-realign", action="store_true")
-    ap.add_argument("--compare", action="store_true")
-    ap.add_argument("--compare-time-limit", type=float, default=None)
-    ap.add_argument("--json", default=None)
-    args = ap.parse_args(argv)
-    a, b, c = (int(x) for x in args.counts.split(":"))
-    res = bench_grid(args.per, args.seed, counts=tuple(range(a, b + 1, c)), h=math.radians(args.h_deg),
-                     realign=not args.no_realign, compare=args.compare, compare_time_limit=args.compare_time_limit, progress=True)
-    text = json.dumps({k: v for k, v in res.items() if k != "scenarios"}, indent=1)
-    print(text)
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(res, f, indent=1)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

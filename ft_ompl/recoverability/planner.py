@@ -20,16 +20,16 @@ the locked joint, exact lock value, ending exactly on the goal manifold by close
 
 from __future__ import annotations
 
-import enum
 import logging
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
 from ft_ompl.collision import CollisionChecker
-from ft_ompl.pipeline import PlanResult, PlanStatus
+from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.recoverability import kernels
 from ft_ompl.recoverability.boxes import locked_ik
 from ft_ompl.recoverability.map import MapOptions, RecoverabilityMap
@@ -37,32 +37,16 @@ from ft_ompl.scenario import Scenario, scenario_from_dict
 from ft_ompl.surface import RecoveryPath
 from ft_ompl.validation import densify, point_at_fraction
 
-__all__ = ["GridStatus", "GridPlan", "GridOutcome", "plan_grid", "search_grid", "decide", "plan_status",
-           "recovery_path"]
+__all__ = ["GRID_STATUSES", "GridPlan", "GridOutcome", "plan_grid", "search_grid", "decide", "recovery_path"]
 
 log = logging.getLogger(__name__)
+
+# What the grid method answers (DESIGN.md section 13).
+GRID_STATUSES = (PlanStatus.CERTIFIED, PlanStatus.INFEASIBLE, PlanStatus.UNDECIDED, PlanStatus.UNREACHABLE)
 
 GUARANTEE = ("continuum: every configuration of the nominal path lies in a closed box whose every "
              "configuration is collision free and recoverable after any single failure-prone joint locks "
              "(conservative swept bounds; goal manifold sampled at h/8)")
-
-
-class GridStatus(str, enum.Enum):
-    """Outcome of the grid planner (the plan file's `status`)."""
-
-    CERTIFIED = "certified"
-    INFEASIBLE = "infeasible"  # proof: no failure-tolerant path joins the start and goal manifolds
-    UNDECIDED = "undecided"  # neither, at this resolution (refine h)
-    UNREACHABLE = "unreachable"  # the start or goal has no configuration within the limits
-
-
-def plan_status(status: GridStatus):
-    """The PlanStatus of an outcome when PlanStatus has it (certified, unreachable), else the
-    GridStatus itself (both are str enums with the plan file's value)."""
-    try:
-        return PlanStatus(status.value)
-    except ValueError:
-        return status
 
 
 def _chain_points(rmap: RecoverabilityMap, chain: np.ndarray, q_start: np.ndarray, q_goal: np.ndarray,
@@ -231,7 +215,7 @@ def recovery_path(rmap: RecoverabilityMap, q_fail: np.ndarray, joint: int) -> tu
 class GridOutcome:
     """What one search at one h produced."""
 
-    status: GridStatus
+    status: PlanStatus
     plan: GridPlan | None
     rmap: RecoverabilityMap
     reason: str
@@ -256,7 +240,7 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
 
     if not rmap.start_manifolds or not rmap.goal_manifolds:
         which = "start" if not rmap.start_manifolds else "goal"
-        return out(GridStatus.UNREACHABLE, f"the {which} has no configuration within the limits")
+        return out(PlanStatus.UNREACHABLE, f"the {which} has no configuration within the limits")
     starts, start_q = rmap.manifold_boxes("start", conservative=True)
     goals, goal_q = rmap.manifold_boxes("goal", conservative=True)
     mark = np.empty(spec.shape, np.uint8)
@@ -270,7 +254,7 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
             plan = _make_plan(scenario, rmap, idx, q_s, q_g)
             stats["chain_boxes"] = len(chain)
             stats.update(rmap.counts())
-            return out(GridStatus.CERTIFIED, "", plan)
+            return out(PlanStatus.CERTIFIED, "", plan)
     starts_o, _ = rmap.manifold_boxes("start", conservative=False)
     goals_o, _ = rmap.manifold_boxes("goal", conservative=False)
     lo = rmap.lazy_opt
@@ -278,7 +262,7 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
         chain, expanded = _search(lo, spec, starts_o, goals_o, mark, stats, "optimistic")
         stats.update(rmap.counts())
         if len(chain):
-            return out(GridStatus.UNDECIDED, f"optimistic FT boxes join the start and goal manifolds but no "
+            return out(PlanStatus.UNDECIDED, f"optimistic FT boxes join the start and goal manifolds but no "
                                              f"conservative chain exists at h = {math.degrees(rmap.options.h):g} deg")
         # say which side is empty (this computes the slabs of the manifolds' boxes)
         ok_s = lo.boxes(spec.unflat(starts_o))
@@ -288,7 +272,7 @@ def search_grid(scenario: Scenario, options: MapOptions = MapOptions(), *, rmap:
     why = ("no optimistic FT box holds a start-manifold configuration" if not len(starts_o) else
            "no optimistic FT box holds a goal-manifold configuration" if not len(goals_o) else
            "the optimistic FT boxes of the start and goal manifolds lie in different components")
-    return out(GridStatus.INFEASIBLE, f"no failure-tolerant path exists: {why}")
+    return out(PlanStatus.INFEASIBLE, f"no failure-tolerant path exists: {why}")
 
 
 _MAX_EXPANDED = 300_000  # best-first boxes before deciding connectivity by labelling instead
@@ -378,13 +362,15 @@ def _make_plan(scenario: Scenario, rmap: RecoverabilityMap, chain: np.ndarray, q
 
 
 def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: bool = True,
-           refine: int = 0, budget: float = 10.0) -> tuple[GridOutcome, dict]:
+           refine: int = 0, budget: float = 10.0,
+           should_stop: Callable[[], bool] | None = None) -> tuple[GridOutcome, dict]:
     """`search_grid`, and while the outcome is undecided: the same h with the grid shifted so a
     slab boundary lies on each joint's largest, then smallest, goal-manifold value (realign: the
     slab holding an extreme is only partly recoverable, so it is never conservative FT; mixed
     per-joint alignments such as MapOptions(align="+-+") resolved none of the study's undecided
     cases, so they are not tried), then h halved (refine times). No further attempt starts when
-    the CPU time spent so far plus the last attempt's would exceed `budget` seconds. Returns the last outcome and the summed
+    the CPU time spent so far plus the last attempt's would exceed `budget` seconds, nor once
+    `should_stop()` (an OMPL termination condition) says so. Returns the last outcome and the summed
     timings (ms) with "attempts"."""
     timings: dict = {}
     attempts = 0
@@ -400,7 +386,7 @@ def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: b
     last = 0.0
     for opts in ladder:
         spent = time.process_time() - c0
-        if outcome is not None and spent + last > budget:
+        if outcome is not None and (spent + last > budget or (should_stop is not None and should_stop())):
             break
         outcome = None  # free the previous map before building the next
         outcome = search_grid(scenario, opts)
@@ -408,14 +394,15 @@ def decide(scenario: Scenario, options: MapOptions = MapOptions(), *, realign: b
         attempts += 1
         for k, v in outcome.timings_ms.items():
             timings[k] = timings.get(k, 0.0) + v
-        if outcome.status is not GridStatus.UNDECIDED:
+        if outcome.status is not PlanStatus.UNDECIDED:
             break
     timings["attempts"] = attempts
     return outcome, timings
 
 
 def plan_grid(scenario: Scenario, *, h: float = math.radians(1.0), refine: int = 0, realign: bool = True,
-              budget: float = 10.0, options: MapOptions | None = None) -> PlanResult:
+              budget: float = 10.0, options: MapOptions | None = None,
+              should_stop: Callable[[], bool] | None = None) -> PlanResult:
     """The grid method as a `PlanResult` (method "grid"): status certified / infeasible /
     undecided (or unreachable); `plan` is the `GridPlan` when certified; `reason` says why, and
     at which h when undecided. While undecided, `realign` retries with shifted grids at the same
@@ -424,12 +411,12 @@ def plan_grid(scenario: Scenario, *, h: float = math.radians(1.0), refine: int =
     ms; stats["attempts"] counts the maps built."""
     options = options or MapOptions(h=h)
     t0 = time.perf_counter()
-    outcome, timings = decide(scenario, options, realign=realign, refine=refine, budget=budget)
+    outcome, timings = decide(scenario, options, realign=realign, refine=refine, budget=budget, should_stop=should_stop)
     attempts = timings.pop("attempts")
     timings["total"] = 1e3 * (time.perf_counter() - t0)
     stats = dict(outcome.stats)
     stats["attempts"] = attempts
     stats["guarantee"] = "continuum" if outcome.plan is not None else None
-    return PlanResult(status=plan_status(outcome.status), method="grid", scenario=scenario,
-                      path=None if outcome.plan is None else outcome.plan.nominal_path(), plan=outcome.plan,
+    return PlanResult(status=outcome.status, method="grid", scenario=scenario,
+                      path=None if outcome.plan is None else outcome.plan.nominal_path(), certificate=outcome.plan,
                       reason=outcome.reason, stats=stats, timings_ms=timings)

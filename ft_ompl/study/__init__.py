@@ -9,10 +9,10 @@ the workers nor on their order.
 
 from ft_ompl.study.report import REPORT_TABLES, report_rows, write_report
 from ft_ompl.study.runners import run_scenario, run_study, warm_up
-from ft_ompl.study.scenarios import STUDY_FORMAT, STUDY_METHODS, StudySpec, parse_counts, study_scenario
+from ft_ompl.study.scenarios import DEFAULT_STUDY_METHODS, STUDY_FORMAT, STUDY_METHODS, StudySpec, parse_counts, study_scenario
 from ft_ompl.study.store import StudyMismatch, StudyStore
 from ft_ompl.study.summary import summarize
 
 __all__ = ["StudySpec", "StudyStore", "StudyMismatch", "parse_counts", "study_scenario", "run_scenario",
-           "run_study", "warm_up", "summarize", "write_report", "report_rows", "REPORT_TABLES", "STUDY_METHODS",
+           "run_study", "warm_up", "summarize", "write_report", "report_rows", "REPORT_TABLES", "STUDY_METHODS", "DEFAULT_STUDY_METHODS",
            "STUDY_FORMAT"]

@@ -40,6 +40,13 @@ REPORT_TABLES: list[tuple[str, list[tuple[str, str, str]]]] = [
         ("both", "both_found", "int"), ("surface only", "surface_only", "int"), ("PK only", "pk_only", "int"),
         ("PK blocked", "pk_blocked", "int"), ("PK intolerant", "pk_intolerant", "int"),
         ("PK disconnected", "pk_disconnected", "int")]),
+    ("Recoverability grid (exact failure tolerance) beside the sampled certificates (same scenarios)", [
+        ("grid certified", "grid_rate", "pct"), ("grid infeasible (proof)", "grid_infeasible_rate", "pct"),
+        ("grid undecided", "grid_undecided_rate", "pct"), ("surface rate", "surface_rate", "pct"),
+        ("PK rate", "pk_rate", "pct"), ("grid only", "grid_only", "int"),
+        ("surface/PK only", "grid_missed", "int"), ("infeasible but certified", "grid_contradicted", "int"),
+        ("grid time mean (ms)", "grid_ms_mean", "ms"), ("grid time max (ms)", "grid_ms_max", "ms"),
+        ("grid CPU mean (ms)", "grid_cpu_ms_mean", "ms"), ("grid CPU max (ms)", "grid_cpu_ms_max", "ms")]),
     ("Plain RRTConnect with fault injection", [
         ("plan rate", "rrtconnect_rate", "pct"), ("plans surviving injection", "rrtconnect_ft_rate", "pct"),
         ("injection failure rate", "rrtconnect_injection_failure_rate", "pct"), ("plan time (ms)", "rrt_ms_mean", "ms"),
@@ -47,7 +54,7 @@ REPORT_TABLES: list[tuple[str, list[tuple[str, str, str]]]] = [
     ("Cost per scenario", [
         ("wall (ms)", "scenario_ms_mean", "ms"), ("CPU (ms)", "scenario_cpu_ms_mean", "ms"),
         ("surface CPU (ms)", "surface_cpu_ms_mean", "ms"), ("PK CPU (ms)", "pk_cpu_ms_mean", "ms"),
-        ("RRTConnect CPU (ms)", "rrtconnect_cpu_ms_mean", "ms")]),
+        ("grid CPU (ms)", "grid_cpu_ms_mean", "ms"), ("RRTConnect CPU (ms)", "rrtconnect_cpu_ms_mean", "ms")]),
 ]
 
 
@@ -95,12 +102,17 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
     lines = [f"# Statistical study: {Path(db).name}", "",
              f"{len(records)} scenarios; seed {identity.get('seed')}; methods {', '.join(identity.get('methods', []))}; "
              f"budgets (CPU seconds of a worker): surface and RRTConnect {identity.get('time_limit')} s, "
-             f"Paredis-Khosla {identity.get('pk_time_limit')} s, {identity.get('injections')} injections of "
+             f"Paredis-Khosla {identity.get('pk_time_limit')} s, "
+             + (f"grid {identity.get('grid_time_limit')} s for further maps while undecided, "
+                if "grid" in identity.get("methods", []) else "")
+             + f"{identity.get('injections')} injections of "
              f"{identity.get('injection_time_limit')} s per RRTConnect plan. Rates are fractions of all scenarios of a "
              "count, except 'plans surviving injection' (of the RRTConnect plans found). Times are wall-clock means "
              "over the scenarios of a count unless marked max or CPU (wall times grow on a busy machine; CPU times "
              "do not).", ""]
     for title, cols in REPORT_TABLES:
+        if all(row.get(k) is None for row in rows.values() for _, k, _ in cols):
+            continue  # a method the study did not run
         lines += [f"## {title}", "", "| obstacles | n | " + " | ".join(h for h, _, _ in cols) + " |",
                   "|---:|---:|" + "---:|" * len(cols)]
         for c, row in rows.items():
@@ -108,12 +120,14 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
         lines.append("")
     plots = {
         "rates.png": ({"necessary condition": "nc_rate", "failure surface": "surface_rate", "Paredis-Khosla": "pk_rate",
+                       "grid certified": "grid_rate", "grid infeasible (proof)": "grid_infeasible_rate",
                        "RRTConnect plans surviving injection": "rrtconnect_ft_rate"}, "fraction of scenarios", False),
         "times.png": ({"surface method": "surface_ms_mean", "Paredis-Khosla": "pk_ms_mean",
                        "necessary condition (holds)": "nc_ms_satisfied", "manifold tracing": "trace_ms",
                        "RRTConnect + injection": "rrt_injection_ms_mean"}, "mean time (ms)", True),
         "times_max.png": ({"surface method": "surface_ms_max", "Paredis-Khosla": "pk_ms_max"}, "max time (ms)", True),
         "cpu_times.png": ({"surface method": "surface_cpu_ms_mean", "Paredis-Khosla": "pk_cpu_ms_mean",
+                           "grid": "grid_cpu_ms_mean",
                            "RRTConnect + injection": "rrtconnect_cpu_ms_mean", "whole scenario": "scenario_cpu_ms_mean"},
                           "mean CPU time (ms)", True),
     }

@@ -86,7 +86,8 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
             _seed_ompl()
         before = (ctx.validator.stats.linear, ctx.validator.stats.shaped, ctx.validator.stats.between)
         cpu0 = time.process_time()
-        res = run_method(sc, ctx, method, float(identity["pk_time_limit"]) if method == "pk" else tl, clock="cpu")
+        budget = {"pk": identity["pk_time_limit"], "grid": identity.get("grid_time_limit")}.get(method) or tl
+        res = run_method(sc, ctx, method, float(budget), clock="cpu")
         rec[f"{method}_cpu_ms"] = 1e3 * (time.process_time() - cpu0)
         st, tm = res.stats, res.timings_ms
         if method == "surface":
@@ -135,6 +136,19 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
                 "pk_repairs": st.get("pk_repairs"),
             })
             steps["pk"] = {k: rec[k] for k in rec if k.startswith("pk_")}
+        elif method == "grid":
+            rec.update({
+                "grid_status": res.status.value,
+                "grid_found": res.status.value == "certified",
+                "grid_infeasible": res.status.value == "infeasible",
+                "grid_undecided": res.status.value == "undecided",
+                "grid_ms": tm.get("total"),
+                "grid_build_ms": tm.get("build"),
+                "grid_search_ms": tm.get("search"),
+                "grid_attempts": st.get("attempts"),
+                "grid_ft_boxes": st.get("ft_cons"),
+            })
+            steps["grid"] = {k: rec[k] for k in rec if k.startswith("grid_")}
         else:
             rec.update({"rrt_status": res.status.value, "rrt_found": res.path is not None,
                         "rrt_ms": tm.get("total")})

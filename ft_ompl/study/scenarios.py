@@ -16,10 +16,12 @@ import numpy as np
 if TYPE_CHECKING:
     from ft_ompl.scenario import Scenario
 
-__all__ = ["STUDY_FORMAT", "STUDY_METHODS", "StudySpec", "parse_counts", "study_scenario"]
+__all__ = ["STUDY_FORMAT", "STUDY_METHODS", "DEFAULT_STUDY_METHODS", "StudySpec", "parse_counts", "study_scenario"]
 
 STUDY_FORMAT = "ft_ompl.study/2"  # /2: CPU-time budgets
-STUDY_METHODS = ("surface", "pk", "rrtconnect")
+STUDY_METHODS = ("surface", "pk", "grid", "rrtconnect")
+# The grid (exact failure tolerance, about 0.5 s of CPU a scenario) is asked for by name.
+DEFAULT_STUDY_METHODS = ("surface", "pk", "rrtconnect")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -33,17 +35,18 @@ class StudySpec:
     baseline's budget (its work is bounded, P · e · |F| tracking steps, so the default only
     guards against the pathological);
     injections / injection_time_limit: fault injection of the RRTConnect plan (CPU seconds per
-    recovery).
+    recovery); grid_time_limit: the grid method's budget for further maps while undecided.
     """
 
     counts: tuple[int, ...]
     per_count: int
     seed: int
-    methods: tuple[str, ...] = STUDY_METHODS
+    methods: tuple[str, ...] = DEFAULT_STUDY_METHODS
     time_limit: float = 2.0
     pk_time_limit: float = 30.0
     injections: int = 20
     injection_time_limit: float = 0.05
+    grid_time_limit: float = 10.0
 
     def __post_init__(self) -> None:
         bad = [m for m in self.methods if m not in STUDY_METHODS]
@@ -53,7 +56,8 @@ class StudySpec:
             raise ValueError("no method to run")
         if self.per_count < 1 or not self.counts or min(self.counts) < 0:
             raise ValueError("need at least one scenario and obstacle counts >= 0")
-        if min(self.time_limit, self.pk_time_limit, self.injection_time_limit) <= 0 or self.injections < 0:
+        if min(self.time_limit, self.pk_time_limit, self.injection_time_limit, self.grid_time_limit) <= 0 \
+                or self.injections < 0:
             raise ValueError("time limits must be > 0 and injections >= 0")
 
     def identity(self) -> dict:
@@ -61,6 +65,8 @@ class StudySpec:
         scenario (c, k) is the same in every study of this identity)."""
         d = asdict(self)
         del d["counts"], d["per_count"]
+        if "grid" not in self.methods:  # so databases of studies from before the grid method still resume
+            del d["grid_time_limit"]
         d["methods"] = list(self.methods)
         d["format"] = STUDY_FORMAT
         return d

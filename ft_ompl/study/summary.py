@@ -46,6 +46,9 @@ def summarize(records: Sequence[dict], counts: Iterable[int] | None = None) -> d
             "nc_rate": _rate(g("nc_satisfied"), n) if has("nc_satisfied") else None,
             "surface_rate": _rate(g("surface_found"), n) if has("surface_found") else None,
             "pk_rate": _rate(g("pk_found"), n) if has("pk_found") else None,
+            "grid_rate": _rate(g("grid_found"), n) if has("grid_found") else None,
+            "grid_infeasible_rate": _rate(g("grid_infeasible"), n) if has("grid_found") else None,
+            "grid_undecided_rate": _rate(g("grid_undecided"), n) if has("grid_found") else None,
             "rrtconnect_rate": _rate(g("rrt_found"), n) if has("rrt_found") else None,
             "rrtconnect_ft_rate": (float(sum(bool(r.get("rrt_survived")) for r in plans) / len(plans))
                                    if plans else None),
@@ -79,6 +82,18 @@ def summarize(records: Sequence[dict], counts: Iterable[int] | None = None) -> d
             "both_found": sum(bool(r.get("surface_found")) and bool(r.get("pk_found")) for r in rs),
             "surface_only": sum(bool(r.get("surface_found")) and not r.get("pk_found") for r in rs),
             "pk_only": sum(bool(r.get("pk_found")) and not r.get("surface_found") for r in rs),
+            # the grid beside the sampled-certificate methods: what only it certifies, what it
+            # misses of theirs, and infeasibility proofs they contradict (must be 0)
+            "grid_only": (sum(bool(r.get("grid_found")) and not r.get("surface_found") and not r.get("pk_found")
+                              for r in rs) if has("grid_found") else None),
+            "grid_missed": (sum(not r.get("grid_found") and bool(r.get("surface_found") or r.get("pk_found"))
+                                for r in rs) if has("grid_found") else None),
+            "grid_contradicted": (sum(bool(r.get("grid_infeasible")) and bool(r.get("surface_found") or r.get("pk_found"))
+                                      for r in rs) if has("grid_found") else None),
+            "grid_ms_mean": _mean(g("grid_ms")),
+            "grid_ms_max": _max(g("grid_ms")),
+            "grid_cpu_ms_mean": _mean(g("grid_cpu_ms")),
+            "grid_cpu_ms_max": _max(g("grid_cpu_ms")),
             "rrt_ms_mean": _mean(g("rrt_ms")),
             "rrt_injection_ms_mean": _mean(g("rrt_injection_ms")),
             "scenario_ms_mean": _mean(g("total_ms")),
