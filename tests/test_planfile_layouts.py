@@ -3,7 +3,8 @@
 Compact files store a certificate by its parameters; loading one regenerates the dense paths
 (to 1e-12 rad), and a compact and a full file of the same plan give the same `recover()` paths
 and the same `verify` outcome. The slow test does this for every bundled scenario (and the
-planar ones with the pk baseline) and prints the file sizes (`pytest -s`).
+planar ones with the pk baseline, and the grid method where the surface finds none) and prints
+the file sizes (`pytest -s`).
 """
 
 import json
@@ -73,7 +74,7 @@ def test_every_bundled_scenario_compact_and_full(tmp_path):
     from ft_ompl.scenario import load_scenario
 
     rows = []
-    for scenario_file, method in cases():
+    for scenario_file, method in cases() + [("planar3r_no_surface.toml", "grid")]:
         t0 = time.perf_counter()
         result = plan(load_scenario(SCENARIOS / scenario_file), method)
         t_plan = time.perf_counter() - t0

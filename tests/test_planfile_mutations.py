@@ -1,6 +1,7 @@
 """Plan files are untrusted input (issue 18): mutated plan files of every method and layout.
 
-Each example takes a real plan file (surface compact and full, pk compact and full, rrtconnect),
+Each example takes a real plan file (surface compact and full, pk compact and full, rrtconnect,
+grid compact),
 applies one mutation — delete a key, change a type, truncate or extend an array, put NaN/inf in
 it, permute the joints of a configuration array, shift one path in one joint — and runs
 `ft-ompl verify` and `ft-ompl view` in-process. Every run must exit 0 with a verdict or 2 with
@@ -29,7 +30,7 @@ from ft_ompl.cli import main
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
 # Keys that hold the certificate or a stored path: changing them must never leave "survived".
-CERTIFICATE_ROOTS = {"nominal_path", "start_config", "window", "surface", "box", "pk"}
+CERTIFICATE_ROOTS = {"nominal_path", "start_config", "window", "surface", "box", "pk", "grid"}
 NOT_WALKED = {"scenario", "stats", "timings_ms"}  # mutated only as a whole
 OUTCOMES: Counter = Counter()
 WORK = Path(tempfile.mkdtemp(prefix="ft_ompl_mutations_"))
@@ -42,9 +43,11 @@ def plan_files(viz_plans):
     from ft_ompl.scenario import load_scenario
 
     pk = plan(load_scenario(SCENARIOS / "planar3r_far_start.toml"), "pk")
-    assert pk.certificate is not None
+    grid = plan(load_scenario(SCENARIOS / "planar3r_no_surface.toml"), "grid")
+    assert pk.certificate is not None and grid.certificate is not None
     out = {}
-    for name, result in (("surface", viz_plans["surface"]), ("pk", pk), ("rrtconnect", viz_plans["rrtconnect"])):
+    for name, result in (("surface", viz_plans["surface"]), ("pk", pk), ("rrtconnect", viz_plans["rrtconnect"]),
+                         ("grid", grid)):
         for full in (False, True):
             out[f"{name}_{'full' if full else 'compact'}"] = json.loads(json.dumps(plan_to_json(result, full=full)))
     yield out
@@ -165,7 +168,7 @@ def _check(name: str, what: str, path: tuple, changed: bool, file: Path) -> None
             assert m and m["file"] == str(file), (name, what, errors[0])
             assert re.match(r"^[a-z_]+", m["key"]).group(0) in {*map(str, path[:1]), "scenario", "format", "layout",
                                                               "method", "status", "nominal_path", "start_config",
-                                                              "window", "surface", "box", "pk", "robot",
+                                                              "window", "surface", "box", "pk", "grid", "robot",
                                                               "failure_prone"}, (name, what, errors[0])
             OUTCOMES[f"{argv[0]}: exit 2"] += 1
             if argv[0] == "verify":
@@ -179,11 +182,13 @@ def _check(name: str, what: str, path: tuple, changed: bool, file: Path) -> None
                 assert result["verdict"] in ("failed", "inconsistent") and not result["survived"], (name, what, result)
             OUTCOMES[f"verify: {result['verdict']}"] += 1
             OUTCOMES[f"{what.split()[0]} -> {result['verdict']}"] += 1
+            if result["verdict"] == "survived":
+                OUTCOMES[f"survived: {name}: {what}"] += 1
         else:
             OUTCOMES["view: exit 0"] += 1
 
 
-CASES = ["surface_compact", "surface_full", "pk_compact", "pk_full", "rrtconnect_compact"]
+CASES = ["surface_compact", "surface_full", "pk_compact", "pk_full", "rrtconnect_compact", "grid_compact"]
 
 
 @pytest.mark.parametrize("name", CASES)
