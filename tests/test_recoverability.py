@@ -16,7 +16,7 @@ from scipy import ndimage
 from ft_ompl.collision import CollisionChecker
 from ft_ompl.kinematics import task_errors_batch, tip_batch
 from ft_ompl.result import PlanStatus
-from ft_ompl.recoverability import kernels
+from ft_ompl.recoverability import search_kernels
 from ft_ompl.recoverability.boxes import grid_spec, locked_ik
 from ft_ompl.recoverability.map import MapOptions, RecoverabilityMap
 from ft_ompl.recoverability.planner import GridPlan, plan_grid
@@ -102,24 +102,24 @@ def test_segment_traversal_is_exact_at_faces_edges_and_corners():
     ok[2, 1, 1] = ok[2, 1, 2] = 0
     # through the corner shared by boxes (1,1,1) and (2,2,2) (and by the two boxes that are not
     # ok): every point lies in an ok box
-    assert kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.5, 1.5]), np.array([2.5, 2.5, 2.5]), -1, -1)
+    assert search_kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.5, 1.5]), np.array([2.5, 2.5, 2.5]), -1, -1)
     # entering (2,1,2) or (2,1,1) for a moment, however short, is not
-    assert not kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.5, 1.5]), np.array([2.5, 2.4999, 2.5]), -1, -1)
-    assert not kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.5, 1.5]), np.array([2.001, 1.5, 1.5]), -1, -1)
+    assert not search_kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.5, 1.5]), np.array([2.5, 2.4999, 2.5]), -1, -1)
+    assert not search_kernels.segment_ok(ok, count, wraps, np.array([1.5, 1.5, 1.5]), np.array([2.001, 1.5, 1.5]), -1, -1)
     # on the face x = 2 between boxes (1,1,0) and (2,1,0): valid while one of the two is ok
     ok[:] = 1
     ok[2, 1, 0] = 0
     on_face = (np.array([2.0, 1.2, 0.5]), np.array([2.0, 1.8, 0.5]))
-    assert kernels.segment_ok(ok, count, wraps, *on_face, -1, -1)
+    assert search_kernels.segment_ok(ok, count, wraps, *on_face, -1, -1)
     ok[1, 1, 0] = 0
-    assert not kernels.segment_ok(ok, count, wraps, *on_face, -1, -1)
+    assert not search_kernels.segment_ok(ok, count, wraps, *on_face, -1, -1)
     # a segment leaving the grid of a joint with limits is invalid; wrapping joints wrap
     ok[:] = 1
-    assert not kernels.segment_ok(ok, count, wraps, np.array([3.5, 1.0, 1.0]), np.array([4.2, 1.0, 1.0]), -1, -1)
+    assert not search_kernels.segment_ok(ok, count, wraps, np.array([3.5, 1.0, 1.0]), np.array([4.2, 1.0, 1.0]), -1, -1)
     ok[0, 1, 1] = 0
     wrap0 = np.array([True, False, False])
-    assert not kernels.segment_ok(ok, count, wrap0, np.array([3.5, 1.5, 1.5]), np.array([4.2, 1.5, 1.5]), -1, -1)
-    assert kernels.segment_ok(ok, count, wrap0, np.array([3.5, 2.5, 1.5]), np.array([4.2, 2.5, 1.5]), -1, -1)
+    assert not search_kernels.segment_ok(ok, count, wrap0, np.array([3.5, 1.5, 1.5]), np.array([4.2, 1.5, 1.5]), -1, -1)
+    assert search_kernels.segment_ok(ok, count, wrap0, np.array([3.5, 2.5, 1.5]), np.array([4.2, 2.5, 1.5]), -1, -1)
 
 
 # --- the map against the exact checker ------------------------------------------------------------

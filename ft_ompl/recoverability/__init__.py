@@ -1,7 +1,8 @@
 """Certified recoverability grid for planar 3R arms (DESIGN.md section 14): exact failure
 tolerance up to resolution, with continuum certificates and infeasibility proofs.
 
-Stages: `boxes` (grid and closed-form locked-joint IK), `kernels` (compiled loops), `map`
+Stages: `boxes` (grid and closed-form locked-joint IK), compiled loops in `free_kernels` (free-box
+tests), `slab_kernels` (per-slab recoverability) and `search_kernels` (chains, segments), `map`
 (free and FT bits of every box, conservative and optimistic, recoverability computed per
 (joint, slab) on first use), `planner` (chain search, `GridPlan` certificate, `plan_grid`),
 `bench` (the study protocol). The OMPL validity checker and motion validator live in

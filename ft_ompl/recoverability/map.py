@@ -33,7 +33,7 @@ import numpy as np
 
 from ft_ompl.collision import CollisionChecker, Sphere
 from ft_ompl.kinematics import TaskPoint
-from ft_ompl.recoverability import kernels
+from ft_ompl.recoverability import free_kernels, search_kernels, slab_kernels
 from ft_ompl.recoverability.boxes import GridSpec, grid_spec
 from ft_ompl.robot import Robot
 from ft_ompl.selfmotion import SelfMotionManifold, planar3r_manifolds
@@ -98,23 +98,23 @@ class LazyFT:
         """(count0, count1, count2) uint8 FT bits of every box (computes every slab once)."""
         if self._full is None:
             out = np.empty(self.spec.shape, np.uint8)
-            kernels.materialize(*self.args, out)
+            slab_kernels.materialize(*self.args, out)
             self._full = out
         return self._full
 
     def boxes(self, idx: np.ndarray) -> np.ndarray:
         """(N,) bool: boxes (N, 3) are FT (negative indices: False)."""
         idx = np.ascontiguousarray(np.atleast_2d(idx), dtype=np.int64)
-        return kernels.ft_lazy_boxes(idx, *self.args)
+        return slab_kernels.ft_lazy_boxes(idx, *self.args)
 
     def points(self, q: np.ndarray) -> np.ndarray:
         """(N,) bool: configurations (N, 3) lie in some closed FT box."""
         u = np.ascontiguousarray(self.spec.to_grid(np.atleast_2d(q)))
-        return kernels.points_ft_lazy(u, *self.args)
+        return slab_kernels.points_ft_lazy(u, *self.args)
 
     def segment_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Every point of the straight segment a → b (rad) lies in a closed FT box."""
-        return bool(kernels.segment_ok_lazy(np.ascontiguousarray(self.spec.to_grid(a), dtype=float),
+        return bool(search_kernels.segment_ok_lazy(np.ascontiguousarray(self.spec.to_grid(a), dtype=float),
                                             np.ascontiguousarray(self.spec.to_grid(b), dtype=float), *self.args))
 
     @property
@@ -159,7 +159,7 @@ def _all_segments(p0: np.ndarray, p1: np.ndarray, spec: GridSpec) -> tuple[np.nd
     rows, first = [], np.zeros((3, int(spec.count.max()) + 1), np.int64)
     offset = 0
     for j in range(3):
-        segs = kernels.goal_segments(p0, p1, j, spec.origin, spec.step, spec.count, spec.wraps)
+        segs = slab_kernels.goal_segments(p0, p1, j, spec.origin, spec.step, spec.count, spec.wraps)
         slabs = segs[:, 0].astype(np.int64) if len(segs) else np.zeros(0, np.int64)
         first[j] = offset + np.searchsorted(slabs, np.arange(first.shape[1]))
         rows.append(segs)
@@ -204,7 +204,7 @@ class RecoverabilityMap:
         radii = np.array([o.radius for o in obstacles], dtype=float)
         free_cons = np.empty(spec.shape, np.uint8)
         free_opt = np.empty(spec.shape, np.uint8)
-        kernels.classify_free(spec.origin, spec.step, spec.count, spec.wraps, links, float(radius),
+        free_kernels.classify_free(spec.origin, spec.step, spec.count, spec.wraps, links, float(radius),
                               np.ascontiguousarray(centers[:, 0]), np.ascontiguousarray(centers[:, 1]),
                               radii, free_cons, free_opt)
         t1 = time.perf_counter()

@@ -30,7 +30,7 @@ import numpy as np
 
 from ft_ompl.collision import CollisionChecker
 from ft_ompl.result import PlanResult, PlanStatus
-from ft_ompl.recoverability import kernels
+from ft_ompl.recoverability import search_kernels
 from ft_ompl.recoverability.boxes import locked_ik
 from ft_ompl.recoverability.map import MapOptions, RecoverabilityMap
 from ft_ompl.scenario import Scenario, scenario_from_dict
@@ -183,7 +183,7 @@ def recovery_path(rmap: RecoverabilityMap, q_fail: np.ndarray, joint: int) -> tu
     if not targets:
         return None, f"no free goal configuration with joint {joint + 1} locked at {math.degrees(c):.3f} deg"
     start = int(box[axes[0]] * nb + box[axes[1]])
-    chain = kernels.bfs_chain_2d(ok2, bool(spec.wraps[axes[0]]), bool(spec.wraps[axes[1]]), start,
+    chain = search_kernels.bfs_chain_2d(ok2, bool(spec.wraps[axes[0]]), bool(spec.wraps[axes[1]]), start,
                                  np.array(targets, dtype=np.int64))
     if len(chain) == 0:
         return None, "no chain of free boxes joins the failure to the goal in the locked slice"
@@ -198,7 +198,7 @@ def recovery_path(rmap: RecoverabilityMap, q_fail: np.ndarray, joint: int) -> tu
     pts[:, joint] = u_fix
 
     def seg(a, b) -> bool:
-        return bool(kernels.segment_ok(rmap.free_cons, spec.count, spec.wraps, a, b, joint, s))
+        return bool(search_kernels.segment_ok(rmap.free_cons, spec.count, spec.wraps, a, b, joint, s))
 
     pts = _shortcut(pts, seg)
     q = spec.from_grid(pts)
@@ -287,12 +287,12 @@ def _search(lz, spec, starts: np.ndarray, goals: np.ndarray, mark: np.ndarray, s
     26-connected components labelled (wrapping): different components prove there is no chain
     without flooding them box by box; the same component sends the search back, unbounded."""
     targets = _targets(spec, goals)
-    chain, expanded = kernels.astar_chain_lazy(*lz.args, starts, goals, targets, mark, 2, _MAX_EXPANDED)
+    chain, expanded = search_kernels.astar_chain_lazy(*lz.args, starts, goals, targets, mark, 2, _MAX_EXPANDED)
     if expanded < 0:
         stats[f"labelled_{mode}"] = True
         if not _connected(lz.full(), spec, starts, goals):
             return np.zeros(0, np.int64), _MAX_EXPANDED
-        chain, expanded = kernels.astar_chain_lazy(*lz.args, starts, goals, targets, mark, 2, 0)
+        chain, expanded = search_kernels.astar_chain_lazy(*lz.args, starts, goals, targets, mark, 2, 0)
     stats[f"expanded_{mode}"] = int(expanded)
     return chain, expanded
 
@@ -353,7 +353,7 @@ def _make_plan(scenario: Scenario, rmap: RecoverabilityMap, chain: np.ndarray, q
     axes = [0, 1, 2]
     pts, shift = _chain_points(rmap, chain, q_s, q_g, axes)
     lz = rmap.lazy_cons
-    pts = _shortcut(pts, lambda a, b: bool(kernels.segment_ok_lazy(a, b, *lz.args)))
+    pts = _shortcut(pts, lambda a, b: bool(search_kernels.segment_ok_lazy(a, b, *lz.args)))
     q = spec.from_grid(pts)
     q[0] = q_s
     q[-1] = q_g + shift * spec.step  # whole turns on wrapping joints: the same goal configuration
