@@ -16,7 +16,7 @@ import numpy as np
 
 from ft_ompl.robot import Robot, RobotError, TaskKind, dh_robot, planar_robot, urdf_robot
 
-__all__ = ["CATALOG", "catalog_robot", "example_robot_data_dir"]
+__all__ = ["CATALOG", "catalog_robot", "example_robot_data_dir", "MOTION_LIMITS_DEG", "default_motion_limits"]
 
 _DEG = np.pi / 180.0
 
@@ -123,3 +123,40 @@ def catalog_robot(name: str, **options: Any) -> Robot:
 # Task kinds the catalog robots are built for, for callers that need it before building.
 DEFAULT_TASK = {name: (TaskKind.PLANAR if name.startswith("planar") or name == "pa10_planar" else TaskKind.POSE)
                 for name in CATALOG}
+
+
+# Joint velocity (deg/s) and acceleration (deg/s²) limits of the catalog arms, for trajectories
+# (`ft_ompl.trajectory`). Velocities: PA-10 from Mitsubishi's specification (1, 1, 2, 2, 2π, 2π,
+# 2π rad/s), iiwa 14 from KUKA's data sheet, Panda from Franka's data sheet (its URDF has the same
+# velocities), xArm7 from its URDF (3.14 rad/s). Accelerations: the Panda's are Franka's published
+# ones; the others are not published, so they default to reaching full speed in 0.5 s (2 × the
+# velocity per second). Planar arms (and DH/URDF arms not listed) get the generic default of
+# `ft_ompl.trajectory` (90 deg/s, 180 deg/s²). A scenario overrides both with
+# robot.velocity_limits_deg / robot.acceleration_limits_deg.
+_PA10_VEL = [57.3, 57.3, 114.6, 114.6, 360.0, 360.0, 360.0]
+MOTION_LIMITS_DEG: dict[str, tuple[list[float] | None, list[float] | None]] = {
+    "pa10": (_PA10_VEL, [2 * v for v in _PA10_VEL]),
+    "pa10_planar": ([_PA10_VEL[1], _PA10_VEL[3], _PA10_VEL[5]], [2 * _PA10_VEL[1], 2 * _PA10_VEL[3], 2 * _PA10_VEL[5]]),
+    "iiwa14": ([85, 85, 100, 75, 130, 135, 135], [170, 170, 200, 150, 260, 270, 270]),
+    "panda": (None, list(np.degrees([15, 7.5, 10, 12.5, 15, 20, 20]))),
+    "xarm7": (None, None),
+}
+
+
+def default_motion_limits(robot: Robot) -> tuple[np.ndarray | None, np.ndarray | None, str]:
+    """(velocity rad/s, acceleration rad/s², source) for a robot: the table above by robot
+    name, velocities from the URDF where the table has none (accelerations then 2 × velocity);
+    None where neither knows (the caller applies its generic default)."""
+    vel, acc = MOTION_LIMITS_DEG.get(robot.name, (None, None))
+    source = "catalog" if robot.name in MOTION_LIMITS_DEG else "default"
+    v = None if vel is None else np.array(vel, dtype=float) * _DEG
+    if v is None and robot.urdf_path is not None:
+        urdf_v = np.asarray(robot.model.velocityLimit, dtype=float)
+        if np.isfinite(urdf_v).all() and (urdf_v > 0).all() and (urdf_v < 100).all():  # DH chains carry 1e3 placeholders
+            v, source = urdf_v.copy(), "urdf" if robot.name not in MOTION_LIMITS_DEG else "urdf+catalog"
+    a = None if acc is None else np.array(acc, dtype=float) * _DEG
+    if a is None and v is not None:
+        a = 2.0 * v
+    if v is not None and len(v) != robot.n:  # a catalog name reused for another arm
+        return None, None, "default"
+    return v, a, source

@@ -1,0 +1,113 @@
+"""Trajectories (ft_ompl.trajectory): on the checked path, within the limits, rest to rest."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ft_ompl.robots import catalog_robot
+from ft_ompl.trajectory import BlendedPath, MotionLimits, Trajectory, braking, motion_limits, parametrize
+
+RES = math.radians(1.0)
+
+
+def distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """(K,) Euclidean distance of each point to the polyline (an upper bound of the max-norm one)."""
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    denom = np.maximum((ab * ab).sum(axis=1), 1e-300)
+    t = np.clip(((points[:, None, :] - a) * ab).sum(axis=2) / denom, 0.0, 1.0)
+    nearest = a + t[..., None] * ab
+    return np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
+
+
+def check_limits(tr: Trajectory, tol: float = 1e-6) -> None:
+    lim = tr.limits
+    assert (np.abs(tr.qd) <= lim.velocity * (1 + tol) + tol).all()
+    assert (np.abs(tr.qdd) <= lim.acceleration * (1 + tol) + tol).all()
+    # Between samples too: the mean acceleration over each interval.
+    dt = np.diff(tr.t)[:, None]
+    fd = np.abs(np.diff(tr.qd, axis=0)) / np.where(dt > 0, dt, 1.0)
+    assert (fd <= lim.acceleration * (1 + 1e-3) + tol).all()
+
+
+def zigzag(rng, count=60, n=3, step=RES):
+    steps = rng.uniform(-1, 1, (count, n))
+    steps *= step / np.abs(steps).max(axis=1, keepdims=True)
+    return np.vstack([np.zeros(n), np.cumsum(steps, axis=0)])
+
+
+LIMITS = MotionLimits(velocity=np.radians([90.0, 60.0, 120.0]), acceleration=np.radians([180.0, 90.0, 360.0]),
+                      source="test")
+
+
+def test_blended_path_stays_within_the_blend_of_the_polyline(rng):
+    poly = zigzag(rng)
+    path = BlendedPath(poly, 0.5 * RES)
+    s = np.linspace(0.0, path.length, 5000)
+    assert distance_to_polyline(path(s), poly).max() <= 0.5 * RES + 1e-12
+    assert np.allclose(path(0.0), poly[0]) and np.allclose(path(path.length), poly[-1])
+    # C1: tangents continuous at piece boundaries (unit speed on the lines).
+    inner = path.gridpoints()[1:-1]
+    assert np.allclose(path(inner - 1e-12, 1), path(inner + 1e-12, 1), atol=1e-6)
+
+
+def test_trajectory_within_limits_and_on_the_path(rng):
+    poly = zigzag(rng)
+    tr = parametrize(poly, LIMITS, blend=0.5 * RES)
+    check_limits(tr)
+    assert distance_to_polyline(tr.q, poly).max() <= RES
+    assert np.allclose(tr.q[0], poly[0]) and np.allclose(tr.q[-1], poly[-1])
+    assert not tr.qd[0].any() and not tr.qd[-1].any()
+    assert tr.duration > 0 and np.all(np.diff(tr.t) > 0)
+    # The velocity is the derivative of the position (finite differences, mid samples).
+    fd = np.diff(tr.q, axis=0) / np.diff(tr.t)[:, None]
+    mid = 0.5 * (tr.qd[1:] + tr.qd[:-1])
+    assert np.abs(fd - mid).max() < 0.05 * LIMITS.velocity.max()
+
+
+def test_a_constant_joint_never_moves(rng):
+    poly = zigzag(rng, count=40)
+    poly[:, 1] = 0.123456789
+    tr = parametrize(poly, LIMITS, blend=0.5 * RES)
+    assert (tr.q[:, 1] == 0.123456789).all() and (tr.qd[:, 1] == 0.0).all() and (tr.qdd[:, 1] == 0.0).all()
+    q, qd = tr.at(0.37 * tr.duration)
+    assert q[1] == 0.123456789 and qd[1] == 0.0
+
+
+def test_straight_line_reaches_the_velocity_limit():
+    poly = np.linspace([0.0, 0.0, 0.0], [2.0, 0.0, 0.0], 200)
+    tr = parametrize(poly, LIMITS, blend=0.5 * RES)
+    v, a = LIMITS.velocity[0], LIMITS.acceleration[0]
+    expected = 2.0 / v + v / a  # trapezoid: accelerate, cruise, brake
+    assert tr.duration == pytest.approx(expected, rel=1e-3)
+
+
+def test_braking_stops_every_joint_together_within_the_limits():
+    v0 = np.radians([60.0, 0.0, -100.0])
+    tr = braking(np.zeros(3), v0, LIMITS)
+    check_limits(MotionLimits(velocity=np.abs(v0) + 1e-12, acceleration=LIMITS.acceleration, source="t") and tr)
+    assert (np.abs(tr.qdd) <= LIMITS.acceleration * (1 + 1e-9)).all()
+    assert not tr.qd[-1].any() and (tr.q[:, 1] == 0.0).all()
+    assert tr.duration == pytest.approx(max(abs(v0[0]) / LIMITS.acceleration[0], abs(v0[2]) / LIMITS.acceleration[2]))
+    # Straight line: the displacement is parallel to v0.
+    disp = tr.q[-1] - tr.q[0]
+    assert np.allclose(disp / np.linalg.norm(disp), v0 / np.linalg.norm(v0))
+
+
+def test_json_round_trip(rng):
+    tr = parametrize(zigzag(rng, count=10), LIMITS, blend=0.5 * RES)
+    back = Trajectory.from_json(tr.to_json())
+    assert np.array_equal(back.q, tr.q) and np.array_equal(back.t, tr.t) and back.limits.source == "test"
+
+
+def test_catalog_limits():
+    panda = motion_limits(catalog_robot("panda"))
+    assert panda.source == "urdf+catalog" and panda.velocity[0] == pytest.approx(2.175)
+    assert panda.acceleration[1] == pytest.approx(7.5)
+    iiwa = motion_limits(catalog_robot("iiwa14"))
+    assert iiwa.source == "catalog" and iiwa.velocity[3] == pytest.approx(math.radians(75))
+    planar = motion_limits(catalog_robot("planar3r"))
+    assert planar.source == "default" and planar.velocity == pytest.approx(np.radians([90.0] * 3))
+    override = motion_limits(catalog_robot("planar3r"), velocity=np.ones(3), acceleration=2 * np.ones(3))
+    assert override.source == "scenario" and (override.acceleration == 2).all()
