@@ -22,6 +22,7 @@ from ft_ompl.pipeline import FailurePlan
 from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.scenario import scenario_from_dict
 from ft_ompl.surface import FailureSurface
+from ft_ompl.trajectory import Trajectory
 
 __all__ = ["PLAN_FORMAT", "plan_to_json", "plan_from_json", "save_plan", "load_plan"]
 
@@ -74,6 +75,8 @@ def plan_to_json(result: PlanResult) -> dict:
                           "paths": [q.tolist() for q in s.sample_paths(p.resolution)],
                           "nominal_v": p.nominal_v, "resolution_deg": math.degrees(p.resolution),
                           "conservative": p.conservative}
+    if result.trajectory is not None:  # only when asked for (plan --trajectory)
+        out["trajectory"] = result.trajectory.to_json()
     return out
 
 
@@ -131,6 +134,8 @@ def plan_from_json(data: dict, *, origin: str = "<plan>") -> PlanResult:
         result.certificate = FailurePlan(scenario=sc, surface=surface, nominal_v=float(surf["nominal_v"]),
                                   resolution=math.radians(surf["resolution_deg"]), conservative=bool(surf["conservative"]),
                                   arc_index=int(data["window"].get("arc", 0)))
+    if data.get("trajectory") is not None:
+        result.trajectory = Trajectory.from_json(data["trajectory"])
     return result
 
 

@@ -18,6 +18,7 @@ if TYPE_CHECKING:  # annotations only: a result does not need its producers at r
     from ft_ompl.pipeline import FailurePlan
     from ft_ompl.scenario import Scenario
     from ft_ompl.selfmotion import TaskManifolds
+    from ft_ompl.trajectory import Trajectory
 
 __all__ = ["PlanStatus", "PlanResult", "Certificate"]
 
@@ -51,6 +52,7 @@ class PlanResult:
     timings_ms: dict = field(default_factory=dict)
     start_manifolds: TaskManifolds | None = None
     goal_manifolds: TaskManifolds | None = None
+    trajectory: Trajectory | None = None  # the nominal path in time, only when asked for (plan --trajectory)
 
     @property
     def start_config(self) -> np.ndarray | None:

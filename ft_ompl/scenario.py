@@ -19,6 +19,8 @@ Schema (keys not listed are errors, so typos do not pass silently):
     link_radius = 0                           capsule radius of every link
     physical_limits_deg = [[lo, hi] | [], ..] one row per joint; [] means no limit (wraps)
     failure_prone = [1, 2, 3]                 1-based joint numbers, default: the robot's
+    velocity_limits_deg = [..]                deg/s per joint, for trajectories (default: the
+    acceleration_limits_deg = [..]            catalog's / URDF's, else 90 deg/s and 180 deg/s²)
     [task]
     start = [x, y(, z)]  or  [task.start] position = [..], orientation_rpy_deg = [r, p, y]
                                                (or quaternion_xyzw / quaternion_wxyz)
@@ -86,6 +88,8 @@ class Scenario:
     source: dict
     origin: str = "<scenario>"
     waypoints: tuple[TaskPoint, ...] = ()  # the fixed-path baseline's Cartesian path goes through them
+    velocity_limits: np.ndarray | None = None  # rad/s per joint (robot.velocity_limits_deg), for trajectories
+    acceleration_limits: np.ndarray | None = None  # rad/s² per joint (robot.acceleration_limits_deg)
 
 
 # --- reading helpers ----------------------------------------------------------------------------
@@ -165,7 +169,8 @@ def _kind(value: Any) -> str:
 # --- robot ---------------------------------------------------------------------------------------
 
 _ROBOT_KEYS = {"model", "links", "a", "d", "alpha_deg", "offset_deg", "urdf", "tip_frame", "package_dirs",
-               "task", "tool_length", "link_radius", "physical_limits_deg", "failure_prone"}
+               "task", "tool_length", "link_radius", "physical_limits_deg", "failure_prone",
+               "velocity_limits_deg", "acceleration_limits_deg"}
 
 
 def _parse_limits(rd: _Reader, value: Any, n: int) -> np.ndarray:
@@ -281,6 +286,18 @@ def _parse_robot(rd: _Reader, data: dict, base_dir: Path | None) -> Robot:
                 raise rd.fail(f"{key}[{i}]", f"joint {j} does not exist (the arm has joints 1..{robot.n})")
         robot = robot.with_options(failure_prone=[j - 1 for j in joints])
     return robot
+
+
+def _parse_motion_limits(rd: _Reader, data: dict, robot: Robot) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """robot.velocity_limits_deg (deg/s) and robot.acceleration_limits_deg (deg/s²): one
+    positive number per joint each, or absent (None)."""
+    r = data.get("robot", {})
+    out = []
+    for key in ("velocity_limits_deg", "acceleration_limits_deg"):
+        value = r.get(key)
+        out.append(None if value is None else
+                   np.array(rd.vector(value, f"robot.{key}", length=robot.n, positive=True)) * _DEG)
+    return out[0], out[1]
 
 
 # --- task ---------------------------------------------------------------------------------------
@@ -439,6 +456,7 @@ def scenario_from_dict(data: dict, *, origin: str = "<scenario>", base_dir: Path
     data = copy.deepcopy(data)
     rd.check_keys(data, "", {"name", "description", "robot", "task", "obstacles", "planner"})
     robot = _parse_robot(rd, data, base_dir)
+    velocity_limits, acceleration_limits = _parse_motion_limits(rd, data, robot)
     task = rd.table(data, "task")
     rd.check_keys(task, "task", {"start", "goal", "waypoints"})
     start = _parse_point(rd, task, "start", robot)
@@ -451,7 +469,8 @@ def scenario_from_dict(data: dict, *, origin: str = "<scenario>", base_dir: Path
     planner = _parse_planner(rd, data)
     name = rd.string(data["name"], "name") if "name" in data else Path(origin).stem
     return Scenario(name=name, robot=robot, start=start, goal=goal, obstacles=obstacles,
-                    planner=planner, source=data, origin=origin, waypoints=waypoints)
+                    planner=planner, source=data, origin=origin, waypoints=waypoints,
+                    velocity_limits=velocity_limits, acceleration_limits=acceleration_limits)
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -98,11 +98,21 @@ class FailureSurface:
         """u (V,) with S_joint(u, v) = value, by bisection (S_joint is monotone in u)."""
         v = np.atleast_1d(np.asarray(v, dtype=float))
         lo, hi = np.zeros(len(v)), np.ones(len(v))
-        g, _, _ = self._interp(v) if len(self.v) > 1 else (self.samples[[0] * len(v)], None, None)
+        if len(self.v) > 1:
+            g, s0, s1 = self._interp(v)
+        else:
+            g, s0, s1 = self.samples[[0] * len(v)], self.s0[[0] * len(v)], self.s1[[0] * len(v)]
         increasing = g[:, joint] >= self.theta_s[joint]
+        theta_j, delta = self.theta_s[joint], g[:, joint] - self.theta_s[joint]
+        shaped = joint == self.shape_joint
+        if not shaped:  # S_joint is linear in u: the root in closed form (what the bisection converges to)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                u = np.clip((value - theta_j) / delta, 0.0, 1.0)
+            return np.where(delta == 0.0, np.where(theta_j < value, 1.0, 0.0), u)
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            s = self.evaluate(mid, v)[:, joint]
+            # = self.evaluate(mid, v)[:, joint], with the interpolation of v done once
+            s = theta_j + (hermite(mid, s0, s1) if shaped else mid) * delta
             below = np.where(increasing, s < value, s > value)
             lo = np.where(below, mid, lo)
             hi = np.where(below, hi, mid)

@@ -45,7 +45,8 @@ import numpy as np
 
 from ft_ompl.robot import Robot
 
-__all__ = ["MotionLimits", "Trajectory", "BlendedPath", "motion_limits", "parametrize", "braking", "DEFAULT_DT"]
+__all__ = ["MotionLimits", "Trajectory", "BlendedPath", "motion_limits", "scenario_limits", "parametrize", "braking",
+           "plan_trajectory", "path_tolerances", "simplify", "DEFAULT_DT"]
 
 log = logging.getLogger(__name__)
 
@@ -97,6 +98,12 @@ def motion_limits(robot: Robot, *, velocity: np.ndarray | None = None,
     vel = np.array(vel if velocity is None else velocity, dtype=float)
     acc = np.array(acc if acceleration is None else acceleration, dtype=float)
     return MotionLimits(velocity=vel, acceleration=acc, source=src)
+
+
+def scenario_limits(scenario) -> MotionLimits:
+    """The limits of a scenario's robot, with the scenario's overrides (robot.velocity_limits_deg,
+    robot.acceleration_limits_deg)."""
+    return motion_limits(scenario.robot, velocity=scenario.velocity_limits, acceleration=scenario.acceleration_limits)
 
 
 # --- geometry ------------------------------------------------------------------------------------
@@ -191,9 +198,16 @@ class BlendedPath:
         return self(s, 2)
 
     def gridpoints(self) -> np.ndarray:
-        """The piece boundaries (where TOPP-RA enforces the limits; in between, the samples are
-        checked after the solve)."""
-        return self._breaks
+        """The piece boundaries, intervals split to at most length / 16 (so a path of few pieces
+        still has room to speed up and slow down): where TOPP-RA enforces the limits; in
+        between, the samples are checked after the solve."""
+        h = self.length / 16.0
+        b = self._breaks
+        parts = np.maximum(1, np.ceil(np.diff(b) / h - 1e-9).astype(int))
+        if (parts == 1).all():
+            return b
+        fine = [b[k] + (b[k + 1] - b[k]) * np.arange(parts[k]) / parts[k] for k in range(len(parts))]
+        return np.concatenate(fine + [b[-1:]])
 
 
 # --- trajectories ------------------------------------------------------------------------------------
@@ -256,14 +270,43 @@ def _still(q: np.ndarray, limits: MotionLimits) -> Trajectory:
     return Trajectory(t=np.zeros(1), q=q.copy(), qd=z, qdd=z.copy(), limits=limits)
 
 
-def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: float = DEFAULT_DT) -> Trajectory:
-    """The time-optimal rest-to-rest trajectory along the polyline `points` (M, n) with corner
-    blends of at most `blend` rad, sampled every `dt` s (and at the end). Every sample is
-    within `blend` of the polyline (max-norm) and within the limits."""
+def simplify(points: np.ndarray, tolerance: float) -> np.ndarray:
+    """The polyline's vertices that Douglas–Peucker keeps: every dropped vertex (hence every
+    point of the original polyline) is within `tolerance` (Euclidean, so also max-norm) of the
+    simplified one. Vertices are kept exactly (a constant joint stays constant)."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    if len(pts) <= 2 or tolerance <= 0:
+        return pts
+    keep = np.zeros(len(pts), dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, len(pts) - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        a, ab = pts[i], pts[j] - pts[i]
+        rel = pts[i + 1 : j] - a
+        denom = float(ab @ ab)
+        t = np.clip(rel @ ab / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(rel))
+        dist = np.linalg.norm(rel - t[:, None] * ab, axis=1)
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance:
+            m = i + 1 + k
+            keep[m] = True
+            stack += [(i, m), (m, j)]
+    return pts[keep]
+
+
+def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: float = DEFAULT_DT,
+                simplify_tolerance: float = 0.0) -> Trajectory:
+    """The time-optimal rest-to-rest trajectory along the polyline `points` (M, n), simplified
+    first (`simplify`, within `simplify_tolerance`: fewer corners to blend and to time), with
+    corner blends of at most `blend` rad, sampled every `dt` s (and at the end). Every sample is
+    within `simplify_tolerance + blend` of the polyline (max-norm) and within the limits."""
     import toppra.algorithm as ta
     import toppra.constraint as tc
 
-    path = BlendedPath(points, blend)
+    path = BlendedPath(simplify(points, simplify_tolerance), blend)
     if path.length <= 0.0:
         return _still(path.points, limits)
     vlim = np.column_stack([-limits.velocity, limits.velocity])
@@ -273,7 +316,7 @@ def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: f
     grid = path.gridpoints()
     instance = ta.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
-    if sd is None or not np.isfinite(sd).all():
+    if sd is None or not np.isfinite(sd).all() or not (sd > 0).any():
         raise RuntimeError("TOPP-RA found no parametrisation (limits must be positive)")
     # s(t) with constant path acceleration between grid points (what TOPP-RA's solution means),
     # evaluated here in numpy (toppra's own parametrizer object costs more than the solve).
@@ -308,7 +351,7 @@ def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: f
     q[:, fixed] = path.points[0, fixed]
     qd[:, fixed] = 0.0
     qdd[:, fixed] = 0.0
-    return Trajectory(t=ts * k, q=q, qd=qd, qdd=qdd, limits=limits, blend=float(blend))
+    return Trajectory(t=ts * k, q=q, qd=qd, qdd=qdd, limits=limits, blend=float(blend + simplify_tolerance))
 
 
 def _slowdown(qd: np.ndarray, qdd: np.ndarray, limits: MotionLimits) -> float:
@@ -339,3 +382,18 @@ def braking(q0: np.ndarray, v0: np.ndarray, limits: MotionLimits, *, dt: float =
     q[:, still] = q0[still]
     qdd[-1] = qdd[-2]
     return Trajectory(t=t[:, 0], q=q, qd=qd, qdd=qdd, limits=limits)
+
+
+def plan_trajectory(result, *, dt: float = DEFAULT_DT) -> Trajectory | None:
+    """The nominal trajectory of a plan result (its path, blends of half the collision
+    resolution, the scenario's limits), or None for a plan without a path."""
+    if result.path is None:
+        return None
+    res = float(result.scenario.planner.collision_resolution)
+    return parametrize(result.path, scenario_limits(result.scenario), dt=dt, **path_tolerances(res))
+
+
+def path_tolerances(resolution: float) -> dict:
+    """How far a trajectory may leave a path checked at `resolution`: Douglas–Peucker within a
+    quarter of it, corner blends within half (three quarters in all)."""
+    return {"blend": 0.5 * resolution, "simplify_tolerance": 0.25 * resolution}

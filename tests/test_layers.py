@@ -21,6 +21,7 @@ NON_CORE_PACKAGES = ("ft_ompl.ompl_bridge", "ft_ompl.viz", "ft_ompl.cli")
 NON_CORE_MODULES = {
     "ft_ompl.plan",  # runs the methods as OMPL planners
     "ft_ompl.verify",  # fault injection replans with OMPL's RRTConnect
+    "ft_ompl.runtime_recovery",  # off the certificate it replans with OMPL's RRTConnect
     "ft_ompl.bench",  # times the OMPL planners
     "ft_ompl.study.runners",  # plans every study scenario with the OMPL methods
     "ft_ompl.study.report",  # draws the report's figures (matplotlib)

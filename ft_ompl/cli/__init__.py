@@ -17,6 +17,7 @@ from typing import Callable, Sequence
 from ft_ompl.cli.benchmarks import add_bench, add_benchmark, cmd_bench, cmd_benchmark
 from ft_ompl.cli.common import InputError, Parser, add_scenario, json_default
 from ft_ompl.cli.planning import add_plan, add_verify, cmd_plan, cmd_verify
+from ft_ompl.cli.recover import add_recover, cmd_recover
 from ft_ompl.cli.scenarios import add_manifold, add_measure, cmd_info, cmd_manifold, cmd_measure
 from ft_ompl.cli.study import add_report, add_study, cmd_report, cmd_study
 from ft_ompl.cli.view import add_view, cmd_view
@@ -35,6 +36,8 @@ COMMANDS: dict[str, tuple[str, Callable[[argparse.Namespace], tuple[dict, str]],
     "measure": ("global failure-tolerance measures (κ) of a task point", cmd_measure, add_measure),
     "plan": ("plan a failure-tolerant motion (or a plain one) for a scenario", cmd_plan, add_plan),
     "verify": ("fault injection on a saved plan", cmd_verify, add_verify),
+    "recover": ("run-time recovery: a trajectory to the goal after a joint locks at a measured configuration",
+                cmd_recover, add_recover),
     "benchmark": ("OMPL benchmark of the failure-surface planner against stock planners (log + SQLite)",
                   cmd_benchmark, add_benchmark),
     "view": ("meshcat scene of a scenario or plan: robot, obstacles, manifolds, surface, failure and recovery",

@@ -22,6 +22,10 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
         raise InputError("--time-limit must be > 0")
     sc = load_scenario(args.scenario)
     result = plan(sc, args.method, time_limit=args.time_limit)
+    if args.trajectory and result.path is not None:
+        from ft_ompl.trajectory import plan_trajectory
+
+        result.trajectory = plan_trajectory(result)
     out = plan_to_json(result)
     if args.out:
         save_plan(result, args.out)
@@ -40,6 +44,10 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
                      f"shape joint {st.get('shape_joint') or 'none (all linear)'}; {st.get('windows_tried')} window(s) tried")
         lines.append(f"  path evaluations: {st.get('linear_evaluations')} linear, {st.get('shaped_evaluations')} quadratic, "
                      f"{st.get('between_evaluations')} between samples")
+    if result.trajectory is not None:
+        lim = result.trajectory.limits
+        lines.append(f"  trajectory: {result.trajectory.duration:.3f} s, {len(result.trajectory.t)} samples "
+                     f"(limits from {lim.source})")
     t = result.timings_ms
     lines.append("  time (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()))
     if args.out:
@@ -60,6 +68,8 @@ def add_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="PLAN.json", help="write the plan file")
     p.add_argument("--time-limit", type=float, metavar="S", help="planning time limit in seconds (default: the scenario's)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the plan: workspace, joint space and its 2-D projections")
+    p.add_argument("--trajectory", action="store_true",
+                   help="add the nominal trajectory (t, q, qd, qdd under the joint velocity/acceleration limits)")
 
 
 def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:

@@ -1,0 +1,441 @@
+"""Run-time recovery (issue 20): joint J has locked at a measured configuration (the arm
+somewhere near its path, possibly moving) — a trajectory to the goal that never moves J.
+
+`recover_from(plan_result, joint, q=... | time=..., velocity=..., budget=...)`:
+
+0. Braking: with a measured velocity, the free joints brake together along a straight line
+   at their acceleration limits (`ft_ompl.trajectory.braking`); the locked joint's velocity is
+   zero from the lock on (its measured velocity, if any, is ignored: the joint is braked). The
+   braking segment is collision checked.
+1. **On the certificate**: each certificate type has a hook (`CERTIFICATE_HOOKS`, keyed by the
+   certificate's class; `register_certificate_hook` adds one, e.g. for the `grid` method) that
+   finds the lock point of the certificate nearest the measured configuration — a point with
+   q_J equal to the measured value exactly — and, when it is within `tolerance` (default: the
+   plan's collision resolution, max-norm), returns the certified recovery from there: for a
+   failure surface the level-set walk from S(·, v) (the nominal path and every window sample's
+   path are searched), for the fixed-path baseline the alternate trajectory from its nominal
+   path. The short connection measured configuration -> lock point (J constant) is checked
+   like every path. Status `certified`.
+2. **Otherwise** (off the certificate, no certificate, or the certified path fails its check):
+   replanning in the reduced space (J fixed) to the post-failure goal — the goal manifolds with
+   q_J = value — first straight to the nearest goal configurations, then OMPL's RRTConnect
+   (`reduced_setup`), within `budget` seconds of wall-clock time for the replanning. Status `replanned`,
+   which is *not certified* (a sampled path checked at the resolution, no guarantee that the
+   rest of the neighbourhood recovers); the reason says why the certificate did not apply.
+   Nothing found: status `not_found`, "no recovery found within the budget".
+
+The answer always carries a time-parametrised trajectory (`ft_ompl.trajectory`) starting at the
+measured configuration (and velocity), within the velocity and acceleration limits, on the
+checked path (corner blends within half the resolution), ending at rest on the goal.
+
+`RecoveryContext` holds what one plan's recoveries share (validator, kinematics, goal
+manifolds, sampled surface paths, nominal trajectory); `recover_from` keeps one per plan.
+A context, like `Kinematics`, belongs to one thread.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+import weakref
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Callable
+
+import numpy as np
+
+from ft_ompl.angles import nearest_representative, torus_difference
+from ft_ompl.baselines import PKPlan
+from ft_ompl.kinematics import Kinematics, task_errors_batch
+from ft_ompl.pipeline import FailurePlan, make_validator
+from ft_ompl.result import PlanResult
+from ft_ompl.surface import recover as surface_recover
+from ft_ompl.trajectory import Trajectory, braking, parametrize, path_tolerances, plan_trajectory, scenario_limits
+from ft_ompl.validation import densify
+
+__all__ = ["RecoveryInputError", "RuntimeRecovery", "RecoveryContext", "CertifiedPath", "CERTIFICATE_HOOKS",
+           "register_certificate_hook", "recover_from", "context_for"]
+
+
+class RecoveryInputError(ValueError):
+    """Bad input to a run-time recovery (joint out of range, wrong length, a configuration in
+    collision or outside the limits, a time outside the trajectory)."""
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class CertifiedPath:
+    """What a certificate hook returns: the certified joint path from the measured
+    configuration (J constant, ending on the goal), where it came from, and how far the measured
+    configuration was from the certificate's lock point (rad, max-norm)."""
+
+    path: np.ndarray
+    source: str
+    distance: float
+    valid: bool
+    reason: str = ""
+
+
+# hook(context, q, joint, tolerance) -> CertifiedPath (valid or not) or None (not on the certificate)
+CertificateHook = Callable[["RecoveryContext", np.ndarray, int, float], "CertifiedPath | None"]
+CERTIFICATE_HOOKS: dict[type, CertificateHook] = {}
+
+
+def register_certificate_hook(cls: type, hook: CertificateHook) -> None:
+    """Let `recover_from` use certificates of class `cls` (e.g. the grid method's)."""
+    CERTIFICATE_HOOKS[cls] = hook
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class RuntimeRecovery:
+    """The answer to one lock. status: `certified`, `replanned` (not certified) or `not_found`.
+    `path` (M, n) rad runs from the measured configuration (through the braking stop, if any)
+    to the goal; `trajectory` follows it in time (None only when nothing was found)."""
+
+    status: str
+    reason: str
+    joint: int
+    value: float
+    measured: np.ndarray
+    velocity: np.ndarray
+    source: str = ""
+    path: np.ndarray | None = None
+    trajectory: Trajectory | None = None
+    distance: float | None = None  # measured configuration -> certificate's lock point (rad)
+    timings_ms: dict = field(default_factory=dict)
+
+    @property
+    def certified(self) -> bool:
+        return self.status == "certified"
+
+    @property
+    def found(self) -> bool:
+        return self.path is not None
+
+    def to_json(self, *, samples: bool = True) -> dict:
+        out = {"status": self.status, "certified": self.certified, "reason": self.reason, "source": self.source,
+               "joint": self.joint + 1, "locked_value_deg": math.degrees(self.value),
+               "measured": self.measured.tolist(), "velocity": self.velocity.tolist(),
+               "distance_to_certificate_deg": None if self.distance is None else math.degrees(self.distance),
+               "path": None if self.path is None else self.path.tolist(),
+               "duration_s": None if self.trajectory is None else self.trajectory.duration,
+               "timings_ms": self.timings_ms}
+        if samples:
+            out["trajectory"] = None if self.trajectory is None else self.trajectory.to_json()
+        return out
+
+
+# --- lock points on polylines ----------------------------------------------------------------------
+
+
+def lock_point(path: np.ndarray, joint: int, value: float, q: np.ndarray,
+               wraps: np.ndarray) -> tuple[float, np.ndarray, float] | None:
+    """The point of the polyline `path` (M, n) with coordinate `joint` exactly `value` nearest
+    to q (max-norm, torus difference in wrapping joints): (fraction of the path's joint-space
+    length, the point, its distance), or None if the path never takes that value."""
+    if wraps[joint]:  # the representative of the locked value nearest the path's range
+        mid = 0.5 * (path[:, joint].min() + path[:, joint].max())
+        value = mid + float(torus_difference(value, mid, np.array(True)))
+    x = path[:, joint] - value
+    if len(path) == 1:
+        return (0.0, path[0].copy(), float(np.abs(torus_difference(q, path[0], wraps)).max())) if x[0] == 0 else None
+    a, b = x[:-1], x[1:]
+    seg = np.nonzero((a * b <= 0.0))[0]
+    if seg.size == 0:
+        return None
+    pa, pb = path[seg], path[seg + 1]
+    da, db = a[seg], b[seg]
+    flat = da == db  # the joint is constant (= value) along the segment: nearest point by projection
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = np.where(flat, 0.0, da / (da - db))
+    if flat.any():
+        ab = pb[flat] - pa[flat]
+        rel = torus_difference(q, pa[flat], wraps)
+        lam[flat] = np.clip((rel * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-300), 0.0, 1.0)
+    pts = pa + lam[:, None] * (pb - pa)
+    pts[:, joint] = value
+    dist = np.abs(torus_difference(q, pts, wraps)).max(axis=1)
+    best = int(np.argmin(dist))
+    seg_len = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    total = cum[-1]
+    k = int(seg[best])
+    frac = (cum[k] + lam[best] * seg_len[k]) / total if total > 0 else 0.0
+    return float(np.clip(frac, 0.0, 1.0)), pts[best], float(dist[best])
+
+
+def _from_measured(ctx: RecoveryContext, q: np.ndarray, joint: int, point: np.ndarray, rec_path: np.ndarray,
+                   rec_valid: bool, rec_reason: str, source: str, distance: float) -> CertifiedPath:
+    """The certified path from the measured q: q -> lock point -> the certificate's recovery,
+    shifted to q's representative in wrapping joints, the locked joint exactly q[joint]."""
+    shift = q - nearest_representative(q, point, ctx.robot.wraps)  # multiples of 2π
+    path = np.vstack([q[None], rec_path + shift])
+    path[:, joint] = q[joint]
+    connection_ok = ctx.validator.check_polyline(path[:2]) if distance > 0 else True
+    valid = rec_valid and connection_ok
+    reason = rec_reason if not rec_valid else ("" if connection_ok else "the connection to the certificate collides")
+    return CertifiedPath(path=path, source=source, distance=distance, valid=valid, reason=reason)
+
+
+def _surface_hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
+    """Failure surface: the nearest lock point on S(·, v) over the nominal v and the window
+    samples (each path is monotone in every joint: one crossing per path), then the level-set
+    recovery from it (`ft_ompl.surface.recover` with that v as the path followed)."""
+    plan: FailurePlan = ctx.certificate
+    best = None
+    for v, path in ctx.surface_paths:
+        hit = lock_point(path, joint, float(q[joint]), q, ctx.robot.wraps)
+        if hit is not None and (best is None or hit[2] < best[2][2]):
+            best = (v, path, hit)
+            if v == plan.nominal_v and hit[2] <= tolerance:
+                break  # the nominal path is the common case: done
+    if best is None or best[2][2] > tolerance:
+        return None
+    v, _, (t, point, dist) = best
+    rec = surface_recover(plan.surface, v, t, joint, validator=ctx.validator, kin=ctx.kinematics, goal=ctx.scenario.goal)
+    source = "surface level set" + ("" if v == plan.nominal_v else f" (window path v={v:.3f})")
+    return _from_measured(ctx, q, joint, point, rec.configurations, rec.valid, rec.reason, source, dist)
+
+
+def _pk_hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
+    """Fixed-path baseline: the nearest lock point on its nominal path, then its alternate
+    trajectory (the locked arm tracking the rest of the Cartesian path)."""
+    plan: PKPlan = ctx.certificate
+    hit = lock_point(plan.path, joint, float(q[joint]), q, ctx.robot.wraps)
+    if hit is None or hit[2] > tolerance:
+        return None
+    t, point, dist = hit
+    rec = plan.recover(t, joint, validator=ctx.validator)
+    return _from_measured(ctx, q, joint, point, rec.configurations, rec.valid, rec.reason,
+                          "pk alternate trajectory", dist)
+
+
+register_certificate_hook(FailurePlan, _surface_hook)
+register_certificate_hook(PKPlan, _pk_hook)
+
+
+# --- the context of one plan ------------------------------------------------------------------------
+
+
+class RecoveryContext:
+    """What the recoveries of one plan share; built once per plan (`context_for`)."""
+
+    def __init__(self, plan: PlanResult) -> None:
+        self.plan = plan
+        self.scenario = plan.scenario
+        self.robot = plan.scenario.robot
+        self.certificate = plan.certificate
+        self.resolution = float(plan.scenario.planner.collision_resolution)
+        self.limits = scenario_limits(plan.scenario)
+
+    @cached_property
+    def validator(self):
+        return make_validator(self.scenario, conservative=False)
+
+    @cached_property
+    def kinematics(self) -> Kinematics:
+        return Kinematics(self.robot)
+
+    @cached_property
+    def nominal_trajectory(self) -> Trajectory | None:
+        if getattr(self.plan, "trajectory", None) is not None:
+            return self.plan.trajectory
+        return None if self.plan.path is None else plan_trajectory(self.plan)
+
+    @cached_property
+    def surface_paths(self) -> list[tuple[float, np.ndarray]]:
+        """(v, S(·, v) at the resolution): the nominal path first, then every window sample's."""
+        plan: FailurePlan = self.certificate
+        vs = [plan.nominal_v] + [float(v) for v in plan.surface.v if float(v) != plan.nominal_v]
+        return [(v, plan.nominal_path(v)) for v in vs]
+
+    @cached_property
+    def goal_manifolds(self):
+        if self.plan.goal_manifolds is not None:
+            return self.plan.goal_manifolds.manifolds
+        from ft_ompl.selfmotion import trace_manifolds
+
+        sc = self.scenario
+        return trace_manifolds(self.robot, sc.goal, step=sc.planner.manifold_step, seeds=sc.planner.ik_seeds,
+                               rng=np.random.default_rng(sc.planner.seed))
+
+    def warm_up(self) -> RecoveryContext:
+        """Build everything a recovery needs now (validator, goal manifolds, paths, the nominal
+        trajectory; toppra's import), so the first lock is as fast as the others."""
+        _ = self.validator, self.kinematics, self.nominal_trajectory, self.goal_manifolds
+        if isinstance(self.certificate, FailurePlan):
+            _ = self.surface_paths
+        parametrize(np.zeros((2, self.robot.n)) + [[0.0], [self.resolution]], self.limits,
+                    **path_tolerances(self.resolution))
+        return self
+
+    # --- input ----------------------------------------------------------------------------------
+    def _measured(self, joint: int, q, time, velocity) -> tuple[np.ndarray, np.ndarray]:
+        n = self.robot.n
+        if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not 0 <= int(joint) < n:
+            raise RecoveryInputError(f"joint {joint!r} does not exist (0-based: the arm has joints 0..{n - 1})")
+        if (q is None) == (time is None):
+            raise RecoveryInputError("give the measured configuration q or the time along the nominal trajectory, not both")
+        v = None if velocity is None else np.asarray(velocity, dtype=float).reshape(-1)
+        if time is not None:
+            traj = self.nominal_trajectory
+            if traj is None:
+                raise RecoveryInputError("the plan has no nominal path, so a time along it means nothing")
+            time = float(time)
+            if not (math.isfinite(time) and 0.0 <= time <= traj.duration):
+                raise RecoveryInputError(f"time {time:g} s is outside the nominal trajectory [0, {traj.duration:.4g}] s")
+            q, v_nominal = traj.at(time)
+            if v is None:
+                v = v_nominal
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if len(q) != n:
+            raise RecoveryInputError(f"the configuration has {len(q)} joint values, the arm has {n} joints")
+        if not np.isfinite(q).all():
+            raise RecoveryInputError("the configuration contains a non-finite value")
+        if v is None:
+            v = np.zeros(n)
+        if len(v) != n or not np.isfinite(v).all():
+            raise RecoveryInputError(f"the velocity needs {n} finite values, got {len(v)}")
+        if not bool(self.validator.within_limits(q[None])[0]):
+            raise RecoveryInputError("the configuration is outside the physical joint limits")
+        if not bool(self.validator.states_valid(q[None])[0]):
+            raise RecoveryInputError("the configuration is in collision")
+        v = v.copy()
+        v[joint] = 0.0  # the locked joint is braked
+        return q, v
+
+    # --- the call -----------------------------------------------------------------------------
+    def recover(self, joint: int, *, q=None, time: float | None = None, velocity=None, budget: float = 0.5,
+                tolerance: float | None = None) -> RuntimeRecovery:
+        """See the module docstring. joint is 0-based; q (n,) rad; time s along the nominal
+        trajectory; velocity (n,) rad/s; budget s for replanning; tolerance rad (max-norm)."""
+        t0 = _time.perf_counter()
+        if not budget > 0:
+            raise RecoveryInputError("the budget must be > 0 s")
+        q, v = self._measured(joint, q, time, velocity)
+        joint = int(joint)
+        tolerance = self.resolution if tolerance is None else float(tolerance)
+        value = float(q[joint])
+        timings: dict = {}
+
+        def answer(status: str, reason: str, source: str = "", path=None, traj=None, distance=None) -> RuntimeRecovery:
+            timings["total"] = 1e3 * (_time.perf_counter() - t0)
+            return RuntimeRecovery(status=status, reason=reason, joint=joint, value=value, measured=q, velocity=v,
+                                   source=source, path=path, trajectory=traj, distance=distance, timings_ms=timings)
+
+        # 0. braking
+        brake = braking(q, v, self.limits)
+        q_stop = brake.q[-1]
+        if brake.duration > 0 and not self.validator.check_polyline(np.vstack([q, q_stop])):
+            return answer("not_found", "braking from the measured velocity (at the acceleration limits) collides "
+                                       "or leaves the joint limits")
+        timings["brake"] = 1e3 * (_time.perf_counter() - t0)
+
+        # 1. the certificate
+        why_not = "the plan has no certificate"
+        hook = None
+        if self.certificate is not None:
+            hook = next((h for cls, h in CERTIFICATE_HOOKS.items() if isinstance(self.certificate, cls)), None)
+            if hook is None:
+                why_not = f"no run-time hook for {type(self.certificate).__name__} certificates"
+        if hook is not None:
+            t1 = _time.perf_counter()
+            found = hook(self, q, joint, tolerance)
+            timings["certificate"] = 1e3 * (_time.perf_counter() - t1)
+            if found is not None and found.valid:
+                path = found.path if brake.duration == 0 else np.vstack([q_stop[None], found.path])
+                traj = self._trajectory(path, brake)
+                timings["trajectory"] = 1e3 * (_time.perf_counter() - t1) - timings["certificate"]
+                return answer("certified", "", found.source, densify(path, self.resolution), traj, found.distance)
+            if found is None:
+                why_not = (f"the measured configuration is more than {math.degrees(tolerance):.3g} deg from the "
+                           f"certificate's lock points for joint {joint + 1}")
+            else:
+                why_not = f"the certificate's recovery from here is not valid ({found.reason})"
+
+        # 2. reduced-space replanning, within the budget
+        t2 = _time.perf_counter()
+        path, why = self._replan(q_stop, joint, budget)
+        timings["replan"] = 1e3 * (_time.perf_counter() - t2)
+        if path is None:
+            return answer("not_found", f"no recovery found within the budget ({budget:g} s): {why}; "
+                                       f"not on the certificate: {why_not}")
+        if brake.duration > 0:
+            path = np.vstack([q[None], path])
+        traj = self._trajectory(path if brake.duration == 0 else path[1:], brake)
+        return answer("replanned", f"not certified: {why_not}; replanned in the reduced space ({why}), a path "
+                                   "checked at the resolution", "reduced-space replanning", densify(path, self.resolution),
+                      traj)
+
+    def _trajectory(self, path_from_stop: np.ndarray, brake: Trajectory) -> Trajectory:
+        traj = parametrize(densify(path_from_stop, self.resolution), self.limits, **path_tolerances(self.resolution))
+        return traj if brake.duration == 0 else brake.then(traj)
+
+    def _replan(self, q_start: np.ndarray, joint: int, budget: float) -> tuple[np.ndarray | None, str]:
+        """A path from q_start to the post-failure goal with `joint` fixed: straight to the
+        nearest goal configurations first, then RRTConnect for the rest of the budget."""
+        from ompl import geometric as og
+
+        from ft_ompl.ompl_bridge.planners import termination_condition
+        from ft_ompl.ompl_bridge.setup import reduced_setup
+        from ft_ompl.post_failure import post_failure_configurations
+
+        end = _time.perf_counter() + budget
+        robot, value = self.robot, float(q_start[joint])
+        targets = post_failure_configurations(robot, self.scenario.goal, self.goal_manifolds, joint, value,
+                                              self.validator, reference=q_start)
+        if len(targets) == 0:
+            return None, f"no free goal configuration with joint {joint + 1} locked at {math.degrees(value):.2f} deg"
+        order = np.argsort(np.abs(targets - q_start).max(axis=1))[:8]
+        direct = self.validator.segments_valid(np.repeat(q_start[None], len(order), axis=0), targets[order])
+        if direct.any():
+            return np.vstack([q_start, targets[order[int(np.argmax(direct))]]]), "a straight line to the goal"
+        remaining = end - _time.perf_counter()
+        if remaining <= 0:
+            return None, "the budget ran out before RRTConnect could start"
+        problem = reduced_setup(robot, self.validator, q_start, joint, targets)
+        ss = problem.setup
+        ss.setPlanner(og.RRTConnect(problem.si))
+        solved = ss.solve(termination_condition(remaining, "wall"))
+        if not (bool(solved) and ss.haveExactSolutionPath()):
+            return None, f"RRTConnect found no path in {remaining:.3g} s"
+        left = end - _time.perf_counter()
+        if left > 0:
+            ss.simplifySolution(min(left, 0.05))
+        states = ss.getSolutionPath().getStates()
+        free = [i for i in range(robot.n) if i != joint]
+        path = np.empty((len(states), robot.n))
+        for k, s in enumerate(states):
+            path[k, free] = [s[i] for i in range(len(free))]
+        del states
+        path[:, joint] = value
+        path[0] = q_start
+        if not self.validator.check_polyline(path):  # the motion validator checked every edge; say it twice
+            return None, "the RRTConnect path failed its own check"
+        if float(task_errors_batch(robot, path[-1:], self.scenario.goal)[0]) > 1e-6:
+            return None, "the RRTConnect path does not end on the goal"
+        return path, "RRTConnect"
+
+
+_CONTEXTS: dict[int, tuple[weakref.ref, RecoveryContext]] = {}
+
+
+def context_for(plan: PlanResult) -> RecoveryContext:
+    """The recovery context of a plan result, built and warmed up on the first call (validator,
+    goal manifolds, nominal trajectory: a one-off cost, not part of a recovery's latency)."""
+    key = id(plan)
+    hit = _CONTEXTS.get(key)
+    if hit is not None and hit[0]() is plan:
+        return hit[1]
+    ctx = RecoveryContext(plan).warm_up()
+    _CONTEXTS[key] = (weakref.ref(plan, lambda _, k=key: _CONTEXTS.pop(k, None)), ctx)
+    return ctx
+
+
+def recover_from(plan_result: PlanResult, joint: int, *, q=None, time: float | None = None, velocity=None,
+                 budget: float = 0.5, tolerance: float | None = None) -> RuntimeRecovery:
+    """Joint `joint` (0-based) has locked at the measured configuration q (n,) rad — or at
+    `time` s along the plan's nominal trajectory — moving at `velocity` (n,) rad/s (default: at
+    rest for q, the nominal trajectory's velocity for `time`): the recovery and its trajectory.
+    See the module docstring. Raises RecoveryInputError on bad input."""
+    return context_for(plan_result).recover(joint, q=q, time=time, velocity=velocity, budget=budget,
+                                            tolerance=tolerance)
