@@ -342,9 +342,10 @@ class RecoveryContext:
             found = hook(self, q, joint, tolerance)
             timings["certificate"] = 1e3 * (_time.perf_counter() - t1)
             if found is not None and found.valid:
-                path = found.path if brake.duration == 0 else np.vstack([q_stop[None], found.path])
-                traj = self._trajectory(path, brake)
+                after = found.path if brake.duration == 0 else np.vstack([q_stop[None], found.path])  # back to q
+                traj = self._trajectory(after, brake)
                 timings["trajectory"] = 1e3 * (_time.perf_counter() - t1) - timings["certificate"]
+                path = after if brake.duration == 0 else np.vstack([q[None], after])
                 return answer("certified", "", found.source, densify(path, self.resolution), traj, found.distance)
             if found is None:
                 why_not = (f"the measured configuration is more than {math.degrees(tolerance):.3g} deg from the "
