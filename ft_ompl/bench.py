@@ -248,7 +248,15 @@ def bench_workspace_optimize(*, seed: int = 0) -> dict:
     }
 
 
+def bench_recovery(**kw: object) -> dict:
+    """Run-time recovery latency, on and off the certificate (`ft_ompl.runtime_recovery.bench_recovery`)."""
+    from ft_ompl.runtime_recovery import bench_recovery as run
+
+    return run(**kw)
+
+
 BENCHMARKS: dict[str, Callable[..., dict]] = {
+    "recovery": bench_recovery,
     "spatial": bench_spatial,
     "planner": bench_planner,
     "manifolds": bench_manifolds,

@@ -49,6 +49,8 @@ __all__ = ["MotionLimits", "Trajectory", "BlendedPath", "motion_limits", "scenar
            "plan_trajectory", "path_tolerances", "simplify", "DEFAULT_DT"]
 
 log = logging.getLogger(__name__)
+# toppra warns (and we fall back, see `parametrize`) when a piece is badly conditioned; keep it quiet.
+logging.getLogger("toppra").setLevel(logging.ERROR)
 
 DEFAULT_DT = 0.01  # s between trajectory samples
 # Planar arms and arms without published limits: 90 deg/s and 180 deg/s^2 per joint (a
@@ -297,16 +299,88 @@ def simplify(points: np.ndarray, tolerance: float) -> np.ndarray:
     return pts[keep]
 
 
+SHARP_CORNER_DEG = 45.0  # corners turning more than this are stopped at, not blended
+
+
 def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: float = DEFAULT_DT,
                 simplify_tolerance: float = 0.0) -> Trajectory:
     """The time-optimal rest-to-rest trajectory along the polyline `points` (M, n), simplified
     first (`simplify`, within `simplify_tolerance`: fewer corners to blend and to time), with
     corner blends of at most `blend` rad, sampled every `dt` s (and at the end). Every sample is
-    within `simplify_tolerance + blend` of the polyline (max-norm) and within the limits."""
+    within `simplify_tolerance + blend` of the polyline (max-norm) and within the limits.
+
+    The arm stops exactly at corners sharper than `SHARP_CORNER_DEG` (a reversal, e.g. after
+    braking, cannot be blended well: TOPP-RA is badly conditioned where the path speed vanishes)
+    and the pieces between are timed one by one; a piece TOPP-RA cannot time is split at its
+    middle vertex, down to single segments, which are timed in closed form."""
+    pts = simplify(points, simplify_tolerance)
+    keep = np.concatenate([[True], np.abs(np.diff(pts, axis=0)).max(axis=1) > 0.0])
+    pts = pts[keep]
+    if len(pts) < 2:
+        return _still(pts, limits)
+    d = np.diff(pts, axis=0)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    sharp = np.nonzero((d[:-1] * d[1:]).sum(axis=1) < math.cos(math.radians(SHARP_CORNER_DEG)))[0] + 1
+    cuts = [0, *sharp.tolist(), len(pts) - 1]
+    out: Trajectory | None = None
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        piece = _piece(pts[a : b + 1], limits, blend, dt)
+        out = piece if out is None else out.then(piece)
+    fixed = (pts == pts[0]).all(axis=0)  # joints that never move: exact
+    out.q[:, fixed] = pts[0, fixed]
+    return Trajectory(t=out.t, q=out.q, qd=out.qd, qdd=out.qdd, limits=limits, blend=float(blend + simplify_tolerance))
+
+
+def _piece(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float) -> Trajectory:
+    """One rest-to-rest piece: TOPP-RA on the blended polyline, else split (see `parametrize`)."""
+    if len(pts) == 2:
+        return _line(pts[0], pts[1], limits, dt)
+    try:
+        return _toppra(pts, limits, blend, dt)
+    except RuntimeError:
+        m = len(pts) // 2
+        log.debug("TOPP-RA could not time a piece of %d vertices: split at vertex %d", len(pts), m)
+        return _piece(pts[: m + 1], limits, blend, dt).then(_piece(pts[m:], limits, blend, dt))
+
+
+def _line(a: np.ndarray, b: np.ndarray, limits: MotionLimits, dt: float) -> Trajectory:
+    """Time-optimal rest-to-rest motion along the segment a -> b (trapezoidal or triangular
+    speed profile along it, every joint in proportion)."""
+    delta = b - a
+    length = float(np.linalg.norm(delta))
+    if length == 0.0:
+        return _still(a, limits)
+    u = np.abs(delta) / length
+    with np.errstate(divide="ignore"):
+        vs = float(np.min(np.where(u > 0, limits.velocity / u, np.inf)))
+        acc = float(np.min(np.where(u > 0, limits.acceleration / u, np.inf)))
+    t_acc = vs / acc
+    if acc * t_acc * t_acc >= length:  # triangle: never reaches the top speed
+        t_acc = math.sqrt(length / acc)
+        vs = acc * t_acc
+    cruise = (length - acc * t_acc * t_acc) / vs
+    total = 2 * t_acc + cruise
+    count = max(2, int(math.ceil(total / dt - 1e-9)) + 1)
+    t = np.linspace(0.0, total, count)
+    s = np.where(t < t_acc, 0.5 * acc * t * t,
+                 np.where(t <= t_acc + cruise, 0.5 * acc * t_acc * t_acc + vs * (t - t_acc),
+                          length - 0.5 * acc * (total - t) ** 2))
+    sd = np.where(t < t_acc, acc * t, np.where(t <= t_acc + cruise, vs, acc * (total - t)))
+    sdd = np.where(t < t_acc, acc, np.where(t <= t_acc + cruise, 0.0, -acc))
+    e = delta / length
+    q = a + np.clip(s, 0.0, length)[:, None] * e
+    q[-1] = b
+    qd = sd[:, None] * e
+    qd[0] = qd[-1] = 0.0
+    return Trajectory(t=t, q=q, qd=qd, qdd=sdd[:, None] * e, limits=limits)
+
+
+def _toppra(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float) -> Trajectory:
+    """TOPP-RA (seidel solver) on the blended polyline; RuntimeError if it fails."""
     import toppra.algorithm as ta
     import toppra.constraint as tc
 
-    path = BlendedPath(simplify(points, simplify_tolerance), blend)
+    path = BlendedPath(pts, blend)
     if path.length <= 0.0:
         return _still(path.points, limits)
     vlim = np.column_stack([-limits.velocity, limits.velocity])
@@ -317,7 +391,7 @@ def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: f
     instance = ta.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or not np.isfinite(sd).all() or not (sd > 0).any():
-        raise RuntimeError("TOPP-RA found no parametrisation (limits must be positive)")
+        raise RuntimeError("TOPP-RA found no parametrisation")
     # s(t) with constant path acceleration between grid points (what TOPP-RA's solution means),
     # evaluated here in numpy (toppra's own parametrizer object costs more than the solve).
     sd = np.maximum(sd, 0.0)
@@ -351,7 +425,7 @@ def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: f
     q[:, fixed] = path.points[0, fixed]
     qd[:, fixed] = 0.0
     qdd[:, fixed] = 0.0
-    return Trajectory(t=ts * k, q=q, qd=qd, qdd=qdd, limits=limits, blend=float(blend + simplify_tolerance))
+    return Trajectory(t=ts * k, q=q, qd=qd, qdd=qdd, limits=limits, blend=float(blend))
 
 
 def _slowdown(qd: np.ndarray, qdd: np.ndarray, limits: MotionLimits) -> float:

@@ -111,3 +111,19 @@ def test_catalog_limits():
     assert planar.source == "default" and planar.velocity == pytest.approx(np.radians([90.0] * 3))
     override = motion_limits(catalog_robot("planar3r"), velocity=np.ones(3), acceleration=2 * np.ones(3))
     assert override.source == "scenario" and (override.acceleration == 2).all()
+
+
+def test_a_reversal_stops_at_the_corner():
+    # Out along a line and back (as after braking), then on: the arm stops at the corner.
+    out = np.linspace([0.0, 0.0, 0.0], [0.3, 0.1, 0.0], 30)
+    back = np.linspace([0.3, 0.1, 0.0], [0.0, 0.0, 0.0], 30)[1:]
+    on = np.linspace([0.0, 0.0, 0.0], [0.0, 0.2, 0.4], 40)[1:]
+    poly = np.vstack([out, back, on])
+    tr = parametrize(poly, LIMITS, blend=0.5 * RES)
+    check_limits(tr)
+    assert distance_to_polyline(tr.q, poly).max() <= 0.5 * RES + 1e-12
+    far = int(np.argmax(np.linalg.norm(tr.q - poly[0], axis=1)[: len(tr.q) // 2]))
+    assert np.linalg.norm(tr.q[far] - [0.3, 0.1, 0.0]) < 1e-3  # it gets to the corner
+    single = parametrize(poly[:2], LIMITS, blend=0.5 * RES)  # one segment: closed form
+    check_limits(single)
+    assert np.allclose(single.q[-1], poly[1]) and not single.qd[-1].any()
