@@ -3,8 +3,8 @@ somewhere near its path, possibly moving) — a trajectory to the goal that neve
 
 `recover_from(plan_result, joint, q=... | time=..., velocity=..., budget=...)`:
 
-0. Braking: with a measured velocity, the free joints brake together along a straight line
-   at their acceleration limits (`ft_ompl.trajectory.braking`); the locked joint's velocity is
+0. Braking: with a measured velocity, each free joint brakes at its acceleration limit
+   (`ft_ompl.trajectory.braking`: the least excursion; monotone in every joint); the locked joint's velocity is
    zero from the lock on (its measured velocity, if any, is ignored: the joint is braked). The
    braking segment is collision checked.
 1. **On the certificate**: each certificate type has a hook (`CERTIFICATE_HOOKS`, keyed by the
@@ -88,8 +88,8 @@ def register_certificate_hook(cls: type, hook: CertificateHook) -> None:
 @dataclass(frozen=True, kw_only=True, eq=False)
 class RuntimeRecovery:
     """The answer to one lock. status: `certified`, `replanned` (not certified) or `not_found`.
-    `path` (M, n) rad runs from the measured configuration (through the braking stop, if any)
-    to the goal; `trajectory` follows it in time (None only when nothing was found)."""
+    `path` (M, n) rad runs from the measured configuration (through the braking samples, if
+    any) to the goal; `trajectory` follows it in time (None only when nothing was found)."""
 
     status: str
     reason: str
@@ -325,9 +325,9 @@ class RecoveryContext:
         # 0. braking
         brake = braking(q, v, self.limits)
         q_stop = brake.q[-1]
-        if brake.duration > 0 and not self.validator.check_polyline(np.vstack([q, q_stop])):
-            return answer("not_found", "braking from the measured velocity (at the acceleration limits) collides "
-                                       "or leaves the joint limits")
+        if brake.duration > 0 and not self.validator.check_polyline(brake.q):
+            return answer("not_found", "braking from the measured velocity (every joint at its acceleration limit) "
+                                       "collides or leaves the joint limits")
         timings["brake"] = 1e3 * (_time.perf_counter() - t0)
 
         # 1. the certificate
@@ -345,7 +345,7 @@ class RecoveryContext:
                 after = found.path if brake.duration == 0 else np.vstack([q_stop[None], found.path])  # back to q
                 traj = self._trajectory(after, brake)
                 timings["trajectory"] = 1e3 * (_time.perf_counter() - t1) - timings["certificate"]
-                path = after if brake.duration == 0 else np.vstack([q[None], after])
+                path = after if brake.duration == 0 else np.vstack([brake.q, after[1:]])
                 return answer("certified", "", found.source, densify(path, self.resolution), traj, found.distance)
             if found is None:
                 why_not = (f"the measured configuration is more than {math.degrees(tolerance):.3g} deg from the "
@@ -360,9 +360,9 @@ class RecoveryContext:
         if path is None:
             return answer("not_found", f"no recovery found within the budget ({budget:g} s): {why}; "
                                        f"not on the certificate: {why_not}")
+        traj = self._trajectory(path, brake)
         if brake.duration > 0:
-            path = np.vstack([q[None], path])
-        traj = self._trajectory(path if brake.duration == 0 else path[1:], brake)
+            path = np.vstack([brake.q, path[1:]])
         return answer("replanned", f"not certified: {why_not}; replanned in the reduced space ({why}), a path "
                                    "checked at the resolution", "reduced-space replanning", densify(path, self.resolution),
                       traj)

@@ -27,10 +27,9 @@ ruckig's open-source version has no intermediate waypoints (they need its cloud/
 following the polyline with it means rest-to-rest segments, stopping at every 1° sample, and a
 path-following trajectory several times longer; TOPP-RA parametrises the whole path at once.
 
-Braking (`braking`): from a measured velocity the free joints decelerate together along a
-straight line (phase synchronised: every joint stops at the same time T = max_j |v_j| / a_j,
-constant deceleration v/T), so the braking motion is one segment that can be collision
-checked like any other.
+Braking (`braking`): from a measured velocity every free joint decelerates at its own limit
+until it stops (the least excursion each joint can have); the motion is monotone in every
+joint and is collision checked through its samples like any path.
 
 Units: radians, seconds; limits rad/s and rad/s² (degrees only in files and on the CLI).
 """
@@ -438,23 +437,29 @@ def _slowdown(qd: np.ndarray, qdd: np.ndarray, limits: MotionLimits) -> float:
 
 
 def braking(q0: np.ndarray, v0: np.ndarray, limits: MotionLimits, *, dt: float = DEFAULT_DT) -> Trajectory:
-    """Brake from (q0, v0) to rest along a straight line, every joint stopping at the same time
-    T = max_j |v0_j| / a_j at constant deceleration v0 / T (so |q̈_j| <= a_j). A joint with
+    """Brake from (q0, v0) to rest, every joint at its own acceleration limit (constant
+    deceleration until it stops at T_j = |v0_j| / a_j): each joint goes the least distance it
+    can, v0_j² / (2 a_j), and the motion is monotone in every joint (inside the box between q0
+    and the stop), so its samples, at most `dt` apart, check it like any path. A joint with
     zero velocity stays exactly where it is."""
     q0 = np.asarray(q0, dtype=float)
     v0 = np.asarray(v0, dtype=float)
-    stop = float((np.abs(v0) / limits.acceleration).max(initial=0.0))
+    t_stop = np.abs(v0) / limits.acceleration
+    stop = float(t_stop.max(initial=0.0))
     if stop <= 0.0:
         return _still(q0, limits)
     count = max(2, int(math.ceil(stop / dt - 1e-9)) + 1)
     t = np.linspace(0.0, stop, count)[:, None]
-    q = q0 + v0 * t - 0.5 * (v0 / stop) * t * t
-    qd = v0 * (1.0 - t / stop)
-    qdd = np.broadcast_to(-v0 / stop, q.shape).copy()
-    qd[-1] = 0.0
+    tau = np.minimum(t, t_stop)
+    dec = np.sign(v0) * limits.acceleration
+    q = q0 + v0 * tau - 0.5 * dec * tau * tau
+    qd = np.where(t < t_stop, v0 - dec * tau, 0.0)
+    qdd = np.where(t < t_stop, -dec, 0.0)
     still = v0 == 0.0
     q[:, still] = q0[still]
-    qdd[-1] = qdd[-2]
+    qd[:, still] = 0.0
+    qdd[:, still] = 0.0
+    qd[-1] = 0.0
     return Trajectory(t=t[:, 0], q=q, qd=qd, qdd=qdd, limits=limits)
 
 
@@ -464,7 +469,9 @@ def plan_trajectory(result, *, dt: float = DEFAULT_DT) -> Trajectory | None:
     if result.path is None:
         return None
     res = float(result.scenario.planner.collision_resolution)
-    return parametrize(result.path, scenario_limits(result.scenario), dt=dt, **path_tolerances(res))
+    # No simplification here: a smooth nominal path is cheap to time once, and staying as close
+    # to it as possible keeps a lock measured along the trajectory on the certificate.
+    return parametrize(result.path, scenario_limits(result.scenario), dt=dt, blend=0.5 * res)
 
 
 def path_tolerances(resolution: float) -> dict:

@@ -83,16 +83,16 @@ def test_straight_line_reaches_the_velocity_limit():
     assert tr.duration == pytest.approx(expected, rel=1e-3)
 
 
-def test_braking_stops_every_joint_together_within_the_limits():
+def test_braking_stops_every_joint_at_its_limit():
     v0 = np.radians([60.0, 0.0, -100.0])
     tr = braking(np.zeros(3), v0, LIMITS)
-    check_limits(MotionLimits(velocity=np.abs(v0) + 1e-12, acceleration=LIMITS.acceleration, source="t") and tr)
     assert (np.abs(tr.qdd) <= LIMITS.acceleration * (1 + 1e-9)).all()
-    assert not tr.qd[-1].any() and (tr.q[:, 1] == 0.0).all()
+    assert (np.abs(tr.qd) <= np.abs(v0) + 1e-12).all()
+    assert not tr.qd[-1].any() and (tr.q[:, 1] == 0.0).all() and (tr.qd[:, 1] == 0.0).all()
     assert tr.duration == pytest.approx(max(abs(v0[0]) / LIMITS.acceleration[0], abs(v0[2]) / LIMITS.acceleration[2]))
-    # Straight line: the displacement is parallel to v0.
-    disp = tr.q[-1] - tr.q[0]
-    assert np.allclose(disp / np.linalg.norm(disp), v0 / np.linalg.norm(v0))
+    # Each joint goes its least braking distance v²/(2a), monotonically.
+    assert tr.q[-1] == pytest.approx(np.sign(v0) * v0**2 / (2 * LIMITS.acceleration))
+    assert (np.diff(tr.q[:, 0]) >= 0).all() and (np.diff(tr.q[:, 2]) <= 0).all()
 
 
 def test_json_round_trip(rng):
