@@ -368,7 +368,7 @@ class RecoveryContext:
                       traj)
 
     def _trajectory(self, path_from_stop: np.ndarray, brake: Trajectory) -> Trajectory:
-        traj = parametrize(densify(path_from_stop, self.resolution), self.limits, **path_tolerances(self.resolution))
+        traj = parametrize(path_from_stop, self.limits, **path_tolerances(self.resolution))
         return traj if brake.duration == 0 else brake.then(traj)
 
     def _replan(self, q_start: np.ndarray, joint: int, budget: float) -> tuple[np.ndarray | None, str]:

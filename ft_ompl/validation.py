@@ -44,11 +44,12 @@ def densify(q: np.ndarray, resolution: float) -> np.ndarray:
     if len(q) < 2:
         return q
     steps = np.maximum(1, np.ceil(np.abs(np.diff(q, axis=0)).max(axis=1) / resolution - 1e-12).astype(int))
-    out = [q[:1]]
-    for k, m in enumerate(steps):
-        t = (np.arange(1, m + 1) / m)[:, None]
-        out.append(q[k] + t * (q[k + 1] - q[k]))
-    return np.vstack(out)
+    # Vectorised (the same arithmetic as a loop over segments k of q[k] + (i/m)·(q[k+1] − q[k])).
+    k = np.repeat(np.arange(len(steps)), steps)
+    m = steps[k]
+    i = np.arange(len(k)) - np.repeat(np.cumsum(steps) - steps, steps) + 1
+    t = (i / m)[:, None]
+    return np.vstack([q[:1], q[k] + t * (q[k + 1] - q[k])])
 
 
 def point_at_fraction(path: np.ndarray, t: float) -> tuple[np.ndarray, int]:
