@@ -93,6 +93,7 @@ class ViewContent:
     goal_manifolds: TaskManifolds | None
     joints: tuple[int, int, int]  # 0-based joints of the joint-space projection
     notes: tuple[str, ...] = ()
+    trajectory: object | None = None  # ft_ompl.trajectory.Trajectory of the nominal path: the animation's clock
 
     @property
     def robot(self):
@@ -285,7 +286,7 @@ def _check_alternate(scenario: Scenario, q: np.ndarray, joint: int) -> tuple[boo
 def view_content(scenario: Scenario, result=None, *, source: str = "<result>", failure: tuple[float, int] | None = None,
                  show_failure: bool = True, joints: Sequence[int] | None = None, manifolds: bool | None = None,
                  alternates: Sequence[AlternatePath] = (), method: str | None = None, status: str | None = None,
-                 reason: str = "", path: np.ndarray | None = None, plan=None) -> ViewContent:
+                 reason: str = "", path: np.ndarray | None = None, plan=None, trajectory=None) -> ViewContent:
     """Content of a scenario and, optionally, a plan (`result`: a `PlanResult`, or give `method`,
     `status`, `path`, `plan` (its certificate) and `alternates` for plan files).
 
@@ -300,6 +301,7 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
         method, status, reason = result.method, result.status.value, result.reason
         path, plan = result.path, result.certificate
         ms, mg = result.start_manifolds, result.goal_manifolds
+        trajectory = getattr(result, "trajectory", None)
     # Any certificate recovers (surface level sets, fixed-path alternate trajectories); only a
     # failure-surface certificate has a surface to draw.
     certificate = plan if hasattr(plan, "recover") else None
@@ -336,7 +338,7 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
     return ViewContent(scenario=scenario, source=source, method=method, status=status, reason=reason, path=path,
                        start_config=start_config, goal_config=goal_config, plan=plan, failure=fv,
                        alternates=tuple(alternates), start_manifolds=ms, goal_manifolds=mg, joints=joints3,
-                       notes=tuple(notes))
+                       notes=tuple(notes), trajectory=trajectory if path is not None else None)
 
 
 # --- reading files ------------------------------------------------------------------------------
@@ -406,9 +408,17 @@ def view_from_plan_data(data: dict, *, origin: str = "<plan>", **kw) -> ViewCont
         except (KeyError, TypeError, IndexError, ValueError) as exc:
             raise ViewError(f"{origin}: malformed certificate (missing or bad key {exc})") from None
     alternates = _alternates(data, path, n, origin)
+    trajectory = None
+    if data.get("trajectory") is not None:  # plan --trajectory: animate at its clock
+        from ft_ompl.trajectory import Trajectory
+
+        try:
+            trajectory = Trajectory.from_json(data["trajectory"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ViewError(f"{origin}: malformed trajectory (missing or bad key {exc})") from None
     return view_content(scenario, None, source=origin, method=str(data.get("method", "unknown")),
                         status=str(data.get("status", "unknown")), reason=str(data.get("reason") or ""),
-                        path=path, plan=plan, alternates=alternates, **kw)
+                        path=path, plan=plan, alternates=alternates, trajectory=trajectory, **kw)
 
 
 def load_view(path: str | Path, **kw) -> ViewContent:

@@ -707,7 +707,8 @@ def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js:
              info: SceneInfo):
     """Key frames: the robot along the nominal path (with a failure: to the failure point, a
     pause while the locked joint turns red, then the recovery path); a ghost along the whole
-    nominal path; the joint-space cursor. Duration follows the joint-space length (~40°/s)."""
+    nominal path; the joint-space cursor. Duration follows the joint-space length (~40°/s), or
+    with a nominal trajectory (plan --trajectory) its own clock (recoveries timed the same way)."""
     robot = content.robot
     path, fv = content.path, content.failure
     if path is None or len(path) < 2:
@@ -721,6 +722,26 @@ def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js:
         if q is None or len(q) < 2:
             return np.zeros((0, robot.n))
         return _resample(q, max(2, int(round(_length(q) * per_rad)) + 1))
+
+    clock = content.trajectory  # a nominal trajectory (plan --trajectory): real time, its own clock
+    if clock is not None:
+        from ft_ompl.trajectory import parametrize, path_tolerances
+
+        def timed(traj) -> np.ndarray:
+            return np.array([traj.at(t)[0] for t in np.arange(0.0, traj.duration, 1.0 / fps)] + [traj.q[-1]])
+
+        nominal_frames = timed(clock)
+        res = float(content.scenario.planner.collision_resolution)
+
+        def frames(q: np.ndarray | None) -> np.ndarray:  # noqa: F811 - the timed version
+            if q is None or len(q) < 2:
+                return np.zeros((0, robot.n))
+            if q is path:
+                return nominal_frames
+            if q is getattr(fv, "before", None):  # the nominal trajectory up to the failure configuration
+                k = int(np.argmin(np.abs(nominal_frames - fv.configuration).max(axis=1)))
+                return np.vstack([nominal_frames[: k + 1], fv.configuration[None]])
+            return timed(parametrize(q, clock.limits, **path_tolerances(res)))
 
     hold = int(0.5 * fps)
     if fv is None:
@@ -761,7 +782,8 @@ def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js:
             with anim.at_frame(locked, max(f, 0)) as fr:
                 fr.set_property("scale", "vector3", s)
     info.frames = len(seq)
-    info.lines.append(f"animation: {len(seq)} frames at {fps} fps ({len(seq) / fps:.1f} s, looping)")
+    info.lines.append(f"animation: {len(seq)} frames at {fps} fps ({len(seq) / fps:.1f} s, looping"
+                      + (", in real time: the trajectory's clock)" if clock is not None else ")"))
     return anim
 
 
