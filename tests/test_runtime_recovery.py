@@ -86,7 +86,9 @@ def test_nominal_trajectory_in_the_plan_file(corridor, tmp_path):
     assert np.array_equal(back.trajectory.q, tr.q) and back.trajectory.limits.source == "default"
 
 
-def test_200_locks_on_the_certificate_are_certified(corridor):
+@pytest.mark.parametrize("which", ["corridor", "panda"])
+def test_200_locks_on_the_certificate_are_certified(which, request):
+    corridor = request.getfixturevalue(which)  # a planar and a spatial certified plan
     rng = np.random.default_rng(0)
     cert = corridor.certificate
     prone = corridor.scenario.robot.failure_prone
