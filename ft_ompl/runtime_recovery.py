@@ -7,8 +7,8 @@ somewhere near its path, possibly moving) — a trajectory to the goal that neve
    (`ft_ompl.trajectory.braking`: the least excursion; monotone in every joint); the locked joint's velocity is
    zero from the lock on (its measured velocity, if any, is ignored: the joint is braked). The
    braking segment is collision checked.
-1. **On the certificate**: each certificate type has a hook (`CERTIFICATE_HOOKS`, keyed by the
-   certificate's class; `register_certificate_hook` adds one, e.g. for the `grid` method) that
+1. **On the certificate**: each certificate type has a hook (`ft_ompl.certificate_hooks`, keyed
+   by the certificate's class; `register_certificate_hook` adds one, e.g. for the `grid` method) that
    finds the lock point of the certificate nearest the measured configuration — a point with
    q_J equal to the measured value exactly — and, when it is within `tolerance` (default: the
    plan's collision resolution, max-norm), returns the certified recovery from there: for a
@@ -40,16 +40,13 @@ import time as _time
 import weakref
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Callable
 
 import numpy as np
 
-from ft_ompl.angles import nearest_representative, torus_difference
-from ft_ompl.baselines import PKPlan
+from ft_ompl.certificate_hooks import CERTIFICATE_HOOKS, CertifiedPath, register_certificate_hook
 from ft_ompl.kinematics import Kinematics, task_errors_batch
 from ft_ompl.pipeline import FailurePlan, make_validator
 from ft_ompl.result import PlanResult
-from ft_ompl.surface import recover as surface_recover
 from ft_ompl.trajectory import Trajectory, braking, parametrize, path_tolerances, plan_trajectory, scenario_limits
 from ft_ompl.validation import densify
 
@@ -60,29 +57,6 @@ __all__ = ["RecoveryInputError", "RuntimeRecovery", "RecoveryContext", "Certifie
 class RecoveryInputError(ValueError):
     """Bad input to a run-time recovery (joint out of range, wrong length, a configuration in
     collision or outside the limits, a time outside the trajectory)."""
-
-
-@dataclass(frozen=True, kw_only=True, eq=False)
-class CertifiedPath:
-    """What a certificate hook returns: the certified joint path from the measured
-    configuration (J constant, ending on the goal), where it came from, and how far the measured
-    configuration was from the certificate's lock point (rad, max-norm)."""
-
-    path: np.ndarray
-    source: str
-    distance: float
-    valid: bool
-    reason: str = ""
-
-
-# hook(context, q, joint, tolerance) -> CertifiedPath (valid or not) or None (not on the certificate)
-CertificateHook = Callable[["RecoveryContext", np.ndarray, int, float], "CertifiedPath | None"]
-CERTIFICATE_HOOKS: dict[type, CertificateHook] = {}
-
-
-def register_certificate_hook(cls: type, hook: CertificateHook) -> None:
-    """Let `recover_from` use certificates of class `cls` (e.g. the grid method's)."""
-    CERTIFICATE_HOOKS[cls] = hook
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -122,95 +96,6 @@ class RuntimeRecovery:
         if samples:
             out["trajectory"] = None if self.trajectory is None else self.trajectory.to_json()
         return out
-
-
-# --- lock points on polylines ----------------------------------------------------------------------
-
-
-def lock_point(path: np.ndarray, joint: int, value: float, q: np.ndarray,
-               wraps: np.ndarray) -> tuple[float, np.ndarray, float] | None:
-    """The point of the polyline `path` (M, n) with coordinate `joint` exactly `value` nearest
-    to q (max-norm, torus difference in wrapping joints): (fraction of the path's joint-space
-    length, the point, its distance), or None if the path never takes that value."""
-    if wraps[joint]:  # the representative of the locked value nearest the path's range
-        mid = 0.5 * (path[:, joint].min() + path[:, joint].max())
-        value = mid + float(torus_difference(value, mid, np.array(True)))
-    x = path[:, joint] - value
-    if len(path) == 1:
-        return (0.0, path[0].copy(), float(np.abs(torus_difference(q, path[0], wraps)).max())) if x[0] == 0 else None
-    a, b = x[:-1], x[1:]
-    seg = np.nonzero((a * b <= 0.0))[0]
-    if seg.size == 0:
-        return None
-    pa, pb = path[seg], path[seg + 1]
-    da, db = a[seg], b[seg]
-    flat = da == db  # the joint is constant (= value) along the segment: nearest point by projection
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = np.where(flat, 0.0, da / (da - db))
-    if flat.any():
-        ab = pb[flat] - pa[flat]
-        rel = torus_difference(q, pa[flat], wraps)
-        lam[flat] = np.clip((rel * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-300), 0.0, 1.0)
-    pts = pa + lam[:, None] * (pb - pa)
-    pts[:, joint] = value
-    dist = np.abs(torus_difference(q, pts, wraps)).max(axis=1)
-    best = int(np.argmin(dist))
-    seg_len = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    total = cum[-1]
-    k = int(seg[best])
-    frac = (cum[k] + lam[best] * seg_len[k]) / total if total > 0 else 0.0
-    return float(np.clip(frac, 0.0, 1.0)), pts[best], float(dist[best])
-
-
-def _from_measured(ctx: RecoveryContext, q: np.ndarray, joint: int, point: np.ndarray, rec_path: np.ndarray,
-                   rec_valid: bool, rec_reason: str, source: str, distance: float) -> CertifiedPath:
-    """The certified path from the measured q: q -> lock point -> the certificate's recovery,
-    shifted to q's representative in wrapping joints, the locked joint exactly q[joint]."""
-    shift = q - nearest_representative(q, point, ctx.robot.wraps)  # multiples of 2π
-    path = np.vstack([q[None], rec_path + shift])
-    path[:, joint] = q[joint]
-    connection_ok = ctx.validator.check_polyline(path[:2]) if distance > 0 else True
-    valid = rec_valid and connection_ok
-    reason = rec_reason if not rec_valid else ("" if connection_ok else "the connection to the certificate collides")
-    return CertifiedPath(path=path, source=source, distance=distance, valid=valid, reason=reason)
-
-
-def _surface_hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
-    """Failure surface: the nearest lock point on S(·, v) over the nominal v and the window
-    samples (each path is monotone in every joint: one crossing per path), then the level-set
-    recovery from it (`ft_ompl.surface.recover` with that v as the path followed)."""
-    plan: FailurePlan = ctx.certificate
-    best = None
-    for v, path in ctx.surface_paths:
-        hit = lock_point(path, joint, float(q[joint]), q, ctx.robot.wraps)
-        if hit is not None and (best is None or hit[2] < best[2][2]):
-            best = (v, path, hit)
-            if v == plan.nominal_v and hit[2] <= tolerance:
-                break  # the nominal path is the common case: done
-    if best is None or best[2][2] > tolerance:
-        return None
-    v, _, (t, point, dist) = best
-    rec = surface_recover(plan.surface, v, t, joint, validator=ctx.validator, kin=ctx.kinematics, goal=ctx.scenario.goal)
-    source = "surface level set" + ("" if v == plan.nominal_v else f" (window path v={v:.3f})")
-    return _from_measured(ctx, q, joint, point, rec.configurations, rec.valid, rec.reason, source, dist)
-
-
-def _pk_hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
-    """Fixed-path baseline: the nearest lock point on its nominal path, then its alternate
-    trajectory (the locked arm tracking the rest of the Cartesian path)."""
-    plan: PKPlan = ctx.certificate
-    hit = lock_point(plan.path, joint, float(q[joint]), q, ctx.robot.wraps)
-    if hit is None or hit[2] > tolerance:
-        return None
-    t, point, dist = hit
-    rec = plan.recover(t, joint, validator=ctx.validator)
-    return _from_measured(ctx, q, joint, point, rec.configurations, rec.valid, rec.reason,
-                          "pk alternate trajectory", dist)
-
-
-register_certificate_hook(FailurePlan, _surface_hook)
-register_certificate_hook(PKPlan, _pk_hook)
 
 
 # --- the context of one plan ------------------------------------------------------------------------
@@ -342,7 +227,8 @@ class RecoveryContext:
             found = hook(self, q, joint, tolerance)
             timings["certificate"] = 1e3 * (_time.perf_counter() - t1)
             if found is not None and found.valid:
-                after = found.path if brake.duration == 0 else np.vstack([q_stop[None], found.path])  # back to q
+                # From the stop back to q along the (checked) braking motion, then the certified path.
+                after = found.path if brake.duration == 0 else np.vstack([brake.q[::-1], found.path[1:]])
                 traj = self._trajectory(after, brake)
                 timings["trajectory"] = 1e3 * (_time.perf_counter() - t1) - timings["certificate"]
                 path = after if brake.duration == 0 else np.vstack([brake.q, after[1:]])
@@ -428,7 +314,7 @@ def context_for(plan: PlanResult) -> RecoveryContext:
     if hit is not None and hit[0]() is plan:
         return hit[1]
     ctx = RecoveryContext(plan).warm_up()
-    _CONTEXTS[key] = (weakref.ref(plan, lambda _, k=key: _CONTEXTS.pop(k, None)), ctx)
+    _CONTEXTS[key] = (weakref.ref(plan, lambda _, k=key, d=_CONTEXTS: d.pop(k, None)), ctx)
     return ctx
 
 

@@ -2,7 +2,6 @@
 
 import math
 
-import pytest
 
 from ft_ompl.trajectory import plan_trajectory
 from ft_ompl.viz.content import view_content, view_from_plan_data
