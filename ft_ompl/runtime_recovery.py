@@ -334,7 +334,8 @@ def bench_recovery(*, seed: int = 0, directory: str = "scenarios", locks: int = 
     `locks` random (time, failure-prone joint) along the nominal trajectory (moving: braking,
     certificate, trajectory), and `off_locks` configurations perturbed 2–3° per joint off the
     path (at rest; replanning within `budget` s when off the certificate). Median and max ms per
-    scenario; the one-off preparation of a plan (`context_for`) is reported apart."""
+    scenario (wall clock, and CPU time for the on-certificate calls); the one-off preparation of
+    a plan (`context_for`) is reported apart."""
     from pathlib import Path
 
     from ft_ompl.plan import plan
@@ -354,11 +355,12 @@ def bench_recovery(*, seed: int = 0, directory: str = "scenarios", locks: int = 
         out[f"{name}_prepare_ms"] = 1e3 * (_time.perf_counter() - t0)
         prone = result.scenario.robot.failure_prone
         duration = ctx.nominal_trajectory.duration
-        on, certified = [], 0
+        on, on_cpu, certified = [], [], 0
         for k in range(locks):
-            t1 = _time.perf_counter()
+            t1, c1 = _time.perf_counter(), _time.process_time()
             rec = ctx.recover(int(prone[k % len(prone)]), time=float(rng.uniform(0, duration)))
             on.append(1e3 * (_time.perf_counter() - t1))
+            on_cpu.append(1e3 * (_time.process_time() - c1))
             certified += rec.certified
         off, found, off_cert, tried = [], 0, 0, 0
         n = result.scenario.robot.n
@@ -374,6 +376,8 @@ def bench_recovery(*, seed: int = 0, directory: str = "scenarios", locks: int = 
             off_cert += rec.certified
             tried += 1
         out.update({f"{name}_on_median_ms": float(np.median(on)), f"{name}_on_max_ms": float(np.max(on)),
+                    # CPU time of this process: what the call costs, without waiting for a busy machine's cores
+                    f"{name}_on_cpu_median_ms": float(np.median(on_cpu)), f"{name}_on_cpu_max_ms": float(np.max(on_cpu)),
                     f"{name}_on_certified": certified / locks,
                     f"{name}_off_median_ms": float(np.median(off)), f"{name}_off_max_ms": float(np.max(off)),
                     f"{name}_off_found": found / off_locks, f"{name}_off_certified": off_cert / off_locks})

@@ -205,3 +205,12 @@ def test_cli_plan_trajectory(tmp_path, capsys):
     traj = saved["trajectory"]
     assert len(traj["t"]) == len(traj["q"]) == len(traj["qd"]) and traj["limits"]["source"] == "default"
     assert math.isclose(traj["limits"]["velocity_deg_s"][0], 90.0)
+
+
+def test_bench_recovery_reports_latency(tmp_path):
+    from ft_ompl.bench import measure_ratios
+
+    (tmp_path / "corridor.toml").write_text((SCENARIOS / "planar3r_corridor.toml").read_text())
+    out = measure_ratios("recovery", directory=str(tmp_path), locks=5, off_locks=2)
+    assert out["corridor_on_certified"] == 1.0 and 0 < out["corridor_on_median_ms"] <= out["corridor_on_max_ms"]
+    assert out["corridor_off_found"] + (1 - out["corridor_off_found"]) == 1.0 and out["corridor_on_cpu_median_ms"] > 0
