@@ -423,8 +423,8 @@ def _level_walk(surface: FailureSurface, joint: int, value: float, v0: float, v1
     vs = np.unique(np.concatenate([[v0, v1], between]))
     if v1 < v0:
         vs = vs[::-1]
+    u = surface.solve_u(joint, value, vs)
     for _ in range(20):
-        u = surface.solve_u(joint, value, vs)
         u[0] = u0
         u[-1] = 1.0
         q = surface.evaluate(u, vs)
@@ -432,7 +432,10 @@ def _level_walk(surface: FailureSurface, joint: int, value: float, v0: float, v1
         coarse = np.nonzero(gaps > res)[0]
         if coarse.size == 0:
             return q
-        vs = np.insert(vs, coarse + 1, 0.5 * (vs[coarse] + vs[coarse + 1]))
+        mids = 0.5 * (vs[coarse] + vs[coarse + 1])
+        # Only the new v need solving (solve_u works element by element: the same u as solving all).
+        u = np.insert(u, coarse + 1, surface.solve_u(joint, value, mids))
+        vs = np.insert(vs, coarse + 1, mids)
     return q
 
 
