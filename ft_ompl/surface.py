@@ -98,11 +98,21 @@ class FailureSurface:
         """u (V,) with S_joint(u, v) = value, by bisection (S_joint is monotone in u)."""
         v = np.atleast_1d(np.asarray(v, dtype=float))
         lo, hi = np.zeros(len(v)), np.ones(len(v))
-        g, _, _ = self._interp(v) if len(self.v) > 1 else (self.samples[[0] * len(v)], None, None)
+        if len(self.v) > 1:
+            g, s0, s1 = self._interp(v)
+        else:
+            g, s0, s1 = self.samples[[0] * len(v)], self.s0[[0] * len(v)], self.s1[[0] * len(v)]
         increasing = g[:, joint] >= self.theta_s[joint]
+        theta_j, delta = self.theta_s[joint], g[:, joint] - self.theta_s[joint]
+        shaped = joint == self.shape_joint
+        if not shaped:  # S_joint is linear in u: the root in closed form (what the bisection converges to)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                u = np.clip((value - theta_j) / delta, 0.0, 1.0)
+            return np.where(delta == 0.0, np.where(theta_j < value, 1.0, 0.0), u)
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            s = self.evaluate(mid, v)[:, joint]
+            # = self.evaluate(mid, v)[:, joint], with the interpolation of v done once
+            s = theta_j + (hermite(mid, s0, s1) if shaped else mid) * delta
             below = np.where(increasing, s < value, s > value)
             lo = np.where(below, mid, lo)
             hi = np.where(below, hi, mid)
@@ -413,8 +423,8 @@ def _level_walk(surface: FailureSurface, joint: int, value: float, v0: float, v1
     vs = np.unique(np.concatenate([[v0, v1], between]))
     if v1 < v0:
         vs = vs[::-1]
+    u = surface.solve_u(joint, value, vs)
     for _ in range(20):
-        u = surface.solve_u(joint, value, vs)
         u[0] = u0
         u[-1] = 1.0
         q = surface.evaluate(u, vs)
@@ -422,7 +432,10 @@ def _level_walk(surface: FailureSurface, joint: int, value: float, v0: float, v1
         coarse = np.nonzero(gaps > res)[0]
         if coarse.size == 0:
             return q
-        vs = np.insert(vs, coarse + 1, 0.5 * (vs[coarse] + vs[coarse + 1]))
+        mids = 0.5 * (vs[coarse] + vs[coarse + 1])
+        # Only the new v need solving (solve_u works element by element: the same u as solving all).
+        u = np.insert(u, coarse + 1, surface.solve_u(joint, value, mids))
+        vs = np.insert(vs, coarse + 1, mids)
     return q
 
 
