@@ -53,7 +53,10 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
     if args.out:
         lines.append(f"  plan written to {args.out}")
     if args.plot:
-        from ft_ompl.viz.figures import plot_plan
+        if result.method == "grid" and result.certificate is not None:
+            from ft_ompl.viz.grid_plot import plot_grid_plan as plot_plan  # with the map's FT boxes
+        else:
+            from ft_ompl.viz.figures import plot_plan
 
         plot_plan(result, args.plot)
         lines.append(f"  plot: {args.plot}")

@@ -146,7 +146,7 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
                 "grid_build_ms": tm.get("build"),
                 "grid_search_ms": tm.get("search"),
                 "grid_attempts": st.get("attempts"),
-                "grid_ft_boxes": st.get("ft_cons"),
+                "grid_free_boxes": st.get("free_conservative"),
             })
             steps["grid"] = {k: rec[k] for k in rec if k.startswith("grid_")}
         else:
