@@ -15,52 +15,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ft_ompl.fk_kernels import chain_frames, mul33
+
 __all__ = ["ChainData", "chain_data", "error_and_jacobian", "trace_run", "limit_crossing",
            "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR", "REASON_MAX"]
 
 REASON_CLOSED, REASON_LIMIT, REASON_SINGULAR, REASON_MAX = 0, 1, 2, 3
 IK_TOL = 1e-12
-
-ChainData = tuple  # (Rp, tp, axes, tipR, tipp, kind, scale)
-
-
-def chain_data(robot) -> ChainData:
-    """The chain constants of a `Robot`, as contiguous arrays for the kernels."""
-    kind = {"planar": 0, "position": 1, "pose": 2}[robot.task.value]
-    return (
-        np.ascontiguousarray(robot.placement_rotations, dtype=np.float64),
-        np.ascontiguousarray(robot.placement_translations, dtype=np.float64),
-        np.ascontiguousarray(robot.axes, dtype=np.float64),
-        np.ascontiguousarray(robot.tip_rotation, dtype=np.float64),
-        np.ascontiguousarray(robot.tip_translation, dtype=np.float64),
-        kind,
-        float(robot.scale),
-    )
-
-
-@njit(cache=True)
-def _mul33(a, b, out):
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
-
-
-@njit(cache=True)
-def _rot_into(axis, angle, out):
-    """Rotation about a unit axis (Rodrigues) written into out (3, 3)."""
-    c, s = np.cos(angle), np.sin(angle)
-    x, y, z = axis[0], axis[1], axis[2]
-    v = 1.0 - c
-    out[0, 0] = c + x * x * v
-    out[0, 1] = x * y * v - z * s
-    out[0, 2] = x * z * v + y * s
-    out[1, 0] = y * x * v + z * s
-    out[1, 1] = c + y * y * v
-    out[1, 2] = y * z * v - x * s
-    out[2, 0] = z * x * v - y * s
-    out[2, 1] = z * y * v + x * s
-    out[2, 2] = c + z * z * v
-
 
 @njit(cache=True)
 def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r):
@@ -68,24 +29,11 @@ def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, tar
     (rows: positions / scale, then L·J_ω for pose tasks, with L the rate matrix of the
     cross-product orientation error)."""
     n = q.shape[0]
-    rot = np.eye(3)
-    tmp = np.empty((3, 3))
-    jrot = np.empty((3, 3))
-    pos = np.zeros(3)
+    rot = np.empty((3, 3))
     origins = np.empty((n, 3))
     zs = np.empty((n, 3))
-    for k in range(n):
-        for i in range(3):
-            pos[i] += rot[i, 0] * tp[k, 0] + rot[i, 1] * tp[k, 1] + rot[i, 2] * tp[k, 2]
-        _mul33(rot, rp[k], tmp)
-        for i in range(3):
-            zs[k, i] = tmp[i, 0] * axes[k, 0] + tmp[i, 1] * axes[k, 1] + tmp[i, 2] * axes[k, 2]
-            origins[k, i] = pos[i]
-        _rot_into(axes[k], q[k], jrot)
-        _mul33(tmp, jrot, rot)
     tip = np.empty(3)
-    for i in range(3):
-        tip[i] = pos[i] + rot[i, 0] * tip_p[0] + rot[i, 1] * tip_p[1] + rot[i, 2] * tip_p[2]
+    chain_frames(q, rp, tp, axes, tip_p, origins, zs, rot, tip, True)
     m = 2 if kind == 0 else (3 if kind == 1 else 6)
     k_pos = 2 if kind == 0 else 3
     err = np.empty(m)
@@ -101,7 +49,7 @@ def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, tar
             jac[2, j] = (zx * ly - zy * lx) / scale
     if kind == 2:
         frame = np.empty((3, 3))
-        _mul33(rot, tip_r, frame)
+        mul33(rot, tip_r, frame)
         lmat = np.zeros((3, 3))
         for a in range(3):
             r0, r1, r2 = frame[0, a], frame[1, a], frame[2, a]

@@ -199,23 +199,18 @@ class CollisionChecker:
         self._cap_p0 = np.array([o.p0 for o in capsules], dtype=float).reshape(-1, d)
         self._cap_p1 = np.array([o.p1 for o in capsules], dtype=float).reshape(-1, d)
         self._cap_r = np.array([o.radius for o in capsules], dtype=float)
-        self._link_a = np.array([c.a for c in robot.capsules], dtype=int)
-        self._link_r = np.array([c.radius for c in robot.capsules], dtype=float)
-        pairs = robot.self_collision_pairs if self_collision else ()
-        self._pair_i = np.array([p[0] for p in pairs], dtype=int)
-        self._pair_j = np.array([p[1] for p in pairs], dtype=int)
+        data = robot.kernel_data
+        self._link_a, self._link_r = data.link_a, data.link_r
+        _, _, _, self._pair_i, self._pair_j = data.capsules(self_collision)
         if self._boxes:
             self._fcl_robot = _FclRobot(robot)
             self._fcl_boxes = [_fcl_obstacle(b, robot.is_planar) for b in self._boxes]
         self.checks = 0  # configurations checked, for statistics
         c = np.ascontiguousarray
-        links = np.array(robot.link_lengths if robot.link_lengths is not None else [0.0], dtype=float)
+        # The kernels' arguments: the robot's record (chain, capsules), then the obstacles.
         self._kernel = (
-            bool(robot.is_planar and robot.link_lengths is not None), c(links),
-            c(robot.placement_rotations, dtype=float), c(robot.placement_translations, dtype=float),
-            c(robot.axes, dtype=float), c(robot.tip_rotation, dtype=float), c(robot.tip_translation, dtype=float),
-            d, c(self._link_a), c(self._link_r), c(self._sphere_c), c(self._sphere_r),
-            c(self._cap_p0), c(self._cap_p1), c(self._cap_r), c(self._pair_i), c(self._pair_j),
+            *data.points, *data.capsules(self_collision),
+            c(self._sphere_c), c(self._sphere_r), c(self._cap_p0), c(self._cap_p1), c(self._cap_r),
             *_box_arrays(self._boxes, d),
         )
 

@@ -13,61 +13,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["states_clearance", "paths_free"]
+from ft_ompl.fk_kernels import chain_points
 
-
-@njit(cache=True)
-def _chain_points(q, planar, links, rp, tp, axes, tip_r, tip_p, out):
-    """Chain points (n + 2, d) of one configuration into out: base, joint origins, tip."""
-    n = q.shape[0]
-    if planar:
-        x = 0.0
-        y = 0.0
-        phi = 0.0
-        out[0, 0] = 0.0
-        out[0, 1] = 0.0
-        out[1, 0] = 0.0
-        out[1, 1] = 0.0
-        for k in range(n):
-            phi += q[k]
-            x += links[k] * np.cos(phi)
-            y += links[k] * np.sin(phi)
-            out[k + 2, 0] = x
-            out[k + 2, 1] = y
-        return
-    rot = np.eye(3)
-    tmp = np.empty((3, 3))
-    pos = np.zeros(3)
-    out[0, 0] = 0.0
-    out[0, 1] = 0.0
-    out[0, 2] = 0.0
-    for k in range(n):
-        for i in range(3):
-            pos[i] += rot[i, 0] * tp[k, 0] + rot[i, 1] * tp[k, 1] + rot[i, 2] * tp[k, 2]
-        for i in range(3):
-            for j in range(3):
-                tmp[i, j] = rot[i, 0] * rp[k, 0, j] + rot[i, 1] * rp[k, 1, j] + rot[i, 2] * rp[k, 2, j]
-        c, s = np.cos(q[k]), np.sin(q[k])
-        ax, ay, az = axes[k, 0], axes[k, 1], axes[k, 2]
-        v = 1.0 - c
-        r00 = c + ax * ax * v
-        r01 = ax * ay * v - az * s
-        r02 = ax * az * v + ay * s
-        r10 = ay * ax * v + az * s
-        r11 = c + ay * ay * v
-        r12 = ay * az * v - ax * s
-        r20 = az * ax * v - ay * s
-        r21 = az * ay * v + ax * s
-        r22 = c + az * az * v
-        for i in range(3):
-            a0, a1, a2 = tmp[i, 0], tmp[i, 1], tmp[i, 2]
-            rot[i, 0] = a0 * r00 + a1 * r10 + a2 * r20
-            rot[i, 1] = a0 * r01 + a1 * r11 + a2 * r21
-            rot[i, 2] = a0 * r02 + a1 * r12 + a2 * r22
-        for i in range(3):
-            out[k + 1, i] = pos[i]
-    for i in range(3):
-        out[n + 1, i] = pos[i] + rot[i, 0] * tip_p[0] + rot[i, 1] * tip_p[1] + rot[i, 2] * tip_p[2]
+__all__ = ["states_clearance", "paths_free", "monotone_paths_free"]
 
 
 @njit(cache=True)
@@ -209,7 +157,7 @@ def _fold(best, d2, reach, stop_at_contact):
 
 
 @njit(cache=True)
-def _state_clearance(pts, d, link_a, link_r, sc, sr, c0, c1, cr, pair_i, pair_j, bc, brot, bhalf, bradius,
+def _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius,
                      stop_at_contact):
     """Smallest signed distance of one configuration's capsules (inf without geometry). With
     stop_at_contact, returns -1 as soon as any pair touches (a yes/no answer). A capsule that
@@ -269,23 +217,23 @@ def _state_clearance(pts, d, link_a, link_r, sc, sr, c0, c1, cr, pair_i, pair_j,
 
 
 @njit(cache=True)
-def states_clearance(q, stop_at_contact, planar, links, rp, tp, axes, tip_r, tip_p, d, link_a, link_r, sc, sr, c0, c1,
-                     cr, pair_i, pair_j, bc, brot, bhalf, bradius):
+def states_clearance(q, stop_at_contact, planar, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr,
+                     c0, c1, cr, bc, brot, bhalf, bradius):
     """(N,) clearance of configurations (N, n); with stop_at_contact only its sign is
     meaningful (-1 at the first contact), which is all a yes/no check needs."""
     count, n = q.shape
     pts = np.empty((n + 2, d))
     out = np.empty(count)
     for k in range(count):
-        _chain_points(q[k], planar, links, rp, tp, axes, tip_r, tip_p, pts)
-        out[k] = _state_clearance(pts, d, link_a, link_r, sc, sr, c0, c1, cr, pair_i, pair_j, bc, brot, bhalf, bradius,
+        chain_points(q[k], planar, links, rp, tp, axes, tip_p, pts)
+        out[k] = _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius,
                                   stop_at_contact)
     return out
 
 
 @njit(cache=True)
-def paths_free(states, order, planar, links, rp, tp, axes, tip_r, tip_p, d, link_a, link_r, sc, sr, c0, c1, cr,
-               pair_i, pair_j, bc, brot, bhalf, bradius):
+def paths_free(states, order, planar, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1,
+               cr, bc, brot, bhalf, bradius):
     """(P,) bool for paths (P, U, n): states visited in `order` (coarse first), stopping at
     the first contact of each path. Also returns how many states were checked."""
     count, length, n = states.shape
@@ -294,17 +242,17 @@ def paths_free(states, order, planar, links, rp, tp, axes, tip_r, tip_p, d, link
     checked = 0
     for p in range(count):
         for idx in range(order.shape[0]):
-            _chain_points(states[p, order[idx]], planar, links, rp, tp, axes, tip_r, tip_p, pts)
+            chain_points(states[p, order[idx]], planar, links, rp, tp, axes, tip_p, pts)
             checked += 1
-            if _state_clearance(pts, d, link_a, link_r, sc, sr, c0, c1, cr, pair_i, pair_j, bc, brot, bhalf, bradius, True) <= 0.0:
+            if _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius, True) <= 0.0:
                 out[p] = False
                 break
     return out, checked
 
 
 @njit(cache=True)
-def monotone_paths_free(theta, goals, shape_joint, s0, s1, count, order, lo, hi, planar, links, rp, tp, axes, tip_r,
-                        tip_p, d, link_a, link_r, sc, sr, c0, c1, cr, pair_i, pair_j, bc, brot, bhalf, bradius):
+def monotone_paths_free(theta, goals, shape_joint, s0, s1, count, order, lo, hi, planar, links, rp, tp, axes, tip_p,
+                        d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius):
     """(P,) bool for monotone paths θ -> goals[p] (see ft_ompl.monotonic: every joint linear in
     u except `shape_joint[p]` (-1: none), a Hermite curve with end slopes s0[p], s1[p]), sampled
     at `count` equally spaced u and visited in `order`: within [lo, hi] and collision free.
@@ -336,8 +284,8 @@ def monotone_paths_free(theta, goals, shape_joint, s0, s1, count, order, lo, hi,
             if not inside:
                 out[p] = False
                 break
-            _chain_points(q, planar, links, rp, tp, axes, tip_r, tip_p, pts)
-            if _state_clearance(pts, d, link_a, link_r, sc, sr, c0, c1, cr, pair_i, pair_j, bc, brot, bhalf, bradius,
+            chain_points(q, planar, links, rp, tp, axes, tip_p, pts)
+            if _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius,
                                 True) <= 0.0:
                 out[p] = False
                 break

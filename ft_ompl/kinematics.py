@@ -2,7 +2,8 @@
 
 Two paths:
 - single configurations go through pinocchio (`Kinematics`, which owns a `pinocchio.Data`);
-- batches of configurations, shaped (N, n), go through numpy (`chain_points_batch`,
+- batches of configurations, shaped (N, n), go through the compiled forward-kinematics kernel
+  (`ft_ompl.fk_kernels`) and numpy (`chain_points_batch`,
   `tip_batch`), which is what collision checking and path validation use.
 
 Task errors are made unitless by dividing positions by the arm's reach (`Robot.scale`), so one
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ft_ompl.fk_kernels import chain_frames_batch
 from ft_ompl.robot import Robot, TaskKind
 
 __all__ = [
@@ -219,15 +221,6 @@ class Kinematics:
 # --- batched forward kinematics (numpy) ----------------------------------------------------------
 
 
-def _rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotations about a fixed unit axis by angles (N,) (Rodrigues)."""
-    c, s = np.cos(angles), np.sin(angles)
-    x, y, z = axes
-    k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
-    kk = k @ k
-    return np.eye(3) + s[:, None, None] * k + (1.0 - c)[:, None, None] * kk
-
-
 def _planar_points(robot: Robot, q: np.ndarray) -> np.ndarray:
     phi = np.cumsum(q, axis=-1)
     links = np.asarray(robot.link_lengths)
@@ -239,21 +232,11 @@ def _planar_points(robot: Robot, q: np.ndarray) -> np.ndarray:
 
 def _chain(robot: Robot, q: np.ndarray, *, with_axes: bool = False):
     """Joint origins (N, n, 3), tip position (N, 3), tip rotation (N, 3, 3) and, if asked,
-    the joint axes in world coordinates (N, n, 3)."""
-    count = q.shape[0]
-    rot = np.broadcast_to(np.eye(3), (count, 3, 3))
-    pos = np.zeros((count, 3))
-    origins = np.empty((count, robot.n, 3))
-    axes = np.empty((count, robot.n, 3)) if with_axes else None
-    for k in range(robot.n):
-        pos = pos + rot @ robot.placement_translations[k]
-        rot = rot @ robot.placement_rotations[k]
-        if with_axes:
-            axes[:, k] = rot @ robot.axes[k]
-        rot = rot @ _rotations(robot.axes[k], q[:, k])
-        origins[:, k] = pos
-    tip_p = pos + rot @ robot.tip_translation
-    tip_r = rot @ robot.tip_rotation
+    the joint axes in world coordinates (N, n, 3): the compiled forward-kinematics kernel
+    (`ft_ompl.fk_kernels`) over the batch."""
+    data = robot.kernel_data
+    origins, tip_p, tip_r, axes = chain_frames_batch(np.ascontiguousarray(q, dtype=float), data.rot, data.trans,
+                                                     data.axes, data.tip_rot, data.tip_trans)
     if with_axes:
         return origins, tip_p, tip_r, axes
     return origins, tip_p, tip_r

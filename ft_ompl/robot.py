@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from ft_ompl.geometry import segment_segment_distance
+from ft_ompl.kernel_data import KernelData, kernel_data
 
 __all__ = [
     "TaskKind",
@@ -136,6 +137,12 @@ class Robot:
         """Upper bound on the distance from joint 1's origin to the tip (sum of link lengths)."""
         seg = np.linalg.norm(np.diff(self.chain_points_at(np.zeros(self.n)), axis=0), axis=1)
         return float(seg[1:].sum())
+
+    @cached_property
+    def kernel_data(self) -> KernelData:
+        """The chain, capsules and limits as contiguous read-only arrays for the compiled
+        kernels, built once per robot (see `ft_ompl.kernel_data`)."""
+        return kernel_data(self)
 
     @property
     def scale(self) -> float:

@@ -132,13 +132,12 @@ class _Tracer:
         self.robot = robot
         self.step = float(step)
         self.max_samples = max_samples
-        self.wraps = np.ascontiguousarray(robot.wraps)
-        self.lo = np.ascontiguousarray(robot.limits[:, 0], dtype=float)
-        self.hi = np.ascontiguousarray(robot.limits[:, 1], dtype=float)
+        data = robot.kernel_data
+        self.wraps, self.lo, self.hi = data.wraps, data.lo, data.hi
         tp = np.zeros(3)
         tp[: len(target.position)] = target.position
         tr = np.eye(3) if target.rotation is None else np.ascontiguousarray(target.rotation, dtype=float)
-        self.args = chain_kernels.chain_data(robot) + (tp, tr)
+        self.args = data.chain + (tp, tr)
         self._buffer = np.empty((max_samples, robot.n))
 
     def tangent(self, q: np.ndarray) -> np.ndarray | None:

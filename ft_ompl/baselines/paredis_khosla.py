@@ -136,25 +136,15 @@ def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: 
     Compiled (`chain_kernels.track_locked_batch`)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
     locked = np.ascontiguousarray(np.broadcast_to(np.asarray(locked, dtype=np.int64), (len(q),)))
-    if robot.is_planar and robot.link_lengths is not None:
-        links = np.asarray(robot.link_lengths, dtype=float)
+    data = robot.kernel_data
+    if data.planar:
         tp = np.ascontiguousarray(target.position, dtype=float)
-        return chain_kernels.track_locked_planar(q, locked, links, tp, float(robot.scale), tol, iterations, max_step,
+        return chain_kernels.track_locked_planar(q, locked, data.links, tp, data.scale, tol, iterations, max_step,
                                                  damping)
     tp = np.zeros(3)
     tp[: len(target.position)] = target.position
     tr = np.eye(3) if target.rotation is None else np.ascontiguousarray(target.rotation, dtype=float)
-    return chain_kernels.track_locked_batch(q, locked, *_chain_data(robot), tp, tr, tol, iterations, max_step, damping)
-
-
-_CHAIN_DATA: dict[int, tuple] = {}
-
-
-def _chain_data(robot: Robot) -> tuple:
-    key = id(robot)
-    if key not in _CHAIN_DATA or _CHAIN_DATA[key][0] is not robot:
-        _CHAIN_DATA[key] = (robot, chain_kernels.chain_data(robot))
-    return _CHAIN_DATA[key][1]
+    return chain_kernels.track_locked_batch(q, locked, *data.chain, tp, tr, tol, iterations, max_step, damping)
 
 
 # --- preimages along the path -----------------------------------------------------------------------

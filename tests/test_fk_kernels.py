@@ -1,0 +1,98 @@
+"""The one forward-kinematics kernel and the compiled task error / Jacobian, against pinocchio,
+on every catalog robot at random configurations."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ft_ompl import chain_kernels, fk_kernels
+from ft_ompl.kernel_data import KernelData
+from ft_ompl.kinematics import Kinematics, TaskPoint, chain_points_batch
+from ft_ompl.robots import CATALOG
+
+from conftest import random_configurations
+
+
+def _pinocchio_frames(robot, q):
+    """Joint origins (n, 3), joint axes in the world (n, 3) and the tip frame, from pinocchio."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    origins = np.array([data.oMi[k].translation for k in range(1, robot.n + 1)])
+    axes = np.array([data.oMi[k].rotation @ robot.axes[k - 1] for k in range(1, robot.n + 1)])
+    return origins, axes, data.oMf[robot.tip_frame]
+
+
+@pytest.mark.parametrize("name", sorted(CATALOG))
+def test_fk_kernel_matches_pinocchio(catalog, rng, name):
+    robot = catalog[name]
+    data = robot.kernel_data
+    q = random_configurations(robot, rng, 40)
+    origins, tips, tip_rots, zs = fk_kernels.chain_frames_batch(q, data.rot, data.trans, data.axes, data.tip_rot,
+                                                                data.tip_trans)
+    scale = robot.reach
+    for b in range(len(q)):
+        ref_o, ref_z, ref_tip = _pinocchio_frames(robot, q[b])
+        np.testing.assert_allclose(origins[b], ref_o, atol=1e-12 * scale)
+        np.testing.assert_allclose(zs[b], ref_z, atol=1e-12)
+        np.testing.assert_allclose(tips[b], ref_tip.translation, atol=1e-12 * scale)
+        np.testing.assert_allclose(tip_rots[b], ref_tip.rotation, atol=1e-12)
+        # The collision kernels' chain points: base, joint origins, tip (planar arms: the
+        # closed-form chain in the plane, which pinocchio puts at z = 0).
+        pts = np.empty((robot.n + 2, robot.workspace_dim))
+        fk_kernels.chain_points(q[b], *data.points, pts)
+        ref = np.vstack([np.zeros(3), ref_o, ref_tip.translation])[:, : robot.workspace_dim]
+        np.testing.assert_allclose(pts, ref, atol=1e-12 * scale)
+    # The numpy batch path goes through the same kernel.
+    np.testing.assert_allclose(chain_points_batch(robot, q)[:, -1, : robot.workspace_dim],
+                               tips[:, : robot.workspace_dim], atol=1e-12 * scale)
+
+
+def _target(kin, robot, q_target):
+    tip = kin.tip(q_target)
+    k = robot.workspace_dim if robot.is_planar else 3
+    rot = tip.rotation.copy() if robot.m == 6 else None
+    return TaskPoint(position=tip.translation[:k].copy(), rotation=rot)
+
+
+@pytest.mark.parametrize("name", sorted(CATALOG))
+def test_compiled_task_error_and_jacobian_match_pinocchio(catalog, rng, name):
+    """chain_kernels.error_and_jacobian (the tracer's and the pk baseline's) against
+    `Kinematics._error_and_jacobian` (pinocchio): the same unitless error e = x* - f(q) and the
+    same matrix A with A dq ≈ e, at random configurations and targets."""
+    robot = catalog[name]
+    kin = Kinematics(robot)
+    q = random_configurations(robot, rng, 20)
+    targets = random_configurations(robot, rng, 20)
+    for qb, qt in zip(q, targets):
+        target = _target(kin, robot, qt)
+        tp = np.zeros(3)
+        tp[: len(target.position)] = target.position
+        tr = np.eye(3) if target.rotation is None else target.rotation
+        err, jac = chain_kernels.error_and_jacobian(qb, *robot.kernel_data.chain, tp, tr)
+        ref_err, ref_jac = kin._error_and_jacobian(qb, target)
+        assert err.shape == (robot.m,) and jac.shape == (robot.m, robot.n)
+        np.testing.assert_allclose(err, ref_err, atol=1e-12)
+        np.testing.assert_allclose(jac, ref_jac, atol=1e-12)
+    # And the error vanishes at the target configuration itself.
+    target = _target(kin, robot, targets[0])
+    tp = np.zeros(3)
+    tp[: len(target.position)] = target.position
+    tr = np.eye(3) if target.rotation is None else target.rotation
+    err, _ = chain_kernels.error_and_jacobian(targets[0], *robot.kernel_data.chain, tp, tr)
+    assert np.linalg.norm(err) < 1e-13
+
+
+def test_kernel_data_is_built_once_per_robot_and_read_only(catalog):
+    robot = catalog["pa10"]
+    data = robot.kernel_data
+    assert isinstance(data, KernelData) and robot.kernel_data is data
+    assert data.rot.shape == (7, 3, 3) and data.trans.shape == (7, 3) and data.axes.shape == (7, 3)
+    assert data.link_a.dtype == np.int64 and len(data.link_a) == len(robot.capsules)
+    assert len(data.pair_i) == len(robot.self_collision_pairs) > 0
+    with pytest.raises(ValueError):
+        data.rot[0, 0, 0] = 2.0
+    # A changed robot gets its own record (capsule radius changes the link radii).
+    other = robot.with_options(link_radius=0.2)
+    assert other.kernel_data is not data and np.all(other.kernel_data.link_r == 0.2)
+    # Without self collision the capsule arguments carry no pairs.
+    assert len(data.capsules(False)[3]) == 0 and len(data.capsules(True)[3]) == len(data.pair_i)
