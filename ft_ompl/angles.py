@@ -2,13 +2,19 @@
 
 Joints without limits wrap: their values are equal modulo 2π. Joints with limits do not.
 `wraps` is always an (n,) bool array (see `Robot.wraps`).
+
+`wrap_angle` and `nearest_angle` are the scalar, compiled (numba) forms of `wrap_to_pi` and
+`nearest_representative` for use inside kernels; they compute the same expressions in the same
+order, so kernel and numpy results agree bit for bit.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-__all__ = ["TWO_PI", "wrap_to_pi", "torus_difference", "torus_distance", "nearest_representative"]
+__all__ = ["TWO_PI", "wrap_to_pi", "torus_difference", "torus_distance", "nearest_representative", "wrap_angle",
+           "nearest_angle"]
 
 TWO_PI = 2.0 * np.pi
 
@@ -32,3 +38,16 @@ def torus_distance(a: np.ndarray, b: np.ndarray, wraps: np.ndarray) -> np.ndarra
 def nearest_representative(q: np.ndarray, reference: np.ndarray, wraps: np.ndarray) -> np.ndarray:
     """The copy of q (shifted by multiples of 2π in wrapping joints) nearest to `reference`."""
     return np.asarray(reference, dtype=float) + torus_difference(q, reference, wraps)
+
+
+@njit(cache=True)
+def wrap_angle(x: float) -> float:
+    """One angle (rad) mapped into [-π, π) (compiled `wrap_to_pi`)."""
+    return (x + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@njit(cache=True)
+def nearest_angle(value: float, reference: float) -> float:
+    """`value` shifted by a multiple of 2π to lie within π of `reference` (compiled
+    `nearest_representative` for one wrapping joint)."""
+    return reference + wrap_angle(value - reference)

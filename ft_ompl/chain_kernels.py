@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ft_ompl.angles import wrap_angle
 from ft_ompl.fk_kernels import chain_frames, mul33
 
 __all__ = ["ChainData", "chain_data", "error_and_jacobian", "trace_run", "limit_crossing",
@@ -197,11 +198,6 @@ def limit_crossing(q_in, q_out, lo, hi, rp, tp, axes, tip_r, tip_p, kind, scale,
 
 
 @njit(cache=True)
-def _wrap(x):
-    return (x + np.pi) % (2.0 * np.pi) - np.pi
-
-
-@njit(cache=True)
 def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip_p, kind, scale,
               target_p, target_r, out):
     """Continuation from q0 along t0. Writes samples into out (max_samples, n), q0 first.
@@ -228,7 +224,7 @@ def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip
             # Back at the start? q0's representative nearest q_new, against the last chord.
             for i in range(n):
                 diff = q0[i] - q_new[i]
-                ref[i] = q_new[i] + (_wrap(diff) if wraps[i] else diff)
+                ref[i] = q_new[i] + (wrap_angle(diff) if wraps[i] else diff)
             ab = q_new - q
             s = (ref - q) @ ab / max(ab @ ab, 1e-300)
             s = min(1.0, max(0.0, s))
@@ -266,7 +262,7 @@ def near_polyline(points, polyline, wraps, tol):
             for i in range(n):
                 diff = points[k, i] - polyline[0, i]
                 if wraps[i]:
-                    diff = _wrap(diff)
+                    diff = wrap_angle(diff)
                 d2 += diff * diff
             out[k] = d2 < tol2
             continue
@@ -276,7 +272,7 @@ def near_polyline(points, polyline, wraps, tol):
             for i in range(n):
                 diff = points[k, i] - polyline[s, i]
                 if wraps[i]:
-                    diff = _wrap(diff)
+                    diff = wrap_angle(diff)
                 p[i] = diff
                 ab = polyline[s + 1, i] - polyline[s, i]
                 ab2 += ab * ab
@@ -289,101 +285,6 @@ def near_polyline(points, polyline, wraps, tol):
             if d2 < tol2:
                 out[k] = True
                 break
-    return out
-
-
-# --- the planar 3R closed form, resampled at equal joint-space arc length ------------------------------
-
-
-@njit(cache=True)
-def _planar3r_point(l1, l2, l3, x, y, phi, elbow, out):
-    wx = x - l3 * np.cos(phi)
-    wy = y - l3 * np.sin(phi)
-    c2 = min(1.0, max(-1.0, (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)))
-    q2 = elbow * np.arccos(c2)
-    q1 = np.arctan2(wy, wx) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    out[0] = q1
-    out[1] = q2
-    out[2] = phi - q1 - q2
-
-
-@njit(cache=True)
-def _near(value, reference):
-    """value shifted by a multiple of 2π next to reference."""
-    return reference + _wrap(value - reference)
-
-
-@njit(cache=True)
-def planar3r_resample(l1, l2, l3, x, y, phi, elbow, step, closed):
-    """Samples (K, 3) at equal joint-space arc length ~ step along the closed-form curve through
-    the end-link angles `phi` on elbow branches `elbow` (±1), continuous (unwrapped).
-
-    The φ grid is refined where a chord exceeds step/2 (q1 turns fast when the wrist passes near
-    the base); samples are then placed by arc length and evaluated exactly."""
-    n = phi.shape[0]
-    q = np.empty((n, 3))
-    tmp = np.empty(3)
-    for k in range(n):
-        _planar3r_point(l1, l2, l3, x, y, phi[k], elbow[k], q[k])
-        if k:
-            for i in range(3):
-                q[k, i] = _near(q[k, i], q[k - 1, i])
-    for _ in range(16):
-        extra = 0
-        for k in range(n - 1):
-            d2 = 0.0
-            for i in range(3):
-                d2 += (q[k + 1, i] - q[k, i]) ** 2
-            if elbow[k] == elbow[k + 1] and d2 > 0.25 * step * step:
-                extra += 1
-        if extra == 0:
-            break
-        phi2 = np.empty(n + extra)
-        el2 = np.empty(n + extra)
-        q2 = np.empty((n + extra, 3))
-        j = 0
-        for k in range(n):
-            phi2[j] = phi[k]
-            el2[j] = elbow[k]
-            q2[j] = q[k]
-            j += 1
-            if k < n - 1:
-                d2 = 0.0
-                for i in range(3):
-                    d2 += (q[k + 1, i] - q[k, i]) ** 2
-                if elbow[k] == elbow[k + 1] and d2 > 0.25 * step * step:
-                    phi2[j] = 0.5 * (phi[k] + phi[k + 1])
-                    el2[j] = elbow[k]
-                    _planar3r_point(l1, l2, l3, x, y, phi2[j], el2[j], tmp)
-                    for i in range(3):
-                        q2[j, i] = _near(tmp[i], q[k, i])
-                    j += 1
-        phi, elbow, q, n = phi2, el2, q2, n + extra
-    s = np.zeros(n)
-    for k in range(n - 1):
-        d2 = 0.0
-        for i in range(3):
-            d2 += (q[k + 1, i] - q[k, i]) ** 2
-        s[k + 1] = s[k] + np.sqrt(d2)
-    total = s[n - 1]
-    if total < 1e-12:
-        return q[:1].copy()
-    count = max(1, int(np.round(total / step)))
-    size = count if closed else count + 1
-    out = np.empty((size, 3))
-    k = 0
-    for m in range(size):
-        target = total * m / count
-        while k < n - 2 and s[k + 1] <= target:
-            k += 1
-        seg = s[k + 1] - s[k]
-        frac = (target - s[k]) / seg if seg > 0 else 0.0
-        phi_t = phi[k] + frac * (phi[k + 1] - phi[k])
-        el = elbow[k] if (elbow[k] == elbow[k + 1] or frac < 0.5) else elbow[k + 1]
-        _planar3r_point(l1, l2, l3, x, y, phi_t, el, tmp)
-        for i in range(3):
-            ref = q[k, i] + frac * (q[k + 1, i] - q[k, i])
-            out[m, i] = _near(tmp[i], ref)
     return out
 
 

@@ -21,7 +21,7 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
-from ft_ompl.angles import TWO_PI
+from ft_ompl.angles import TWO_PI, nearest_representative
 from ft_ompl.kinematics import Kinematics, TaskPoint
 from ft_ompl.selfmotion import FreeArc
 
@@ -324,15 +324,11 @@ def _representative(theta: np.ndarray, samples: np.ndarray, crossing: dict[int, 
                     exact: dict[int, tuple[float, float]]) -> np.ndarray:
     """θ shifted by 2π per wrapping joint: failure-prone joints to the crossed level, the others
     next to the window's middle (so no path goes the long way round)."""
-    rep = np.array(theta, dtype=float)
     mid = 0.5 * (samples.min(axis=0) + samples.max(axis=0))
-    for i in range(len(rep)):
-        if not wraps[i]:
-            continue
-        if i in exact:
+    rep = np.where(wraps, nearest_representative(theta, mid, wraps), np.asarray(theta, dtype=float))
+    for i in exact:
+        if wraps[i]:
             rep[i] = exact[i][1]
-        else:
-            rep[i] = mid[i] + ((theta[i] - mid[i] + np.pi) % TWO_PI - np.pi)
     return rep
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ft_ompl.angles import TWO_PI, nearest_representative, wrap_to_pi
-from ft_ompl import chain_kernels
+from ft_ompl import chain_kernels, planar3r
 from ft_ompl.kinematics import TaskPoint, solve_ik_batch
 from ft_ompl.robot import Robot
 
@@ -273,65 +273,13 @@ def trace_manifolds(
 # --- the planar 3R closed form ------------------------------------------------------------------
 
 
-def _phi_intervals(links: tuple[float, float, float], x: np.ndarray) -> list[tuple[float, float]] | None:
-    """Intervals of φ where the wrist x - l3 (cos φ, sin φ) is reachable by the first two links.
-
-    Returns None for the whole circle, [] when no φ works, else a list of [a, b] (b > a,
-    radians, possibly extending past π)."""
-    l1, l2, l3 = links
-    r = float(np.hypot(*x))
-    rmin, rmax = abs(l1 - l2), l1 + l2
-    # |w|² = r² + l3² - 2 r l3 cos(φ - θ): reachable while rmin <= |w| <= rmax.
-    theta = math.atan2(x[1], x[0])
-    if r < 1e-15:
-        ok = rmin <= l3 <= rmax
-        return None if ok else []
-
-    def cos_bound(radius: float) -> float:
-        return (r * r + l3 * l3 - radius * radius) / (2 * r * l3)
-
-    c_hi = cos_bound(rmin)  # |w| >= rmin  <=>  cos(φ-θ) <= c_hi
-    c_lo = cos_bound(rmax)  # |w| <= rmax  <=>  cos(φ-θ) >= c_lo
-    # Allowed set of ψ = φ - θ: c_lo <= cos ψ <= c_hi.
-    if c_lo > 1 + 1e-15 or c_hi < -1 - 1e-15 or c_lo > c_hi:
-        return []
-    a_hi = math.acos(min(1.0, max(-1.0, c_hi)))  # cos ψ <= c_hi  <=>  |ψ| >= a_hi
-    a_lo = math.acos(min(1.0, max(-1.0, c_lo)))  # cos ψ >= c_lo  <=>  |ψ| <= a_lo
-    if c_hi >= 1 and c_lo <= -1:
-        return None
-    if c_hi >= 1:  # only the outer bound: |ψ| <= a_lo
-        return [(theta - a_lo, theta + a_lo)]
-    if c_lo <= -1:  # only the inner bound: |ψ| >= a_hi
-        return [(theta + a_hi, theta + TWO_PI - a_hi)]
-    return [(theta + a_hi, theta + a_lo), (theta - a_lo, theta - a_hi)]
-
-
-def _wrist_can_hit_base(links: tuple[float, float, float], x: np.ndarray) -> bool:
-    l1, l2, l3 = links
-    tol = 1e-9 * (l1 + l2 + l3)
-    return abs(l1 - l2) < tol and abs(float(np.hypot(*x)) - l3) < tol
-
-
-def _planar3r_points(links: tuple[float, float, float], x: np.ndarray, phi: np.ndarray,
-                     elbow: float | np.ndarray) -> np.ndarray:
-    """(K, 3) configurations for end-link angles phi on elbow branches elbow = ±1."""
-    l1, l2, l3 = links
-    wx = x[0] - l3 * np.cos(phi)
-    wy = x[1] - l3 * np.sin(phi)
-    c2 = np.clip((wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0)
-    q2 = elbow * np.arccos(c2)
-    q1 = np.arctan2(wy, wx) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    q3 = phi - q1 - q2
-    return np.column_stack([q1, q2, q3])
-
-
 def _resample(links, x, branches: list[tuple[np.ndarray, float]], step: float, closed: bool) -> np.ndarray:
     """Samples at equal joint-space arc length ~ step along the concatenated (φ, branch) pieces
-    (compiled: `chain_kernels.planar3r_resample`)."""
+    (compiled: `planar3r.resample`)."""
     phi = np.concatenate([p for p, _ in branches])
     elbow = np.concatenate([np.full(len(p), float(e)) for p, e in branches])
     l1, l2, l3 = (float(v) for v in links)
-    return chain_kernels.planar3r_resample(l1, l2, l3, float(x[0]), float(x[1]), phi, elbow, float(step), bool(closed))
+    return planar3r.resample(l1, l2, l3, float(x[0]), float(x[1]), phi, elbow, float(step), bool(closed))
 
 
 def planar3r_manifolds(robot: Robot, target: TaskPoint, *, step: float = math.radians(2.0),
@@ -345,12 +293,12 @@ def planar3r_manifolds(robot: Robot, target: TaskPoint, *, step: float = math.ra
     _check_redundancy(robot)
     links = tuple(robot.link_lengths)  # type: ignore[arg-type]
     x = np.asarray(target.position, dtype=float)
-    if _wrist_can_hit_base(links, x):
+    if planar3r.wrist_through_base(links, x):
         # Equal first links and |x| = l3: the wrist passes through the base, where q1 is free
         # and the closed form's parameterisation breaks down; continuation handles it.
         log.info("planar 3R closed form is degenerate at %s; using continuation", x)
         return trace_manifolds(robot, target, step=step, method="continuation")
-    intervals = _phi_intervals(links, x)
+    intervals = planar3r.phi_intervals(links, x)
     wraps = robot.wraps
     curves: list[SelfMotionManifold] = []
     if intervals is None:
@@ -361,7 +309,7 @@ def planar3r_manifolds(robot: Robot, target: TaskPoint, *, step: float = math.ra
     else:
         for a, b in intervals:
             if b - a < 1e-12:
-                q = _planar3r_points(links, x, np.array([a]), 1.0)
+                q = planar3r.configurations(links, x, np.array([a]), 1.0)
                 curves.append(SelfMotionManifold(samples=q, closed=False, shift=np.zeros(3), step=step,
                                                  ends=("singular", "singular")))
                 continue
@@ -378,7 +326,7 @@ def planar3r_manifolds(robot: Robot, target: TaskPoint, *, step: float = math.ra
 def _closed(pts: np.ndarray, links, x, wraps, step, phi_end=None, elbow=None) -> SelfMotionManifold:
     """A closed curve from its samples: the shift is what the last sample's successor adds."""
     if phi_end is not None:
-        end = _planar3r_points(links, x, np.array([phi_end]), elbow)[0]
+        end = planar3r.configurations(links, x, np.array([phi_end]), elbow)[0]
         end = nearest_representative(end, pts[-1], np.ones(3, dtype=bool))
         shift = np.round((end - pts[0]) / TWO_PI) * TWO_PI
     else:

@@ -32,10 +32,10 @@ def test_plan_json_contract_and_verify(capsys, tmp_path):
 _COMPILED_INSIDE_RECOVERIES = """
 import json, sys
 from numba.core.registry import CPUDispatcher
-from ft_ompl import chain_kernels, collision_kernels, verify
+from ft_ompl import chain_kernels, collision_kernels, planar3r, verify
 from ft_ompl.plan import load_plan
 
-kernels = [k for mod in (chain_kernels, collision_kernels) for k in vars(mod).values()
+kernels = [k for mod in (chain_kernels, collision_kernels, planar3r) for k in vars(mod).values()
            if isinstance(k, CPUDispatcher)]
 count = lambda: {k.py_func.__name__: len(k.signatures) for k in kernels}
 added = {}

@@ -226,9 +226,9 @@ def test_one_setup_serves_every_study_method_in_turn():
 _NEW_SPECIALISATIONS = """
 import json
 from numba.core.registry import CPUDispatcher
-from ft_ompl import chain_kernels, collision_kernels, study
+from ft_ompl import chain_kernels, collision_kernels, planar3r, study
 
-kernels = [k for mod in (chain_kernels, collision_kernels) for k in vars(mod).values()
+kernels = [k for mod in (chain_kernels, collision_kernels, planar3r) for k in vars(mod).values()
            if isinstance(k, CPUDispatcher)]
 identity = study.StudySpec(counts=(0, 12), per_count=8, seed=3).identity()
 study._warm_up(identity)

@@ -10,6 +10,7 @@ from typing import Sequence
 import numpy as np
 
 from ft_ompl.angles import TWO_PI, wrap_to_pi
+from ft_ompl.planar3r import elbow_cosine, shoulder_angle
 from ft_ompl.workspace.design import _TOL, WorkspaceDesign
 
 
@@ -75,14 +76,14 @@ def _ring_segments(links: tuple[float, float, float], rho: np.ndarray, samples: 
         phi = piece * u
         wx = rho[:, None] - l3 * np.cos(phi)
         wy = -l3 * np.sin(phi)
-        c2 = np.clip((wx**2 + wy**2 - l1**2 - l2**2) / (2 * l1 * l2), -1.0, 1.0)
+        c2 = elbow_cosine(l1, l2, wx, wy)
         # Snap the junctions, where rounding would otherwise leave the two branches ~1e-8 apart.
         c2[:, 0] = np.where(inner_junction, -1.0, c2[:, 0])
         c2[:, -1] = np.where(outer_junction, 1.0, c2[:, -1])
         base = np.arctan2(wy, wx)
         for branch in (1.0, -1.0):  # elbow branches; they meet where q2 ∈ {0, π}
             q2 = branch * np.arccos(c2)
-            q1 = base - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+            q1 = shoulder_angle(l1, l2, base, q2)
             q3 = phi - q1 - q2
             for j, q in enumerate((q1, q2, q3)):
                 qw = wrap_to_pi(q) if j != 1 else q
