@@ -1,10 +1,13 @@
-"""Compiled (numba) kernels for serial revolute chains: task error and Jacobian, and the
-predictor–corrector continuation along a self-motion manifold.
+"""Compiled (numba) kernels for serial revolute chains: task error and Jacobian, the
+predictor–corrector continuation along a self-motion manifold, and damped least-squares
+tracking of arms with one joint locked (the fixed-path baseline's alternate trajectories).
 
 Tracing is sequential — every sample depends on the previous one — so it cannot be batched
 with numpy; each step costs a handful of 6×7 linear-algebra calls, where interpreter overhead
-would dominate. Compiled, a step takes microseconds. The kinematics here are the same chain
-as `ft_ompl.kinematics` (tested against pinocchio).
+would dominate. Compiled, a step takes microseconds. The chain itself is walked by the one
+forward-kinematics kernel (`ft_ompl.fk_kernels.chain_frames`, tested against pinocchio); the
+arguments are the arrays of `Robot.kernel_data` (`KernelData.chain`). The planar 3R closed
+form lives in `ft_ompl.planar3r`.
 
 Task kinds: 0 planar (x, y), 1 position, 2 pose (position + cross-product orientation error).
 Errors are unitless: positions divided by `scale` (the arm's reach).
@@ -18,8 +21,9 @@ from numba import njit
 from ft_ompl.angles import wrap_angle
 from ft_ompl.fk_kernels import chain_frames, mul33
 
-__all__ = ["ChainData", "chain_data", "error_and_jacobian", "trace_run", "limit_crossing",
-           "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR", "REASON_MAX"]
+__all__ = ["error_and_jacobian", "initial_tangent", "trace_run", "limit_crossing", "near_polyline",
+           "track_locked_batch", "track_locked_planar", "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR",
+           "REASON_MAX", "IK_TOL"]
 
 REASON_CLOSED, REASON_LIMIT, REASON_SINGULAR, REASON_MAX = 0, 1, 2, 3
 IK_TOL = 1e-12

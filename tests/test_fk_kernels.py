@@ -96,3 +96,42 @@ def test_kernel_data_is_built_once_per_robot_and_read_only(catalog):
     assert other.kernel_data is not data and np.all(other.kernel_data.link_r == 0.2)
     # Without self collision the capsule arguments carry no pairs.
     assert len(data.capsules(False)[3]) == 0 and len(data.capsules(True)[3]) == len(data.pair_i)
+
+
+@pytest.mark.parametrize("name", ["pa10", "iiwa14"])
+def test_locked_arm_tracking_kernel_on_a_spatial_arm(catalog, rng, name):
+    """The pk baseline's compiled locked-arm tracking (chain_kernels.track_locked_batch) on a
+    7-DOF pose task: the locked joint keeps its value exactly, the tracked task error is below
+    the tolerance (checked with pinocchio), and the result is the configuration pinocchio's
+    damped least squares with the same joint locked reaches from the same seed."""
+    from ft_ompl.baselines import track_locked
+
+    robot = catalog[name]
+    kin = Kinematics(robot)
+    q = random_configurations(robot, rng, 60)
+    locked = np.arange(len(q)) % robot.n
+
+    def sigma_min(qb, target, j):
+        return np.linalg.svd(np.delete(kin._error_and_jacobian(qb, target)[1], j, axis=1), compute_uv=False)[-1]
+
+    tested = 0
+    for b in range(len(q)):
+        # Away from the locked arm's singularities (below 0.05 both solvers damp their steps
+        # and the continuation of the IK solution is not unique).
+        if sigma_min(q[b], _target(kin, robot, q[b]), locked[b]) < 0.05:
+            continue
+        tested += 1
+        # A target a small step away, reachable with joint locked[b] held (moved by the others).
+        step = rng.normal(0.0, 0.02, robot.n)
+        step[locked[b]] = 0.0
+        target = _target(kin, robot, q[b] + step)
+        out, ok = track_locked(robot, q[b : b + 1], locked[b], target, tol=1e-10)
+        assert ok[0]
+        assert out[0, locked[b]] == q[b, locked[b]]  # exactly, not approximately
+        assert np.linalg.norm(kin.task_error(out[0], target)) < 1e-10
+        ref = kin.solve_ik(target, q[b], locked_joint=int(locked[b]), tol=1e-13)
+        assert ref.converged
+        # Both solve the same square system near one solution: they differ by at most the
+        # residual errors over the smallest singular value of the locked arm's Jacobian.
+        assert np.linalg.norm(out[0] - ref.q) <= 2.0 * (1e-10 + 1e-13) / sigma_min(ref.q, target, locked[b])
+    assert tested >= 12
