@@ -50,15 +50,14 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
-import pinocchio as pin
 from scipy.sparse import csr_matrix
-from scipy.spatial import cKDTree
 from scipy.sparse.csgraph import dijkstra
 
-from ft_ompl.angles import TWO_PI, nearest_representative
-from ft_ompl import chain_kernels
+from ft_ompl.angles import nearest_representative
 from ft_ompl.kinematics import Kinematics, TaskPoint, task_errors_batch
 from ft_ompl.robot import Robot
+from ft_ompl.baselines.pk_stages import (Counters, Lookup, PathPreimage, alternate_trajectories, cartesian_path,
+                                         track_locked)
 from ft_ompl.selfmotion import TaskManifolds, task_manifolds
 from ft_ompl.surface import RecoveryPath
 from ft_ompl.validation import PathValidator, densify, point_at_fraction
@@ -67,12 +66,12 @@ if TYPE_CHECKING:  # the scenario module imports nothing from here; avoid the im
     from ft_ompl.pipeline import PlanResult
     from ft_ompl.scenario import Scenario
 
+# PathPreimage, cartesian_path, track_locked and alternate_trajectories live in pk_stages and
+# are re-exported here, where the method's users have always imported them from.
 __all__ = ["PKOptions", "PKPlan", "PathPreimage", "cartesian_path", "track_locked", "plan_pk",
            "alternate_trajectories"]
 
 log = logging.getLogger(__name__)
-
-_TRACK_TOL = 1e-10  # unitless task error of a tracking step (positions relative to the reach)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -94,189 +93,6 @@ class PKOptions:
     max_joint_step: float = math.radians(20.0)
     neighbours: int = 3
     repairs: int = 8
-
-
-# --- the Cartesian path --------------------------------------------------------------------------
-
-
-def cartesian_path(points: Sequence[TaskPoint], step: float, *, angle_step: float = math.radians(1.0)) -> list[TaskPoint]:
-    """The polyline through `points` (start, waypoints…, goal) split so consecutive points are at
-    most `step` apart (length unit) and, for poses, turn at most `angle_step` (rad, geodesic
-    interpolation of the rotation). The first and last points are the given ones exactly."""
-    if step <= 0:
-        raise ValueError("cartesian step must be > 0")
-    out = [points[0]]
-    for a, b in zip(points[:-1], points[1:]):
-        length = float(np.linalg.norm(b.position - a.position))
-        turn = None
-        if a.rotation is not None and b.rotation is not None:
-            turn = pin.log3(a.rotation.T @ b.rotation)
-        count = max(1, math.ceil(length / step - 1e-12))
-        if turn is not None:
-            count = max(count, math.ceil(float(np.linalg.norm(turn)) / angle_step - 1e-12))
-        for s in np.arange(1, count + 1) / count:
-            if s == 1.0:
-                out.append(b)
-                continue
-            rot = None if turn is None else a.rotation @ pin.exp3(s * turn)
-            out.append(TaskPoint(position=a.position + s * (b.position - a.position), rotation=rot))
-    return out
-
-
-# --- locked-arm tracking ---------------------------------------------------------------------------
-
-
-def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: TaskPoint, *, tol: float = _TRACK_TOL,
-                 iterations: int = 12, max_step: float = 0.5, damping: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
-    """Damped least-squares IK of many arms at once, each with joint `locked[b]` frozen
-    (-1: none), from configurations q (B, n) to one target. Returns the configurations (B, n)
-    and a converged flag (B,) (unitless task error below `tol`). The locked joints keep their
-    values exactly. For r = 1 the locked arm is non-redundant, so from a nearby seed this is
-    the continuous continuation of its IK solution (Newton steps once the error is small).
-    Compiled (`chain_kernels.track_locked_batch`)."""
-    q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
-    locked = np.ascontiguousarray(np.broadcast_to(np.asarray(locked, dtype=np.int64), (len(q),)))
-    data = robot.kernel_data
-    if data.planar:
-        tp = np.ascontiguousarray(target.position, dtype=float)
-        return chain_kernels.track_locked_planar(q, locked, data.links, tp, data.scale, tol, iterations, max_step,
-                                                 damping)
-    tp = np.zeros(3)
-    tp[: len(target.position)] = target.position
-    tr = np.eye(3) if target.rotation is None else np.ascontiguousarray(target.rotation, dtype=float)
-    return chain_kernels.track_locked_batch(q, locked, *data.chain, tp, tr, tol, iterations, max_step, damping)
-
-
-# --- preimages along the path -----------------------------------------------------------------------
-
-
-@dataclass(frozen=True, kw_only=True, eq=False)
-class PathPreimage:
-    """The self-motion samples of one path point, all manifolds concatenated.
-
-    q: (N, n) samples (radians, unwrapped along each manifold); succ: (N,) index of the next
-    sample along its manifold (-1 at the end of an open curve); succ_shift: (N, n) what to add
-    to q[succ] to continue the curve (2π multiples at the seam of a closed curve); free: (N,);
-    clearance: (N,) in the length unit (-inf outside the limits), or None if not computed.
-    """
-
-    q: np.ndarray
-    succ: np.ndarray
-    succ_shift: np.ndarray
-    free: np.ndarray
-    clearance: np.ndarray | None = None
-
-    def with_clearance(self, validator: PathValidator) -> PathPreimage:
-        """A copy with the clearances of the samples (free = clearance > 0)."""
-        c = validator.clearance(self.q) if len(self.q) else np.zeros(0)
-        return PathPreimage(q=self.q, succ=self.succ, succ_shift=self.succ_shift, free=self.free & (c > 0), clearance=c)
-
-    @staticmethod
-    def from_manifolds(tm: TaskManifolds, n: int) -> PathPreimage:
-        qs, succ, shift, free = [], [], [], []
-        offset = 0
-        for m, f in zip(tm.manifolds, tm.free):
-            count = len(m.samples)
-            nxt = np.arange(1, count + 1) + offset
-            sh = np.zeros((count, n))
-            if m.closed and count > 1:
-                nxt[-1] = offset
-                sh[-1] = m.shift
-            else:
-                nxt[-1] = -1
-            qs.append(m.samples)
-            succ.append(nxt)
-            shift.append(sh)
-            free.append(np.asarray(f, dtype=bool))
-            offset += count
-        if not qs:
-            return PathPreimage(q=np.zeros((0, n)), succ=np.zeros(0, int), succ_shift=np.zeros((0, n)),
-                                free=np.zeros(0, bool))
-        return PathPreimage(q=np.vstack(qs), succ=np.concatenate(succ), succ_shift=np.vstack(shift),
-                            free=np.concatenate(free))
-
-    def __len__(self) -> int:
-        return len(self.q)
-
-
-class _Lookup:
-    """Nearest preimage samples on the torus (a k-d tree with periodic axes for joints that wrap;
-    limited joints get a period far larger than any joint range, which changes no distance)."""
-
-    _LARGE = 1e6
-
-    def __init__(self, samples: np.ndarray, robot: Robot) -> None:
-        self.count = len(samples)
-        self._offset = np.where(robot.wraps, 0.0, -robot.limits[:, 0])
-        self._box = np.where(robot.wraps, TWO_PI, self._LARGE)
-        self._tree = cKDTree(self._map(samples), boxsize=self._box) if self.count else None
-
-    def _map(self, q: np.ndarray) -> np.ndarray:
-        x = np.mod(q + self._offset, self._box)
-        return np.where(x >= self._box, 0.0, x)  # rounding can give exactly the period
-
-    def query(self, q: np.ndarray, count: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Indices (B, c) and distances (B, c) of the c = min(count, N) nearest samples."""
-        c = min(count, self.count)
-        if c == 0:
-            return np.zeros((len(q), 0), int), np.zeros((len(q), 0))
-        dist, idx = self._tree.query(self._map(np.atleast_2d(q)), k=c)
-        return idx.reshape(len(q), c), dist.reshape(len(q), c)
-
-
-# --- alternate trajectories ---------------------------------------------------------------------------
-
-
-@dataclass
-class _Counters:
-    steps: int = 0  # locked-arm tracking steps (one path point each)
-    trajectories: int = 0  # whole alternate trajectories validated
-
-
-def alternate_trajectories(robot: Robot, points: Sequence[TaskPoint], starts: np.ndarray, next_point: np.ndarray,
-                           joint: int, validator: PathValidator, *, max_joint_step: float,
-                           counters: _Counters | None = None) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Alternate trajectories after `joint` locks at each of the configurations `starts` (M, n):
-    the locked arm tracks path points next_point[m] … P-1, all trajectories stepping together.
-
-    Returns ok (M,), positions (M, P, n) (row m filled from next_point[m] on) and a reason per
-    failed row ("" when ok)."""
-    count = len(starts)
-    P = len(points)
-    pos = np.full((count, P, robot.n), np.nan)
-    cur = np.array(starts, dtype=float)
-    ok = np.ones(count, dtype=bool)
-    clear = np.full(count, np.nan)  # clearance of cur, once known
-    why = [""] * count
-    if counters is not None:
-        counters.trajectories += count
-    first = int(next_point.min()) if count else P
-    for i in range(first, P):
-        rows = np.nonzero(ok & (next_point <= i))[0]
-        if rows.size == 0:
-            continue
-        new, conv = track_locked(robot, cur[rows], joint, points[i])
-        if counters is not None:
-            counters.steps += rows.size
-        jump = np.abs(new - cur[rows]).max(axis=1)
-        good = conv & (jump <= max_joint_step)
-        for r in rows[~conv]:
-            why[r] = f"the locked arm cannot reach path point {i}"
-        for r in rows[conv & ~good]:
-            why[r] = f"the locked arm jumps {math.degrees(float(np.abs(new[np.searchsorted(rows, r)] - cur[r]).max())):.1f} deg " \
-                     f"before path point {i} (singular or leaving its workspace)"
-        sel = np.nonzero(good)[0]
-        if sel.size:
-            cb = validator.clearance(new[sel])
-            valid = validator.segments_valid(cur[rows[sel]], new[sel], clear_a=clear[rows[sel]], clear_b=cb)
-            clear[rows[sel]] = cb
-            for s in sel[~valid]:
-                why[rows[s]] = f"the alternate trajectory collides or leaves the limits before path point {i}"
-            good[sel] = valid
-        ok[rows[~good]] = False
-        cur[rows[good]] = new[good]
-        pos[rows[good], i] = new[good]
-    return ok, pos, why
 
 
 # --- the certificate ----------------------------------------------------------------------------------
@@ -366,12 +182,12 @@ class _Search:
     pre: list[PathPreimage | None]
     tolerant: dict[int, list[np.ndarray | None]]
     acceptable: list[np.ndarray | None]
-    counters: _Counters = field(default_factory=_Counters)
+    counters: Counters = field(default_factory=Counters)
     lookups: dict = field(default_factory=dict)
 
-    def lookup(self, k: int, robot: Robot) -> _Lookup:
+    def lookup(self, k: int, robot: Robot) -> Lookup:
         if k not in self.lookups:
-            self.lookups[k] = _Lookup(self.pre[k].q, robot)
+            self.lookups[k] = Lookup(self.pre[k].q, robot)
         return self.lookups[k]
 
 
@@ -467,7 +283,7 @@ def _graph(robot: Robot, search: _Search, validator: PathValidator, options: PKO
         b_ok = np.nonzero(search.acceptable[k + 1])[0]
         if a_idx.size == 0 or b_ok.size == 0:
             continue
-        near, _ = _Lookup(nxt.q[b_ok], robot).query(pre.q[a_idx], options.neighbours)
+        near, _ = Lookup(nxt.q[b_ok], robot).query(pre.q[a_idx], options.neighbours)
         rows = np.repeat(a_idx, near.shape[1])
         cols = b_ok[near.ravel()]
         qa = pre.q[rows]
