@@ -17,324 +17,32 @@ The scene has two subtrees, side by side:
 
 `write_html` makes a self-contained page (meshcat's viewer JavaScript embedded, no server, works
 offline) from a recording window; `serve` sends the same commands to a live meshcat server.
-meshcat is imported only here, when a scene is built (STYLE.md: viewers are optional layers).
+meshcat is imported only when a scene is built (`meshcat_base.import_meshcat`; STYLE.md: viewers
+are optional layers).
+
+Modules: this one builds the scene and its animation; `meshcat_robot` draws and poses the robot;
+`meshcat_page` records the commands and writes the page or serves it (its names are re-exported
+here); `meshcat_base` holds the palette and small transforms.
 """
 
 from __future__ import annotations
 
-import base64
-import contextlib
-import html
-import logging
 import math
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from ft_ompl.viz.content import ViewContent, surface_web
+from ft_ompl.viz.meshcat_base import (ALTERNATE, AXES, BLOCKED, GOAL, JOINT, LOCKED, NOMINAL, OBSTACLE, RECOVERY,
+                                      ROBOT, START, SURFACE, WINDOW, import_meshcat, pad3, path_length, resample,
+                                      rgb_of, rotation_from_to, segment_frame, translation)
+from ft_ompl.viz.meshcat_robot import (RobotGeometry, capsule, choose_meshes, draw_robot, joint_frames, material_of,
+                                       mesh_objects, pose_robot)
+# The page export lives in meshcat_page; its names stay importable from here.
+from ft_ompl.viz.meshcat_page import _PAGE, RecordingWindow, _viewer_js, scene_html, serve, write_html  # noqa: F401
+from ft_ompl.viz.meshcat_base import ViewerUnavailable  # noqa: F401
 
 __all__ = ["ViewerUnavailable", "RecordingWindow", "SceneInfo", "build_scene", "scene_html", "write_html", "serve"]
-
-log = logging.getLogger(__name__)
-
-# Colours (0xRRGGBB).
-ROBOT = 0x4a78b5
-JOINT = 0x203a5c
-START = 0x2ca02c
-GOAL = 0xd62728
-OBSTACLE = 0x8c8c8c
-NOMINAL = 0x1f77b4
-RECOVERY = 0xff7f0e
-LOCKED = 0xff0000
-WINDOW = 0xff9900
-SURFACE = 0x9467bd
-BLOCKED = 0x111111
-ALTERNATE = 0xbcbd22
-AXES = (0xd62728, 0x2ca02c, 0x1f5fbf)  # joint-space x, y, z axes
-
-
-class ViewerUnavailable(RuntimeError):
-    """meshcat (or a mesh file it needs) is not available."""
-
-
-def _mc():
-    """The meshcat modules, imported on first use."""
-    try:
-        import meshcat
-        import meshcat.geometry as g
-        from meshcat.animation import Animation
-    except ImportError as exc:  # an optional layer: say what is missing, in one line
-        raise ViewerUnavailable(f"the meshcat viewer needs the meshcat package (pip install meshcat): {exc}") from None
-    return meshcat, g, Animation
-
-
-def _hex(color: int) -> str:
-    return f"#{color:06x}"
-
-
-def _rgb(color: int) -> list[float]:
-    return [(color >> 16 & 255) / 255.0, (color >> 8 & 255) / 255.0, (color & 255) / 255.0]
-
-
-# --- transforms ------------------------------------------------------------------------------------
-
-
-def _translation(p) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 3] = np.asarray(p, dtype=float)[:3]
-    return T
-
-
-def _rotation_from_to(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A rotation taking unit vector a to the direction of b (Rodrigues)."""
-    a = np.asarray(a, dtype=float) / np.linalg.norm(a)
-    nb = float(np.linalg.norm(b))
-    if nb == 0.0:
-        return np.eye(3)
-    b = np.asarray(b, dtype=float) / nb
-    v = np.cross(a, b)
-    c = float(a @ b)
-    if c < -1.0 + 1e-12:  # opposite: turn by π about any axis orthogonal to a
-        axis = np.cross(a, [1.0, 0, 0]) if abs(a[0]) < 0.9 else np.cross(a, [0, 1.0, 0])
-        axis /= np.linalg.norm(axis)
-        return 2.0 * np.outer(axis, axis) - np.eye(3)
-    k = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + k + k @ k / (1.0 + c)
-
-
-def _segment_frame(p0, p1) -> tuple[np.ndarray, float]:
-    """Transform whose local +Y runs from p0 towards p1, origin at p0; and the length."""
-    p0, p1 = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
-    T = np.eye(4)
-    T[:3, :3] = _rotation_from_to([0, 1.0, 0], p1 - p0)
-    T[:3, 3] = p0
-    return T, float(np.linalg.norm(p1 - p0))
-
-
-def _pad3(p) -> np.ndarray:
-    out = np.zeros(3)
-    p = np.asarray(p, dtype=float)
-    out[: len(p)] = p
-    return out
-
-
-def _resample(q: np.ndarray, count: int) -> np.ndarray:
-    """`count` configurations evenly spaced by joint-space arc length along the polyline q."""
-    if len(q) == 1 or count <= 1:
-        return np.repeat(q[:1], max(count, 1), axis=0)
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
-    if s[-1] == 0:
-        return np.repeat(q[:1], count, axis=0)
-    t = np.linspace(0.0, s[-1], count)
-    return np.column_stack([np.interp(t, s, q[:, j]) for j in range(q.shape[1])])
-
-
-def _length(q: np.ndarray | None) -> float:
-    return 0.0 if q is None or len(q) < 2 else float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum())
-
-
-# --- the recording window (serverless HTML) ---------------------------------------------------------
-
-
-class RecordingWindow:
-    """A meshcat window that keeps the scene instead of sending it: `meshcat.Visualizer(window=
-    RecordingWindow())`. It mirrors the server's scene tree (later commands replace earlier ones
-    for the same object, transform or animation), so `commands()` is what a server would send to
-    a new browser, in the same order, with the animation last."""
-
-    def __init__(self) -> None:
-        from meshcat.servers.tree import SceneTree
-
-        self.tree = SceneTree()
-        self.animation: bytes | None = None
-        self.count = 0
-
-    def send(self, command) -> None:
-        import umsgpack
-        from meshcat.servers.tree import SceneTree, find_node
-
-        data = command.lower()
-        packed = umsgpack.packb(data)
-        self.count += 1
-        kind = data["type"]
-        path = [p for p in data.get("path", "").split("/") if p]
-        if kind == "set_animation":
-            self.animation = packed
-            return
-        if kind == "delete":
-            if path:
-                parent = find_node(self.tree, path[:-1])
-                parent.pop(path[-1], None)
-            else:
-                self.tree = SceneTree()
-            return
-        node = find_node(self.tree, path)
-        if kind == "set_object":
-            node.object, node.properties = packed, []
-        elif kind == "set_transform":
-            node.transform = packed
-        elif kind == "set_property":
-            node.properties.append(packed)
-
-    def commands(self) -> list[bytes]:
-        from meshcat.servers.tree import walk
-
-        out: list[bytes] = []
-        for node in walk(self.tree):
-            if node.object is not None:
-                out.append(node.object)
-            out.extend(node.properties)
-            if node.transform is not None:
-                out.append(node.transform)
-        if self.animation is not None:
-            out.append(self.animation)
-        return out
-
-    # The Visualizer API calls these on live windows only.
-    def open(self):  # pragma: no cover - nothing to open
-        return self
-
-    def close(self) -> None:  # pragma: no cover
-        pass
-
-
-# --- robot geometry ---------------------------------------------------------------------------------
-
-
-@dataclass
-class _RobotGeometry:
-    """Capsules in the frames of their joints (rigid), for posing the robot by joint frames."""
-
-    robot: object
-    radius: float  # drawn link radius (planar arms have zero-radius capsules)
-    links: list = field(default_factory=list)  # (a, T_local (4, 4) with +Y along the link, length, radius)
-
-    @classmethod
-    def of(cls, robot) -> _RobotGeometry:
-        reach = robot.reach
-        radius = max([c.radius for c in robot.capsules] + [0.018 * reach])
-        q0 = np.zeros(robot.n)
-        frames = _joint_frames(robot, q0[None])[0]
-        pts = robot.chain_points_at(q0)
-        geo = cls(robot=robot, radius=radius)
-        for c in robot.capsules:
-            inv = np.linalg.inv(frames[c.a])
-            pa = (inv @ np.append(pts[c.a], 1.0))[:3]
-            pb = (inv @ np.append(pts[c.b], 1.0))[:3]
-            T, length = _segment_frame(pa, pb)
-            geo.links.append((c.a, T, length, max(c.radius, 0.018 * reach)))
-        return geo
-
-
-def _joint_frames(robot, Q: np.ndarray) -> np.ndarray:
-    """(F, n + 1, 4, 4) world transforms of the base (0) and joints 1..n for configurations (F, n)."""
-    import pinocchio as pin
-
-    data = robot.model.createData()
-    out = np.empty((len(Q), robot.n + 1, 4, 4))
-    for f, q in enumerate(np.asarray(Q, dtype=float)):
-        pin.forwardKinematics(robot.model, data, q)
-        for k in range(robot.n + 1):
-            out[f, k] = data.oMi[k].homogeneous
-    return out
-
-
-def _material(g, color: int, opacity: float = 1.0, **kw):
-    return g.MeshLambertMaterial(color=color, opacity=opacity, transparent=opacity < 1.0, **kw)
-
-
-def _capsule(g, node, length: float, radius: float, material) -> None:
-    """A capsule along local +Y from the origin: cylinder (axis Y) plus two spheres."""
-    if length > 1e-12:
-        node["cylinder"].set_object(g.Cylinder(length, radius), material)
-        node["cylinder"].set_transform(_translation([0, 0.5 * length, 0]))
-        node["end"].set_object(g.Sphere(radius), material)
-        node["end"].set_transform(_translation([0, length, 0]))
-    node["start"].set_object(g.Sphere(radius), material)
-
-
-def _mesh_objects(robot, kind: str):
-    """(parent joint, placement (4, 4) with scale, meshcat geometry) of the URDF's geometry
-    objects ("visual" or "collision"); ViewerUnavailable when the URDF cannot be read."""
-    import pinocchio as pin
-
-    _, g, _ = _mc()
-    gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
-    try:
-        gm = pin.buildGeomFromUrdf(robot.model, robot.urdf_path, gtype, package_dirs=list(robot.package_dirs))
-    except Exception as exc:  # pinocchio raises RuntimeError/ValueError with its own text
-        raise ViewerUnavailable(f"cannot read the {kind} meshes of {robot.urdf_path}: {exc}") from None
-    loaders = {".stl": g.StlMeshGeometry, ".dae": g.DaeMeshGeometry, ".obj": g.ObjMeshGeometry}
-    out = []
-    for obj in gm.geometryObjects:
-        T = np.array(obj.placement.homogeneous)
-        path = obj.meshPath or ""
-        suffix = Path(path).suffix.lower()
-        shape = obj.geometry
-        name = type(shape).__name__
-        if suffix in loaders and Path(path).is_file():
-            T[:3, :3] = T[:3, :3] * np.asarray(obj.meshScale, dtype=float)[None, :]
-            geom = loaders[suffix].from_file(path)
-        elif name == "Sphere":
-            geom = g.Sphere(float(shape.radius))
-        elif name == "Box":
-            geom = g.Box((2.0 * np.asarray(shape.halfSide)).tolist())
-        elif name in ("Cylinder", "Capsule"):  # axis z in coal, y in meshcat
-            T = T @ np.block([[_rotation_from_to([0, 1.0, 0], [0, 0, 1.0]), np.zeros((3, 1))], [np.zeros((1, 3)), 1]])
-            geom = g.Cylinder(2.0 * float(shape.halfLength), float(shape.radius))
-        else:
-            log.info("skipping geometry %s (%s)", obj.name, name)
-            continue
-        out.append((int(obj.parentJoint), T, geom, obj.name))
-    return out
-
-
-def _mesh_size(robot, kind: str) -> int:
-    import pinocchio as pin
-
-    gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
-    try:
-        gm = pin.buildGeomFromUrdf(robot.model, robot.urdf_path, gtype, package_dirs=list(robot.package_dirs))
-    except Exception:
-        return -1
-    return sum(Path(o.meshPath).stat().st_size for o in gm.geometryObjects
-               if o.meshPath and Path(o.meshPath).is_file())
-
-
-def _choose_meshes(robot, meshes: str) -> str | None:
-    """'visual', 'collision' or None. 'auto': the visual meshes unless they are large (> 4 MB,
-    the Panda's are 10 MB of COLLADA), then the collision meshes."""
-    if meshes == "none" or robot.urdf_path is None:
-        return None
-    if meshes in ("visual", "collision"):
-        return meshes
-    size = _mesh_size(robot, "visual")
-    return "visual" if 0 <= size <= 4_000_000 else "collision"
-
-
-def _draw_robot(g, node, geo: _RobotGeometry, color: int, opacity: float, *, joints: bool = True,
-                meshes: list | None = None, mesh_color: int = 0xd0d0d0) -> None:
-    link_mat = _material(g, color, opacity)
-    joint_mat = _material(g, JOINT if opacity >= 1.0 else color, opacity)
-    for a, T, length, radius in geo.links:
-        link = node[f"j{a}"][f"link{a}"]
-        link.set_transform(T)
-        _capsule(g, link, length, radius, link_mat)
-    if joints:
-        for k in range(1, geo.robot.n + 1):
-            node[f"j{k}"]["joint"].set_object(g.Sphere(1.35 * geo.radius), joint_mat)
-    for joint, T, geom, name in meshes or []:
-        m = node[f"j{joint}"]["meshes"][name]
-        m.set_object(geom, g.MeshLambertMaterial(color=mesh_color))
-        m.set_transform(T)
-
-
-def _pose_robot(node, frames: np.ndarray) -> None:
-    for k, T in enumerate(frames):
-        node[f"j{k}"].set_transform(T)
-
 
 # --- the scene ----------------------------------------------------------------------------------------
 
@@ -377,30 +85,30 @@ def _obstacles(g, node, content: ViewContent, rv: float) -> None:
     from ft_ompl.collision import Box, CapsuleObstacle, Sphere
 
     planar = content.robot.is_planar
-    mat = _material(g, OBSTACLE, 0.85 if planar else 0.6)
+    mat = material_of(g, OBSTACLE, 0.85 if planar else 0.6)
     slab = 3.0 * rv  # planar obstacles are drawn as prisms this tall, centred on z = 0
     up = np.eye(4)
-    up[:3, :3] = _rotation_from_to([0, 1.0, 0], [0, 0, 1.0])
+    up[:3, :3] = rotation_from_to([0, 1.0, 0], [0, 0, 1.0])
     for k, o in enumerate(content.scenario.obstacles):
         n = node[f"o{k}"]
         if isinstance(o, Sphere):
-            c = _pad3(o.center)
+            c = pad3(o.center)
             if planar:
                 n.set_object(g.Cylinder(slab, float(o.radius)), mat)
-                n.set_transform(_translation(c) @ up)
+                n.set_transform(translation(c) @ up)
             else:
                 n.set_object(g.Sphere(float(o.radius)), mat)
-                n.set_transform(_translation(c))
+                n.set_transform(translation(c))
         elif isinstance(o, Box):
             size = list(o.size) + ([slab] if len(o.size) == 2 else [])
-            T = _translation(_pad3(o.center))
+            T = translation(pad3(o.center))
             T[:3, :3] = np.array(o.rotation, dtype=float)
             n.set_object(g.Box(size), mat)
             n.set_transform(T)
         elif isinstance(o, CapsuleObstacle):
-            T, length = _segment_frame(_pad3(o.p0), _pad3(o.p1))
+            T, length = segment_frame(pad3(o.p0), pad3(o.p1))
             n.set_transform(T)
-            _capsule(g, n, length, float(o.radius), mat)
+            capsule(g, n, length, float(o.radius), mat)
 
 
 def _markers(g, node, content: ViewContent, rv: float) -> None:
@@ -408,8 +116,8 @@ def _markers(g, node, content: ViewContent, rv: float) -> None:
     reach = content.robot.reach
     for name, tp, color in (("start", sc.start, START), ("goal", sc.goal, GOAL)):
         m = node[name]
-        m["ball"].set_object(g.Sphere(2.2 * rv), _material(g, color, 0.9))
-        T = _translation(_pad3(tp.position))
+        m["ball"].set_object(g.Sphere(2.2 * rv), material_of(g, color, 0.9))
+        T = translation(pad3(tp.position))
         if tp.rotation is not None:
             T[:3, :3] = tp.rotation
             m["triad"].set_object(g.triad(0.15 * reach))
@@ -424,7 +132,7 @@ def _polyline(g, node, pts: np.ndarray, color: int, *, points: float = 0.0, opac
     if len(pts) >= 2:
         node["line"].set_object(g.Line(g.PointsGeometry(pts.T), mat))
     if points > 0:  # meshcat's PointsMaterial always uses vertex colours: give them
-        rgb = np.tile(np.array(_rgb(color), dtype=np.float32)[:, None], (1, len(pts)))
+        rgb = np.tile(np.array(rgb_of(color), dtype=np.float32)[:, None], (1, len(pts)))
         node["points"].set_object(g.Points(g.PointsGeometry(pts.T, color=rgb), g.PointsMaterial(size=points)))
 
 
@@ -440,7 +148,7 @@ def _segments(g, node, polylines: list[np.ndarray], color: int, opacity: float =
 def _tips(robot, Q: np.ndarray) -> np.ndarray:
     from ft_ompl.kinematics import chain_points_batch
 
-    return np.array([_pad3(p) for p in chain_points_batch(robot, Q)[:, -1]])
+    return np.array([pad3(p) for p in chain_points_batch(robot, Q)[:, -1]])
 
 
 class _JointSpace:
@@ -475,11 +183,11 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
 
     `meshes`: "auto", "visual", "collision" or "none" (URDF robots only; capsules are always
     drawn, translucent when meshes are shown). Returns the legend of what was drawn."""
-    _, g, Animation = _mc()
+    _, g, Animation = import_meshcat()
     robot = content.robot
     reach = robot.reach
     ws_scale = _workspace_scale(reach)
-    geo = _RobotGeometry.of(robot)
+    geo = RobotGeometry.of(robot)
     rv = geo.radius
     info = SceneInfo(title=content.title, fps=fps, workspace_scale=ws_scale)
     info.lines.append(f"robot {robot.name}: {robot.n} joints, task {robot.task.value}; source {content.source}")
@@ -507,7 +215,7 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     vis["/Grid"].set_property("visible", False)
     vis["/Axes"].set_property("visible", False)
     ws = vis["workspace"]
-    ws.set_transform(_translation(-center) @ np.diag([ws_scale] * 3 + [1.0]))
+    ws.set_transform(translation(-center) @ np.diag([ws_scale] * 3 + [1.0]))
 
     _grid(g, ws["grid"], reach, -1.6 * rv if robot.is_planar else 0.0, info)
     _obstacles(g, ws["obstacles"], content, rv)
@@ -515,8 +223,8 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     info.legend += [(OBSTACLE, "obstacles"), (START, "start (task point, configuration)"),
                     (GOAL, "goal (task point, configuration)")]
 
-    mesh_kind = _choose_meshes(robot, meshes)
-    mesh_objs = _mesh_objects(robot, mesh_kind) if mesh_kind else None
+    mesh_kind = choose_meshes(robot, meshes)
+    mesh_objs = mesh_objects(robot, mesh_kind) if mesh_kind else None
     info.meshes = mesh_kind
     if mesh_kind:
         info.lines.append(f"URDF {mesh_kind} meshes shown; the capsules (what is collision checked) are translucent")
@@ -524,14 +232,14 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     for name, q, color in (("start", content.start_config, START), ("goal", content.goal_config, GOAL)):
         if q is not None:
             node = ws["ghosts"][name]
-            _draw_robot(g, node, geo, color, 0.28, joints=False)
-            _pose_robot(node, _joint_frames(robot, q[None])[0])
+            draw_robot(g, node, geo, color, 0.28, joints=False)
+            pose_robot(node, joint_frames(robot, q[None])[0])
 
     main = ws["robot"]
-    _draw_robot(g, main, geo, ROBOT, 0.35 if mesh_objs else 1.0, meshes=mesh_objs)
+    draw_robot(g, main, geo, ROBOT, 0.35 if mesh_objs else 1.0, meshes=mesh_objs)
     info.legend.append((ROBOT, "robot (capsules), animated"))
     rest = content.start_config if content.start_config is not None else np.zeros(robot.n)
-    _pose_robot(main, _joint_frames(robot, rest[None])[0])
+    pose_robot(main, joint_frames(robot, rest[None])[0])
 
     path, fv = content.path, content.failure
     if path is not None:
@@ -542,8 +250,8 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
             _polyline(g, ws["traces"]["recovery"], _tips(robot, fv.after), RECOVERY)
         for i, q in enumerate(fv.targets[:3]):
             node = ws["ghosts"][f"target{i}"]
-            _draw_robot(g, node, geo, RECOVERY, 0.22, joints=False)
-            _pose_robot(node, _joint_frames(robot, q[None])[0])
+            draw_robot(g, node, geo, RECOVERY, 0.22, joints=False)
+            pose_robot(node, joint_frames(robot, q[None])[0])
         info.legend.append((LOCKED, f"locked joint {fv.joint + 1}"))
         if fv.after is not None:
             info.legend.append((RECOVERY, f"recovery path ({fv.source})"))
@@ -563,16 +271,16 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     if fv is not None:
         k = fv.joint + 1
         locked = main[f"j{k}"]["locked"]
-        red = _material(g, LOCKED)
+        red = material_of(g, LOCKED)
         locked["marker"].set_object(g.Sphere(2.2 * rv), red)
         axis = robot.axes[fv.joint]
-        rod, _ = _segment_frame(-3.5 * rv * axis, 3.5 * rv * axis)
+        rod, _ = segment_frame(-3.5 * rv * axis, 3.5 * rv * axis)
         locked["axis"].set_transform(rod)
-        _capsule(g, locked["axis"], 7.0 * rv, 0.45 * rv, red)
+        capsule(g, locked["axis"], 7.0 * rv, 0.45 * rv, red)
         for a, T, length, radius in geo.links:
             if a == k:
                 locked[f"link{a}"].set_transform(T)
-                _capsule(g, locked[f"link{a}"], length, 1.15 * radius, red)
+                capsule(g, locked[f"link{a}"], length, 1.15 * radius, red)
         locked.set_transform(np.diag([1e-4] * 3 + [1.0]))
 
     # Joint space.
@@ -597,8 +305,8 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     ghost = None
     if fv is not None:
         ghost = ws["ghosts"]["nominal"]
-        _draw_robot(g, ghost, geo, NOMINAL, 0.25, joints=False)
-        _pose_robot(ghost, _joint_frames(robot, content.path[:1])[0])
+        draw_robot(g, ghost, geo, NOMINAL, 0.25, joints=False)
+        pose_robot(ghost, joint_frames(robot, content.path[:1])[0])
         info.legend.append((NOMINAL, "ghost: the nominal path without the failure"))
     frames = _animate(vis, Animation, content, main, ghost, locked, js, fps, info)
     if frames is not None:
@@ -631,7 +339,7 @@ def _draw_joint_space(g, node, content: ViewContent, js: _JointSpace, start_curv
         e = lo.copy()
         e[i] = hi[i]
         axes += [lo, e]
-        colors += [_rgb(AXES[i])] * 2
+        colors += [rgb_of(AXES[i])] * 2
     node["frame"]["axes"].set_object(g.LineSegments(
         g.PointsGeometry(np.array(axes, dtype=np.float32).T, color=np.array(colors, dtype=np.float32).T),
         g.LineBasicMaterial(vertexColors=True)))
@@ -652,8 +360,8 @@ def _draw_joint_space(g, node, content: ViewContent, js: _JointSpace, start_curv
         s = content.plan.surface
         _segments(g, node["surface"]["web"], [js.p(q) for q in web], SURFACE, opacity=0.55)
         _polyline(g, node["surface"]["window"], js.p(s.goals), WINDOW, points=1.6 * pt)
-        node["surface"]["theta_s"].set_object(g.Sphere(1.4 * r), _material(g, SURFACE))
-        node["surface"]["theta_s"].set_transform(_translation(js.p(s.theta_s)[0]))
+        node["surface"]["theta_s"].set_object(g.Sphere(1.4 * r), material_of(g, SURFACE))
+        node["surface"]["theta_s"].set_transform(translation(js.p(s.theta_s)[0]))
         box = s.box[js.cols]
         _box_edges(g, node["surface"]["box"], box[:, 0], box[:, 1], SURFACE, 1.0)
         # Failure hyperplanes q_i = θs_i of the projected failure-prone joints.
@@ -663,11 +371,11 @@ def _draw_joint_space(g, node, content: ViewContent, js: _JointSpace, start_curv
         info.legend += [(SURFACE, "failure surface (web of paths), θs, box V"), (WINDOW, "window"),
                         (0x888888, "failure hyperplanes q_i = θs_i (axis colours)")]
     elif content.start_config is not None:
-        node["start"].set_object(g.Sphere(1.2 * r), _material(g, START))
-        node["start"].set_transform(_translation(js.p(content.start_config)[0]))
+        node["start"].set_object(g.Sphere(1.2 * r), material_of(g, START))
+        node["start"].set_transform(translation(js.p(content.start_config)[0]))
     if content.goal_config is not None:
-        node["goal"].set_object(g.Sphere(1.2 * r), _material(g, GOAL))
-        node["goal"].set_transform(_translation(js.p(content.goal_config)[0]))
+        node["goal"].set_object(g.Sphere(1.2 * r), material_of(g, GOAL))
+        node["goal"].set_transform(translation(js.p(content.goal_config)[0]))
     if content.path is not None:
         _polyline(g, node["nominal"], js.p(content.path), NOMINAL, points=0.7 * pt)
     fv = content.failure
@@ -676,15 +384,15 @@ def _draw_joint_space(g, node, content: ViewContent, js: _JointSpace, start_curv
             _polyline(g, node["recovery"], js.p(fv.after), RECOVERY, points=0.7 * pt)
         if len(fv.targets):
             _polyline(g, node["targets"], js.p(fv.targets), RECOVERY, points=1.5 * pt)
-        node["failure"].set_object(g.Sphere(1.3 * r), _material(g, LOCKED))
-        node["failure"].set_transform(_translation(js.p(fv.configuration)[0]))
+        node["failure"].set_object(g.Sphere(1.3 * r), material_of(g, LOCKED))
+        node["failure"].set_transform(translation(js.p(fv.configuration)[0]))
         if fv.joint in js.cols:
             _plane(g, node["hyperplanes"]["locked"], js, js.cols.index(fv.joint), fv.value, LOCKED, 0.14)
     for k, alt in enumerate(content.alternates[:50]):
         _polyline(g, node["alternates"][f"a{k}"], js.p(alt.configurations), ALTERNATE, opacity=0.6)
-    node["cursor"].set_object(g.Sphere(1.1 * r), _material(g, JOINT))
+    node["cursor"].set_object(g.Sphere(1.1 * r), material_of(g, JOINT))
     if content.start_config is not None:
-        node["cursor"].set_transform(_translation(js.p(content.start_config)[0]))
+        node["cursor"].set_transform(translation(js.p(content.start_config)[0]))
 
 
 def _box_edges(g, node, lo: np.ndarray, hi: np.ndarray, color: int, opacity: float) -> None:
@@ -699,8 +407,8 @@ def _plane(g, node, js: _JointSpace, axis: int, value: float, color: int, opacit
     size[axis] = 0.004 * js.extent
     center = 0.5 * (js.lo + js.hi)
     center[axis] = value
-    node.set_object(g.Box(size.tolist()), _material(g, color, opacity, depthWrite=False))
-    node.set_transform(_translation(center))
+    node.set_object(g.Box(size.tolist()), material_of(g, color, opacity, depthWrite=False))
+    node.set_transform(translation(center))
 
 
 def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js: _JointSpace | None, fps: int,
@@ -713,14 +421,14 @@ def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js:
     if path is None or len(path) < 2:
         return None
     per_rad = fps / math.radians(40.0)  # frames per radian of joint motion
-    total = _length(path) + (_length(fv.after) if fv is not None else 0.0)
+    total = path_length(path) + (path_length(fv.after) if fv is not None else 0.0)
     per_rad = min(per_rad, 12 * fps / max(total, 1e-9))  # at most ~12 s of motion
     per_rad = max(per_rad, 2 * fps / max(total, 1e-9))  # at least ~2 s
 
     def frames(q: np.ndarray | None) -> np.ndarray:
         if q is None or len(q) < 2:
             return np.zeros((0, robot.n))
-        return _resample(q, max(2, int(round(_length(q) * per_rad)) + 1))
+        return resample(q, max(2, int(round(path_length(q) * per_rad)) + 1))
 
     hold = int(0.5 * fps)
     if fv is None:
@@ -736,7 +444,7 @@ def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js:
     if fail_frame is not None:
         fail_frame += hold
     anim = Animation(default_framerate=fps)
-    T = _joint_frames(robot, seq)
+    T = joint_frames(robot, seq)
     for f in range(len(seq)):
         with anim.at_frame(main, f) as fr:
             for k in range(1, robot.n + 1):
@@ -746,12 +454,12 @@ def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js:
         P = js.p(seq)
         for f in range(len(seq)):
             with anim.at_frame(cursor, f) as fr:
-                fr.set_transform(_translation(P[f]))
+                fr.set_transform(translation(P[f]))
     if fv is not None:
         ghost = frames(path)
         ghost = np.vstack([np.repeat(ghost[:1], hold, axis=0), ghost])
         ghost = np.vstack([ghost, np.repeat(ghost[-1:], max(0, len(seq) - len(ghost)), axis=0)])[: len(seq)]
-        Tg = _joint_frames(robot, ghost)
+        Tg = joint_frames(robot, ghost)
         for f in range(len(seq)):
             with anim.at_frame(ghost_node, f) as fr:
                 for k in range(1, robot.n + 1):
@@ -763,99 +471,3 @@ def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js:
     info.frames = len(seq)
     info.lines.append(f"animation: {len(seq)} frames at {fps} fps ({len(seq) / fps:.1f} s, looping)")
     return anim
-
-
-# --- outputs --------------------------------------------------------------------------------------------
-
-
-_PAGE = """<!DOCTYPE html>
-<html>
-<head>
-<meta charset="utf-8">
-<title>{title}</title>
-<style>
-  body {{ margin: 0; }}
-  #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-  #ft-legend {{ position: absolute; left: 6px; top: 6px; max-width: 44vw; padding: 4px 8px;
-    font: 11px/1.3 sans-serif; color: #222; background: rgba(255, 255, 255, 0.8); border-radius: 4px; }}
-  #ft-legend summary {{ font-weight: bold; font-size: 12px; cursor: pointer; }}
-  #ft-legend .key {{ display: inline-block; margin-right: 10px; white-space: nowrap; }}
-  #ft-legend .sw {{ display: inline-block; width: 9px; height: 9px; margin-right: 4px;
-    vertical-align: -1px; border-radius: 2px; }}
-</style>
-</head>
-<body>
-<div id="meshcat-pane"></div>
-{legend}
-<script>
-{viewer_js}
-</script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-(function () {{
-  var commands = [{commands}];
-  for (var i = 0; i < commands.length; i++) {{
-    var text = atob(commands[i]);
-    var bytes = new Uint8Array(text.length);
-    for (var k = 0; k < text.length; k++) bytes[k] = text.charCodeAt(k);
-    viewer.handle_command_bytearray(bytes);
-  }}
-}})();
-</script>
-</body>
-</html>
-"""
-
-
-def _legend_html(info: SceneInfo, show: bool = True) -> str:
-    if not show:
-        return ""
-    rows = [html.escape(line) for line in info.lines]
-    keys, seen = [], set()
-    for color, label in info.legend:
-        if label not in seen:
-            seen.add(label)
-            keys.append(f'<span class="key"><span class="sw" style="background:{_hex(color)}"></span>'
-                        f'{html.escape(label)}</span>')
-    return (f'<details id="ft-legend" open><summary>{html.escape(info.title)}</summary>'
-            + "<br>".join(rows) + "<br>" + "".join(keys) + "</details>")
-
-
-def _viewer_js() -> str:
-    from meshcat.servers.zmqserver import VIEWER_ROOT
-
-    js = Path(VIEWER_ROOT, "main.min.js").read_text(encoding="utf-8")
-    return js.replace("</script", "<\\/script")
-
-
-def scene_html(content: ViewContent, *, legend: bool = True, **kw) -> tuple[str, SceneInfo]:
-    """A self-contained HTML page of the scene (no server, no network) and its legend.
-    Keyword arguments are those of `build_scene`."""
-    meshcat, _, _ = _mc()
-    window = RecordingWindow()
-    vis = meshcat.Visualizer(window=window)
-    info = build_scene(vis, content, **kw)
-    commands = ",".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in window.commands())
-    page = _PAGE.format(title=html.escape(f"ft-ompl view: {info.title}"), legend=_legend_html(info, legend),
-                        viewer_js=_viewer_js(), commands=commands)
-    return page, info
-
-
-def write_html(content: ViewContent, out: str | Path, **kw) -> SceneInfo:
-    """Write the self-contained page of `scene_html` to `out`."""
-    page, info = scene_html(content, **kw)
-    Path(out).write_text(page, encoding="utf-8")
-    return info
-
-
-def serve(content: ViewContent, *, zmq_url: str | None = None, **kw):
-    """Send the scene to a meshcat server: a new one on localhost (meshcat starts it as a
-    subprocess that ends with this process), or the one at `zmq_url`. Returns (visualizer, web
-    URL, SceneInfo). meshcat's own messages go to stderr."""
-    meshcat, _, _ = _mc()
-    with contextlib.redirect_stdout(sys.stderr):
-        vis = meshcat.Visualizer(zmq_url=zmq_url)
-    vis["workspace"].delete()
-    vis["joint_space"].delete()
-    info = build_scene(vis, content, **kw)
-    return vis, vis.url(), info
