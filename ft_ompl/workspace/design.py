@@ -14,7 +14,7 @@ from ft_ompl.robot import Robot
 
 # Limit comparisons are widened by this much (rad): a preimage point exactly on a limit counts,
 # whatever the rounding of the arithmetic that put it there.
-_TOL = 1e-9
+TOL = 1e-9
 
 
 class WorkspaceError(ValueError):

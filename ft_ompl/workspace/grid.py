@@ -8,10 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ft_ompl.workspace.boundary import _base_circle_radii
+from ft_ompl.workspace.candidates import base_circle_radii
 from ft_ompl.angles import TWO_PI
-from ft_ompl.workspace.design import _TOL, WorkspaceDesign, WorkspaceError
-from ft_ompl.workspace.preimage import _chunks, _lock_coverage, _ring_sets, _Segments
+from ft_ompl.workspace.design import TOL, WorkspaceDesign, WorkspaceError
+from ft_ompl.workspace.preimage import chunks, lock_coverage, ring_sets, Segments
 
 
 def _rasterise(lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, bins: int) -> np.ndarray:
@@ -45,7 +45,7 @@ def _rasterise(lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, bins: int) -> np.
 def _merge_circular(lo: np.ndarray, hi: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Connected components, on the circle, of the union of the intervals of each row: (N, K)
     arrays (u, v, is_component) with one component per flagged entry, u ∈ [−π, π), v ≥ u; a
-    component with v − u ≥ 2π is the whole circle. Intervals touching within _TOL merge."""
+    component with v − u ≥ 2π is the whole circle. Intervals touching within TOL merge."""
     shift = TWO_PI * np.floor((np.nan_to_num(lo) + math.pi) / TWO_PI)
     lo = np.where(ok, lo - shift, np.inf)
     hi = np.where(ok, hi - shift, -np.inf)
@@ -57,7 +57,7 @@ def _merge_circular(lo: np.ndarray, hi: np.ndarray, ok: np.ndarray) -> tuple[np.
     hi = np.take_along_axis(hi, order, axis=1)
     reach = np.maximum.accumulate(hi, axis=1)
     prev = np.concatenate([np.full((lo.shape[0], 1), -np.inf), reach[:, :-1]], axis=1)
-    starts = ~(lo <= prev + _TOL)  # also True for the unused (inf) tail, which ends the last component
+    starts = ~(lo <= prev + TOL)  # also True for the unused (inf) tail, which ends the last component
     k = lo.shape[1]
     pos = np.where(starts, np.arange(k)[None, :], k)
     nxt = np.minimum.accumulate(pos[:, ::-1], axis=1)[:, ::-1]
@@ -133,7 +133,7 @@ def _ring_edges(design: WorkspaceDesign, rings: int) -> np.ndarray:
     are circles about the base (where the measure of a ring's angle set jumps), so that the
     midpoint rule across rings stays second order."""
     edges = np.linspace(0.0, design.reach, rings + 1)
-    radii = np.array(_base_circle_radii(design))
+    radii = np.array(base_circle_radii(design))
     radii = radii[(radii > 0) & (radii < design.reach)]
     if not len(radii):
         return edges
@@ -149,7 +149,7 @@ def _grid_masks(design: WorkspaceDesign, rings: int, bins: int, samples: int, pe
     edges = _ring_edges(design, rings)
     rho = 0.5 * (edges[1:] + edges[:-1])
     theta = -math.pi + (np.arange(bins) + 0.5) * (TWO_PI / bins)
-    rs = _ring_sets(design, rho, samples)
+    rs = ring_sets(design, rho, samples)
     A = design.artificial_limits
     w0 = _rasterise(rs.c1_lo, rs.c1_hi, rs.c1_ok, bins)
     wi: list[np.ndarray | None] = [None, None, None]
@@ -157,11 +157,11 @@ def _grid_masks(design: WorkspaceDesign, rings: int, bins: int, samples: int, pe
         u, v, comp = _merge_circular(rs.u_lo, rs.u_hi, rs.u_ok)
         if np.isfinite(A[0, 0]):
             width = A[0, 1] - A[0, 0]
-            fits = comp & (v - u >= width - _TOL)
+            fits = comp & (v - u >= width - TOL)
             lo, hi = A[0, 1] - v, A[0, 0] - u
-            hi = np.where(v - u >= TWO_PI - _TOL, lo + TWO_PI, hi)
+            hi = np.where(v - u >= TWO_PI - TOL, lo + TWO_PI, hi)
         else:
-            fits = comp & (v - u >= TWO_PI - _TOL)
+            fits = comp & (v - u >= TWO_PI - TOL)
             lo, hi = np.full(u.shape, -math.pi), np.full(u.shape, math.pi)
         wi[0] = _rasterise(lo, hi, fits, bins)
     wf = w0.copy()
@@ -189,15 +189,15 @@ _SCAN_STEP = 8  # angle bins between the samples of the θ-dependent lock test (
 _CHUNK = 30_000
 
 
-def _lock_cells(design: WorkspaceDesign, seg: _Segments, i: int, theta: np.ndarray,
+def _lock_cells(design: WorkspaceDesign, seg: Segments, i: int, theta: np.ndarray,
                 rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
     out = np.zeros(len(rows), dtype=bool)
-    for ch in _chunks(len(rows), max(1, _CHUNK // seg.ok.shape[1])):
-        out[ch] = _lock_coverage(design, seg, i, theta[cols[ch]], rows[ch])
+    for ch in chunks(len(rows), max(1, _CHUNK // seg.ok.shape[1])):
+        out[ch] = lock_coverage(design, seg, i, theta[cols[ch]], rows[ch])
     return out
 
 
-def _scan_lock_coverage(design: WorkspaceDesign, seg: _Segments, i: int, theta: np.ndarray,
+def _scan_lock_coverage(design: WorkspaceDesign, seg: Segments, i: int, theta: np.ndarray,
                         need: np.ndarray) -> np.ndarray:
     """Condition 2 of joint i on the bins where `need` (rings × bins) is True (False elsewhere), for
     a limited joint 1: test every _SCAN_STEP-th bin near a needed one, then bisect each gap whose

@@ -11,11 +11,11 @@ import numpy as np
 
 from ft_ompl.angles import TWO_PI, wrap_to_pi
 from ft_ompl.planar3r import elbow_cosine, shoulder_angle
-from ft_ompl.workspace.design import _TOL, WorkspaceDesign
+from ft_ompl.workspace.design import TOL, WorkspaceDesign
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class _Segments:
+class Segments:
     """Straight joint-space segments approximating the preimage of the points (ρ, 0), one row per
     radius: start[j] and delta[j] are (N, S) arrays for joint j (start wrapped to [−π, π), delta the
     wrapped step to the next sample); `ok` (N, S) marks segments of reachable radii. q1 here is the
@@ -63,7 +63,7 @@ def _piece_samples(links: tuple[float, float, float], rho: np.ndarray, m: int) -
     return np.sort(np.concatenate([reg, special], axis=1), axis=1), u_lo, reachable
 
 
-def _ring_segments(links: tuple[float, float, float], rho: np.ndarray, samples: int) -> _Segments:
+def _ring_segments(links: tuple[float, float, float], rho: np.ndarray, samples: int) -> Segments:
     """Preimage segments of the points (ρ, 0) for an array of radii ρ ≥ 0."""
     l1, l2, l3 = links
     rho = np.maximum(np.asarray(rho, dtype=float), 1e-12 * (l1 + l2 + l3))
@@ -103,18 +103,18 @@ def _ring_segments(links: tuple[float, float, float], rho: np.ndarray, samples: 
     start = tuple(np.concatenate(s, axis=1) for s in starts)
     delta = tuple(np.concatenate(d, axis=1) for d in deltas)
     ok = np.concatenate(oks, axis=1)
-    return _Segments(start=start, delta=delta, ok=ok, reachable=reachable)  # type: ignore[arg-type]
+    return Segments(start=start, delta=delta, ok=ok, reachable=reachable)  # type: ignore[arg-type]
 
 
 def _clip(
     starts: Sequence[np.ndarray], deltas: Sequence[np.ndarray], lims: Sequence[tuple[float, float]], ok: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Parameter range [t0, t1] ⊆ [0, 1] of each segment s + t·d inside lo ≤ s + t·d ≤ hi for every
-    (s, d, (lo, hi)) given (limits widened by _TOL). Returns (t0, t1, ok)."""
+    (s, d, (lo, hi)) given (limits widened by TOL). Returns (t0, t1, ok)."""
     t0 = np.zeros(ok.shape)
     t1 = np.ones(ok.shape)
     for s, d, (lo, hi) in zip(starts, deltas, lims):
-        lo, hi = lo - _TOL, hi + _TOL
+        lo, hi = lo - TOL, hi + TOL
         with np.errstate(divide="ignore", invalid="ignore"):
             ta = (lo - s) / d
             tb = (hi - s) / d
@@ -138,7 +138,7 @@ def _range_on(s: np.ndarray, d: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> t
 def _covers(lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, target_lo: np.ndarray, target_hi: np.ndarray) -> np.ndarray:
     """Whether the union of the intervals [lo, hi] (rows of (..., K), where `ok`) covers the target
     interval of each row, angles on the circle (the intervals are also tried shifted by ±2π; each
-    must be shorter than 2π unless it is meant to cover everything). Gaps below _TOL are ignored."""
+    must be shorter than 2π unless it is meant to cover everything). Gaps below TOL are ignored."""
     tl = np.asarray(target_lo, dtype=float)[..., None]
     th = np.asarray(target_hi, dtype=float)[..., None]
     # Shift every interval so that it starts in [tl, tl + 2π); a copy 2π lower catches the ones
@@ -152,7 +152,7 @@ def _covers(lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, target_lo: np.ndarra
     ok = np.concatenate([ok, ok], axis=-1)
     clo = np.maximum(lo, tl)
     chi = np.minimum(hi, th)
-    use = ok & (clo <= chi + _TOL)
+    use = ok & (clo <= chi + TOL)
     clo = np.where(use, clo, np.inf)
     chi = np.where(use, chi, -np.inf)
     order = np.argsort(clo, axis=-1)
@@ -161,18 +161,18 @@ def _covers(lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, target_lo: np.ndarra
     reach = np.maximum.accumulate(chi, axis=-1)
     # Reached so far before interval k: the target's start for k = 0.
     before = np.concatenate([tl, np.maximum(reach[..., :-1], tl)], axis=-1)
-    gap = (clo > before + _TOL) & (before < th - _TOL)
-    return ~gap.any(axis=-1) & (reach[..., -1] >= th[..., 0] - _TOL)
+    gap = (clo > before + TOL) & (before < th - TOL)
+    return ~gap.any(axis=-1) & (reach[..., -1] >= th[..., 0] - TOL)
 
 
-def _in_circular(theta: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def in_circular(theta: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """θ ∈ [lo, hi] on the circle (intervals of length ≥ 2π contain everything; NaN: no)."""
     with np.errstate(invalid="ignore"):
-        return (hi - lo >= TWO_PI - _TOL) | (np.mod(theta - lo, TWO_PI) <= hi - lo + _TOL)
+        return (hi - lo >= TWO_PI - TOL) | (np.mod(theta - lo, TWO_PI) <= hi - lo + TOL)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class _RingSets:
+class RingSets:
     """What the pointwise test needs on each ring (radius), angle-independent parts precomputed.
 
     c1_lo/c1_hi/c1_ok: θ-intervals of Condition 1, one per segment: x = (ρ, θ) ∈ W_0 iff θ lies in one.
@@ -182,7 +182,7 @@ class _RingSets:
     not depend on θ); None otherwise. Column 0 is unused (True).
     """
 
-    segments: _Segments
+    segments: Segments
     c1_lo: np.ndarray
     c1_hi: np.ndarray
     c1_ok: np.ndarray
@@ -196,7 +196,7 @@ def _limited(lim: np.ndarray, joints: Sequence[int]) -> list[int]:
     return [j for j in joints if np.isfinite(lim[j, 0])]
 
 
-def _ring_sets(design: WorkspaceDesign, rho: np.ndarray, samples: int) -> _RingSets:
+def ring_sets(design: WorkspaceDesign, rho: np.ndarray, samples: int) -> RingSets:
     seg = _ring_segments(design.links, rho, samples)
     A, B = design.artificial_limits, design.physical_limits
     s, d = seg.start, seg.delta
@@ -205,7 +205,7 @@ def _ring_sets(design: WorkspaceDesign, rho: np.ndarray, samples: int) -> _RingS
     t0, t1, ok = _clip([s[j] for j in js], [d[j] for j in js], [tuple(A[j]) for j in js], seg.ok)
     plo, phi = _range_on(s[0], d[0], t0, t1)
     if np.isfinite(A[0, 0]):
-        c1_lo, c1_hi = A[0, 0] - phi - _TOL, A[0, 1] - plo + _TOL
+        c1_lo, c1_hi = A[0, 0] - phi - TOL, A[0, 1] - plo + TOL
     else:
         c1_lo, c1_hi = np.full(ok.shape, -math.pi), np.full(ok.shape, math.pi)
     # Condition 2, joint 1: ψ-ranges of the parts inside B2 × B3.
@@ -217,12 +217,12 @@ def _ring_sets(design: WorkspaceDesign, rho: np.ndarray, samples: int) -> _RingS
         lock_ok = np.ones((len(rho), 3), dtype=bool)
         for i in (1, 2):
             if i in design.failure_prone:
-                lock_ok[:, i] = _lock_coverage(design, seg, i, None)
-    return _RingSets(segments=seg, c1_lo=c1_lo, c1_hi=c1_hi, c1_ok=ok, u_lo=u_lo, u_hi=u_hi, u_ok=u_ok,
+                lock_ok[:, i] = lock_coverage(design, seg, i, None)
+    return RingSets(segments=seg, c1_lo=c1_lo, c1_hi=c1_hi, c1_ok=ok, u_lo=u_lo, u_hi=u_hi, u_ok=u_ok,
                      lock_ok=lock_ok)
 
 
-def _lock_coverage(design: WorkspaceDesign, seg: _Segments, i: int, theta: np.ndarray | None,
+def lock_coverage(design: WorkspaceDesign, seg: Segments, i: int, theta: np.ndarray | None,
                    rows: np.ndarray | None = None) -> np.ndarray:
     """Condition 2 for joint i ∈ {1, 2} (0-based): A_i inside the projection on q_i of the preimage
     within C_B. With `theta` None joint 1 is unlimited and the answer is one per ring; otherwise
@@ -253,7 +253,7 @@ def _lock_coverage(design: WorkspaceDesign, seg: _Segments, i: int, theta: np.nd
     return _covers(lo, hi, ok, np.full(n, tl), np.full(n, th))
 
 
-def _joint1_coverage(design: WorkspaceDesign, rs: _RingSets, theta: np.ndarray, rows: np.ndarray) -> np.ndarray:
+def _joint1_coverage(design: WorkspaceDesign, rs: RingSets, theta: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Condition 2 for joint 1 at task points (ρ_rows, θ): A_1 − θ inside the ψ-ranges within B2 × B3."""
     A = design.artificial_limits
     if np.isfinite(A[0, 0]):
@@ -285,10 +285,10 @@ def classify_points(design: WorkspaceDesign, points: np.ndarray, *, samples: int
     n = len(rho)
     w0 = np.zeros(n, dtype=bool)
     wi = np.ones((n, 3), dtype=bool)
-    for chunk in _chunks(n, max(1, 400_000 // (4 * samples))):
-        rs = _ring_sets(design, rho[chunk], samples)
+    for chunk in chunks(n, max(1, 400_000 // (4 * samples))):
+        rs = ring_sets(design, rho[chunk], samples)
         th = theta[chunk]
-        c1 = (rs.c1_ok & _in_circular(th[:, None], rs.c1_lo, rs.c1_hi)).any(axis=1)
+        c1 = (rs.c1_ok & in_circular(th[:, None], rs.c1_lo, rs.c1_hi)).any(axis=1)
         w0[chunk] = c1
         alive = c1.copy() if wf_only else np.ones(len(th), dtype=bool)
         out = np.ones((len(th), 3), dtype=bool)
@@ -301,7 +301,7 @@ def classify_points(design: WorkspaceDesign, points: np.ndarray, *, samples: int
             elif rs.lock_ok is not None:
                 ok = rs.lock_ok[rows, i]
             else:
-                ok = _lock_coverage(design, rs.segments, i, th[rows], rows)
+                ok = lock_coverage(design, rs.segments, i, th[rows], rows)
             out[rows, i] = ok
             if wf_only:
                 alive[rows[~ok]] = False
@@ -310,5 +310,5 @@ def classify_points(design: WorkspaceDesign, points: np.ndarray, *, samples: int
     return PointClassification(w0=w0, wi=wi, wf=wf)
 
 
-def _chunks(n: int, size: int) -> list[slice]:
+def chunks(n: int, size: int) -> list[slice]:
     return [slice(k, min(n, k + size)) for k in range(0, n, size)]
