@@ -50,6 +50,14 @@ class TaskPoint:
         if self.rotation is not None:
             object.__setattr__(self, "rotation", np.array(self.rotation, dtype=float))
 
+    def kernel_target(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), rotation (3, 3)) as the compiled kernels take a target: planar
+        positions padded with z = 0, the identity when there is no rotation."""
+        position = np.zeros(3)
+        position[: len(self.position)] = self.position
+        rotation = np.eye(3) if self.rotation is None else np.ascontiguousarray(self.rotation, dtype=float)
+        return position, rotation
+
     def to_json(self) -> dict:
         out = {"position": self.position.tolist()}
         if self.rotation is not None:

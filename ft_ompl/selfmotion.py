@@ -134,10 +134,7 @@ class _Tracer:
         self.max_samples = max_samples
         data = robot.kernel_data
         self.wraps, self.lo, self.hi = data.wraps, data.lo, data.hi
-        tp = np.zeros(3)
-        tp[: len(target.position)] = target.position
-        tr = np.eye(3) if target.rotation is None else np.ascontiguousarray(target.rotation, dtype=float)
-        self.args = data.chain + (tp, tr)
+        self.args = data.chain + target.kernel_target()
         self._buffer = np.empty((max_samples, robot.n))
 
     def tangent(self, q: np.ndarray) -> np.ndarray | None:

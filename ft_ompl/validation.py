@@ -117,13 +117,18 @@ class PathValidator:
             setattr(self.stats, f.name, getattr(saved, f.name))
 
     # --- states --------------------------------------------------------------------------------
-    def clearance(self, q: np.ndarray) -> np.ndarray:
-        """(N,) clearance of configurations (N, n); -inf outside the physical limits."""
+    def _counted(self, check, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q as (N, n), check(q)), with the time and the states counted in the statistics."""
         q = np.atleast_2d(q)
         t0 = time.perf_counter()
-        c = self.checker.clearance_batch(q)
+        out = check(q)
         self.stats.check_time += time.perf_counter() - t0
         self.stats.states += len(q)
+        return q, out
+
+    def clearance(self, q: np.ndarray) -> np.ndarray:
+        """(N,) clearance of configurations (N, n); -inf outside the physical limits."""
+        q, c = self._counted(self.checker.clearance_batch, q)
         return np.where(self.within_limits(q), c, -np.inf)
 
     def within_limits(self, q: np.ndarray) -> np.ndarray:
@@ -134,11 +139,7 @@ class PathValidator:
 
     def states_valid(self, q: np.ndarray) -> np.ndarray:
         """(N,) bool: configurations (N, n) collision free and within the physical limits."""
-        q = np.atleast_2d(q)
-        t0 = time.perf_counter()
-        free = self.checker.is_free_batch(q)
-        self.stats.check_time += time.perf_counter() - t0
-        self.stats.states += len(q)
+        q, free = self._counted(self.checker.is_free_batch, q)
         return free & self.within_limits(q)
 
     def _paths_free(self, states: np.ndarray) -> np.ndarray:

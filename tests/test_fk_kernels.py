@@ -65,20 +65,14 @@ def test_compiled_task_error_and_jacobian_match_pinocchio(catalog, rng, name):
     targets = random_configurations(robot, rng, 20)
     for qb, qt in zip(q, targets):
         target = _target(kin, robot, qt)
-        tp = np.zeros(3)
-        tp[: len(target.position)] = target.position
-        tr = np.eye(3) if target.rotation is None else target.rotation
-        err, jac = chain_kernels.error_and_jacobian(qb, *robot.kernel_data.chain, tp, tr)
+        err, jac = chain_kernels.error_and_jacobian(qb, *robot.kernel_data.chain, *target.kernel_target())
         ref_err, ref_jac = kin._error_and_jacobian(qb, target)
         assert err.shape == (robot.m,) and jac.shape == (robot.m, robot.n)
         np.testing.assert_allclose(err, ref_err, atol=1e-12)
         np.testing.assert_allclose(jac, ref_jac, atol=1e-12)
     # And the error vanishes at the target configuration itself.
     target = _target(kin, robot, targets[0])
-    tp = np.zeros(3)
-    tp[: len(target.position)] = target.position
-    tr = np.eye(3) if target.rotation is None else target.rotation
-    err, _ = chain_kernels.error_and_jacobian(targets[0], *robot.kernel_data.chain, tp, tr)
+    err, _ = chain_kernels.error_and_jacobian(targets[0], *robot.kernel_data.chain, *target.kernel_target())
     assert np.linalg.norm(err) < 1e-13
 
 

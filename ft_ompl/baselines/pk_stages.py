@@ -75,10 +75,8 @@ def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: 
         tp = np.ascontiguousarray(target.position, dtype=float)
         return chain_kernels.track_locked_planar(q, locked, data.links, tp, data.scale, tol, iterations, max_step,
                                                  damping)
-    tp = np.zeros(3)
-    tp[: len(target.position)] = target.position
-    tr = np.eye(3) if target.rotation is None else np.ascontiguousarray(target.rotation, dtype=float)
-    return chain_kernels.track_locked_batch(q, locked, *data.chain, tp, tr, tol, iterations, max_step, damping)
+    return chain_kernels.track_locked_batch(q, locked, *data.chain, *target.kernel_target(), tol, iterations, max_step,
+                                            damping)
 
 
 # --- preimages along the path -----------------------------------------------------------------------
