@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 
-__all__ = ["ViewerUnavailable", "ROBOT", "JOINT", "START", "GOAL", "OBSTACLE", "NOMINAL", "RECOVERY", "LOCKED", "WINDOW", "SURFACE", "BLOCKED", "ALTERNATE", "AXES", "import_meshcat", "hex_color", "rgb_of", "translation", "rotation_from_to", "segment_frame", "pad3", "resample", "path_length"]
+__all__ = ["polyline", "segments", "ViewerUnavailable", "ROBOT", "JOINT", "START", "GOAL", "OBSTACLE", "NOMINAL", "RECOVERY", "LOCKED", "WINDOW", "SURFACE", "BLOCKED", "ALTERNATE", "AXES", "import_meshcat", "hex_color", "rgb_of", "translation", "rotation_from_to", "segment_frame", "pad3", "resample", "path_length"]
 
 # Colours (0xRRGGBB).
 ROBOT = 0x4a78b5
@@ -105,3 +105,24 @@ def resample(q: np.ndarray, count: int) -> np.ndarray:
 
 def path_length(q: np.ndarray | None) -> float:
     return 0.0 if q is None or len(q) < 2 else float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum())
+
+
+def polyline(g, node, pts: np.ndarray, color: int, *, points: float = 0.0, opacity: float = 1.0) -> None:
+    pts = np.asarray(pts, dtype=np.float32)
+    if len(pts) < 1:
+        return
+    mat = g.LineBasicMaterial(color=color, opacity=opacity, transparent=opacity < 1.0)
+    if len(pts) >= 2:
+        node["line"].set_object(g.Line(g.PointsGeometry(pts.T), mat))
+    if points > 0:  # meshcat's PointsMaterial always uses vertex colours: give them
+        rgb = np.tile(np.array(rgb_of(color), dtype=np.float32)[:, None], (1, len(pts)))
+        node["points"].set_object(g.Points(g.PointsGeometry(pts.T, color=rgb), g.PointsMaterial(size=points)))
+
+
+def segments(g, node, polylines: list[np.ndarray], color: int, opacity: float = 1.0) -> None:
+    pairs = [np.stack([p[:-1], p[1:]], axis=1).reshape(-1, p.shape[1]) for p in polylines if len(p) >= 2]
+    if not pairs:
+        return
+    pts = np.vstack(pairs).astype(np.float32)
+    node.set_object(g.LineSegments(g.PointsGeometry(pts.T),
+                                   g.LineBasicMaterial(color=color, opacity=opacity, transparent=opacity < 1.0)))

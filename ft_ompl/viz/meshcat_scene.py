@@ -22,7 +22,8 @@ are optional layers).
 
 Modules: this one builds the scene and its animation; `meshcat_robot` draws and poses the robot;
 `meshcat_page` records the commands and writes the page or serves it (its names are re-exported
-here); `meshcat_base` holds the palette and small transforms.
+here); `meshcat_joint_space` draws the joint-space half; `meshcat_base` holds the palette, lines and
+small transforms.
 """
 
 from __future__ import annotations
@@ -33,11 +34,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ft_ompl.viz.content import ViewContent, surface_web
-from ft_ompl.viz.meshcat_base import (ALTERNATE, AXES, BLOCKED, GOAL, JOINT, LOCKED, NOMINAL, OBSTACLE, RECOVERY,
-                                      ROBOT, START, SURFACE, WINDOW, import_meshcat, pad3, path_length, resample,
-                                      rgb_of, rotation_from_to, segment_frame, translation)
+from ft_ompl.viz.meshcat_base import (ALTERNATE, GOAL, LOCKED, NOMINAL, OBSTACLE, RECOVERY, ROBOT, START,
+                                      import_meshcat, pad3, path_length, polyline, resample, rotation_from_to,
+                                      segment_frame, segments, translation)
 from ft_ompl.viz.meshcat_robot import (RobotGeometry, capsule, choose_meshes, draw_robot, joint_frames, material_of,
                                        mesh_objects, pose_robot)
+from ft_ompl.viz.meshcat_joint_space import JointSpace, draw_joint_space
 # The page export lives in meshcat_page; its names stay importable from here.
 from ft_ompl.viz.meshcat_page import _PAGE, RecordingWindow, _viewer_js, scene_html, serve, write_html  # noqa: F401
 from ft_ompl.viz.meshcat_base import ViewerUnavailable  # noqa: F401
@@ -77,7 +79,7 @@ def _grid(g, node, reach: float, z: float, info: SceneInfo) -> None:
     ticks = np.arange(-half, half + 0.5 * step, step)
     lines = [np.array([[t, -half, z], [t, half, z]]) for t in ticks]
     lines += [np.array([[-half, t, z], [half, t, z]]) for t in ticks]
-    _segments(g, node, lines, 0xaaaaaa, 0.8)
+    segments(g, node, lines, 0xaaaaaa, 0.8)
     info.lines.append(f"workspace (left): grid step {step:g} (model units), base at the centre")
 
 
@@ -124,57 +126,10 @@ def _markers(g, node, content: ViewContent, rv: float) -> None:
         m.set_transform(T)
 
 
-def _polyline(g, node, pts: np.ndarray, color: int, *, points: float = 0.0, opacity: float = 1.0) -> None:
-    pts = np.asarray(pts, dtype=np.float32)
-    if len(pts) < 1:
-        return
-    mat = g.LineBasicMaterial(color=color, opacity=opacity, transparent=opacity < 1.0)
-    if len(pts) >= 2:
-        node["line"].set_object(g.Line(g.PointsGeometry(pts.T), mat))
-    if points > 0:  # meshcat's PointsMaterial always uses vertex colours: give them
-        rgb = np.tile(np.array(rgb_of(color), dtype=np.float32)[:, None], (1, len(pts)))
-        node["points"].set_object(g.Points(g.PointsGeometry(pts.T, color=rgb), g.PointsMaterial(size=points)))
-
-
-def _segments(g, node, polylines: list[np.ndarray], color: int, opacity: float = 1.0) -> None:
-    pairs = [np.stack([p[:-1], p[1:]], axis=1).reshape(-1, p.shape[1]) for p in polylines if len(p) >= 2]
-    if not pairs:
-        return
-    pts = np.vstack(pairs).astype(np.float32)
-    node.set_object(g.LineSegments(g.PointsGeometry(pts.T),
-                                   g.LineBasicMaterial(color=color, opacity=opacity, transparent=opacity < 1.0)))
-
-
 def _tips(robot, Q: np.ndarray) -> np.ndarray:
     from ft_ompl.kinematics import chain_points_batch
 
     return np.array([pad3(p) for p in chain_points_batch(robot, Q)[:, -1]])
-
-
-class _JointSpace:
-    """Projection of configurations on 3 joints, mapped into the scene beside the workspace."""
-
-    def __init__(self, content: ViewContent, arrays: list[np.ndarray], side: float, offset: np.ndarray) -> None:
-        self.cols = list(content.joints)
-        pts = np.vstack([a[:, self.cols] for a in arrays if a is not None and len(a)] or [np.zeros((1, 3))])
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        # No axis thinner than a third of the widest (or than 20°, for a single point).
-        grow = np.maximum(0.0, np.maximum((hi - lo).max() / 3.0, math.radians(20.0)) - (hi - lo))
-        lo, hi = lo - 0.5 * grow, hi + 0.5 * grow
-        pad = 0.06 * (hi - lo).max()
-        self.lo, self.hi = lo - pad, hi + pad
-        self.extent = float((self.hi - self.lo).max())
-        self.center = 0.5 * (self.lo + self.hi)
-        self.scale = side / self.extent  # scene units per radian
-        self.offset = offset
-
-    def transform(self) -> np.ndarray:
-        T = np.diag([self.scale] * 3 + [1.0])
-        T[:3, 3] = self.offset - self.scale * self.center
-        return T
-
-    def p(self, Q: np.ndarray) -> np.ndarray:
-        return np.atleast_2d(Q)[:, self.cols]
 
 
 def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 30, joint_space: bool = True,
@@ -243,11 +198,11 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
 
     path, fv = content.path, content.failure
     if path is not None:
-        _polyline(g, ws["traces"]["nominal"], _tips(robot, path), NOMINAL)
+        polyline(g, ws["traces"]["nominal"], _tips(robot, path), NOMINAL)
         info.legend.append((NOMINAL, "nominal path (tip trace; joint space)"))
     if fv is not None:
         if fv.after is not None:
-            _polyline(g, ws["traces"]["recovery"], _tips(robot, fv.after), RECOVERY)
+            polyline(g, ws["traces"]["recovery"], _tips(robot, fv.after), RECOVERY)
         for i, q in enumerate(fv.targets[:3]):
             node = ws["ghosts"][f"target{i}"]
             draw_robot(g, node, geo, RECOVERY, 0.22, joints=False)
@@ -262,7 +217,7 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
                           f"t = {fv.t:.3f} of the nominal path; recovery: "
                           + (f"{len(fv.after)} states, {valid}" if fv.after is not None else "none"))
     for k, alt in enumerate(content.alternates[:50]):
-        _polyline(g, ws["traces"]["alternates"][f"a{k}"], _tips(robot, alt.configurations), ALTERNATE, opacity=0.6)
+        polyline(g, ws["traces"]["alternates"][f"a{k}"], _tips(robot, alt.configurations), ALTERNATE, opacity=0.6)
     if content.alternates:
         info.legend.append((ALTERNATE, f"alternate trajectories in the file ({len(content.alternates)})"))
 
@@ -298,8 +253,8 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
         if fv is not None:
             arrays += [fv.after, fv.targets if len(fv.targets) else None]
         arrays += [a.configurations for a in content.alternates[:50]]
-        js = _JointSpace(content, arrays, side, js_offset - center)
-        _draw_joint_space(g, vis["joint_space"], content, js, start_curves, goal_curves, web, info)
+        js = JointSpace(content, arrays, side, js_offset - center)
+        draw_joint_space(g, vis["joint_space"], content, js, start_curves, goal_curves, web, info)
 
     # Animation (with a failure, a ghost goes on along the nominal path).
     ghost = None
@@ -324,94 +279,7 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     return info
 
 
-def _draw_joint_space(g, node, content: ViewContent, js: _JointSpace, start_curves, goal_curves, web, info) -> None:
-    node.set_transform(js.transform())
-    robot = content.robot
-    r = 0.012 * js.extent  # radians (sphere radii, inside the scaled node)
-    pt = r * js.scale  # point sizes are in scene units (three.js ignores the node's scale)
-    names = [f"q{j + 1}" for j in js.cols]
-    info.lines.append(f"joint space (rad, right): x = {names[0]} (red axis), y = {names[1]} (green), z = {names[2]} (blue)")
-    lo, hi = js.lo, js.hi
-    # Frame: axes from the low corner, and the bounding box.
-    axes = []
-    colors = []
-    for i in range(3):
-        e = lo.copy()
-        e[i] = hi[i]
-        axes += [lo, e]
-        colors += [rgb_of(AXES[i])] * 2
-    node["frame"]["axes"].set_object(g.LineSegments(
-        g.PointsGeometry(np.array(axes, dtype=np.float32).T, color=np.array(colors, dtype=np.float32).T),
-        g.LineBasicMaterial(vertexColors=True)))
-    _box_edges(g, node["frame"]["box"], lo, hi, 0x999999, 0.5)
-
-    for k, (pts, free) in enumerate(start_curves):
-        _polyline(g, node["manifolds"]["start"][f"m{k}"], js.p(pts), START)
-        if (~free).any():
-            _polyline(g, node["manifolds"]["start"][f"m{k}"]["blocked"], js.p(pts[~free]), BLOCKED, points=0.6 * pt)
-    for k, (pts, free) in enumerate(goal_curves):
-        _polyline(g, node["manifolds"]["goal"][f"m{k}"], js.p(pts), GOAL)
-        if (~free).any():
-            _polyline(g, node["manifolds"]["goal"][f"m{k}"]["blocked"], js.p(pts[~free]), BLOCKED, points=0.6 * pt)
-    if start_curves or goal_curves:
-        info.legend.append((BLOCKED, "manifold samples in collision / out of limits"))
-
-    if content.plan is not None:
-        s = content.plan.surface
-        _segments(g, node["surface"]["web"], [js.p(q) for q in web], SURFACE, opacity=0.55)
-        _polyline(g, node["surface"]["window"], js.p(s.goals), WINDOW, points=1.6 * pt)
-        node["surface"]["theta_s"].set_object(g.Sphere(1.4 * r), material_of(g, SURFACE))
-        node["surface"]["theta_s"].set_transform(translation(js.p(s.theta_s)[0]))
-        box = s.box[js.cols]
-        _box_edges(g, node["surface"]["box"], box[:, 0], box[:, 1], SURFACE, 1.0)
-        # Failure hyperplanes q_i = θs_i of the projected failure-prone joints.
-        for i, j in enumerate(js.cols):
-            if j in robot.failure_prone:
-                _plane(g, node["hyperplanes"][f"q{j + 1}"], js, i, float(s.theta_s[j]), AXES[i], 0.09)
-        info.legend += [(SURFACE, "failure surface (web of paths), θs, box V"), (WINDOW, "window"),
-                        (0x888888, "failure hyperplanes q_i = θs_i (axis colours)")]
-    elif content.start_config is not None:
-        node["start"].set_object(g.Sphere(1.2 * r), material_of(g, START))
-        node["start"].set_transform(translation(js.p(content.start_config)[0]))
-    if content.goal_config is not None:
-        node["goal"].set_object(g.Sphere(1.2 * r), material_of(g, GOAL))
-        node["goal"].set_transform(translation(js.p(content.goal_config)[0]))
-    if content.path is not None:
-        _polyline(g, node["nominal"], js.p(content.path), NOMINAL, points=0.7 * pt)
-    fv = content.failure
-    if fv is not None:
-        if fv.after is not None:
-            _polyline(g, node["recovery"], js.p(fv.after), RECOVERY, points=0.7 * pt)
-        if len(fv.targets):
-            _polyline(g, node["targets"], js.p(fv.targets), RECOVERY, points=1.5 * pt)
-        node["failure"].set_object(g.Sphere(1.3 * r), material_of(g, LOCKED))
-        node["failure"].set_transform(translation(js.p(fv.configuration)[0]))
-        if fv.joint in js.cols:
-            _plane(g, node["hyperplanes"]["locked"], js, js.cols.index(fv.joint), fv.value, LOCKED, 0.14)
-    for k, alt in enumerate(content.alternates[:50]):
-        _polyline(g, node["alternates"][f"a{k}"], js.p(alt.configurations), ALTERNATE, opacity=0.6)
-    node["cursor"].set_object(g.Sphere(1.1 * r), material_of(g, JOINT))
-    if content.start_config is not None:
-        node["cursor"].set_transform(translation(js.p(content.start_config)[0]))
-
-
-def _box_edges(g, node, lo: np.ndarray, hi: np.ndarray, color: int, opacity: float) -> None:
-    """The 12 edges of the axis-aligned box [lo, hi]."""
-    corners = np.array([[hi[i] if (c >> i) & 1 else lo[i] for i in range(3)] for c in range(8)])
-    edges = [(a, a | 1 << i) for a in range(8) for i in range(3) if not (a >> i) & 1]
-    _segments(g, node, [corners[[a, b]] for a, b in edges], color, opacity)
-
-
-def _plane(g, node, js: _JointSpace, axis: int, value: float, color: int, opacity: float) -> None:
-    size = js.hi - js.lo
-    size[axis] = 0.004 * js.extent
-    center = 0.5 * (js.lo + js.hi)
-    center[axis] = value
-    node.set_object(g.Box(size.tolist()), material_of(g, color, opacity, depthWrite=False))
-    node.set_transform(translation(center))
-
-
-def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js: _JointSpace | None, fps: int,
+def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js: JointSpace | None, fps: int,
              info: SceneInfo):
     """Key frames: the robot along the nominal path (with a failure: to the failure point, a
     pause while the locked joint turns red, then the recovery path); a ghost along the whole
