@@ -5,7 +5,8 @@ The wrist w = x − l3 (cos φ, sin φ) is reached by the two-link arm (l1, l2) 
 branch (elbow = ±1: q2 = ±arccos(...)). This module is the one home of that closed form; the
 self-motion tracer (`ft_ompl.selfmotion.planar3r_manifolds`, its fast path and the generic
 tracer's test oracle), its compiled resampler (`resample`) and the workspace preimage
-(`ft_ompl.workspace.preimage`) all use it.
+(`ft_ompl.workspace.preimage`) and the workspace's candidate boundaries
+(`ft_ompl.workspace.candidates`: tip positions, singular sub-arm configurations) all use it.
 
 Angles in radians; lengths in the arm's unit.
 """
@@ -17,9 +18,10 @@ import math
 import numpy as np
 from numba import njit
 
-from ft_ompl.angles import TWO_PI, nearest_angle
+from ft_ompl.angles import TWO_PI, nearest_angle, wrap_to_pi
 
 __all__ = ["phi_intervals", "wrist_through_base", "configurations", "elbow_cosine", "shoulder_angle",
+           "tip", "singular_partner",
            "configuration_into", "resample"]
 
 
@@ -83,6 +85,32 @@ def shoulder_angle(l1: float, l2: float, wrist_angle: np.ndarray, q2: np.ndarray
     """q1 of the two-link arm (l1, l2) with elbow angle q2 whose wrist lies in the direction
     `wrist_angle` (rad) from the base."""
     return wrist_angle - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+
+
+def tip(links: tuple[float, float, float], q1: np.ndarray, q2: np.ndarray, q3: np.ndarray) -> np.ndarray:
+    """Tip positions (..., 2) of the planar 3R at joint angles q1, q2, q3 (rad, broadcast)."""
+    l1, l2, l3 = links
+    a1 = q1
+    a2 = q1 + q2
+    a3 = a2 + q3
+    return np.stack([l1 * np.cos(a1) + l2 * np.cos(a2) + l3 * np.cos(a3),
+                     l1 * np.sin(a1) + l2 * np.sin(a2) + l3 * np.sin(a3)], axis=-1)
+
+
+def singular_partner(links: tuple[float, float, float], j: int, v: np.ndarray) -> tuple[int, int, list[np.ndarray]]:
+    """With joint j held at v, the two values of the partner joint that make the other two joints'
+    sub-arm singular (the self-motion is then tangent to q_j = v: n_J,j = 0), and the joint that
+    turns along the resulting arc. Returns (partner, free, [value_a, value_b])."""
+    l1, l2, l3 = links
+    v = np.asarray(v, dtype=float)
+    if j == 0:  # joints 2, 3 straight or folded; joint 2 turns
+        return 2, 1, [np.zeros_like(v), np.full_like(v, math.pi)]
+    if j == 1:  # base, joint 3 and tip collinear; joint 1 turns
+        a = np.arctan2(l2 * np.sin(v), l1 + l2 * np.cos(v)) - v
+        return 2, 0, [wrap_to_pi(a), wrap_to_pi(a + math.pi)]
+    # j == 2: base, joint 2 and tip collinear; joint 1 turns
+    a = -np.arctan2(l3 * np.sin(v), l2 + l3 * np.cos(v))
+    return 1, 0, [wrap_to_pi(a), wrap_to_pi(a + math.pi)]
 
 
 # --- compiled: the curve resampled at equal joint-space arc length -----------------------------------

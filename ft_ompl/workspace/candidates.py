@@ -15,6 +15,7 @@ import numpy as np
 
 from ft_ompl.angles import TWO_PI, wrap_to_pi
 from ft_ompl.workspace.design import TOL, WorkspaceDesign
+from ft_ompl.planar3r import singular_partner, tip
 from ft_ompl.workspace.preimage import in_circular
 
 __all__ = ["KINDS", "CandidateCurve", "candidate_curves", "base_circle_radii"]
@@ -22,7 +23,7 @@ __all__ = ["KINDS", "CandidateCurve", "candidate_curves", "base_circle_radii"]
 
 # Kinds of candidate boundary, for labels and plots. "edge": two joints at limits while the third
 # turns; "tangent": one joint j at a limit and the other two forming a singular sub-arm, where the
-# self-motion is tangent to that limit (n_J,j = 0, see _singular_partner); "singular": the whole
+# self-motion is tangent to that limit (n_J,j = 0, see singular_partner); "singular": the whole
 # arm stretched or folded (det J Jᵀ = 0); "crossing": where two boundary arcs of the post-failure
 # reach set cross (or, when concentric, have equal radii), traced as the lock value varies.
 KINDS = (
@@ -62,31 +63,6 @@ class CandidateCurve:
         return self.kind
 
 
-def _tip(links: tuple[float, float, float], q1: np.ndarray, q2: np.ndarray, q3: np.ndarray) -> np.ndarray:
-    l1, l2, l3 = links
-    a1 = q1
-    a2 = q1 + q2
-    a3 = a2 + q3
-    return np.stack([l1 * np.cos(a1) + l2 * np.cos(a2) + l3 * np.cos(a3),
-                     l1 * np.sin(a1) + l2 * np.sin(a2) + l3 * np.sin(a3)], axis=-1)
-
-
-def _singular_partner(links: tuple[float, float, float], j: int, v: np.ndarray) -> tuple[int, int, list[np.ndarray]]:
-    """With joint j held at v, the two values of the partner joint that make the other two joints'
-    sub-arm singular (the self-motion is then tangent to q_j = v: n_J,j = 0), and the joint that
-    turns along the resulting arc. Returns (partner, free, [value_a, value_b])."""
-    l1, l2, l3 = links
-    v = np.asarray(v, dtype=float)
-    if j == 0:  # joints 2, 3 straight or folded; joint 2 turns
-        return 2, 1, [np.zeros_like(v), np.full_like(v, math.pi)]
-    if j == 1:  # base, joint 3 and tip collinear; joint 1 turns
-        a = np.arctan2(l2 * np.sin(v), l1 + l2 * np.cos(v)) - v
-        return 2, 0, [wrap_to_pi(a), wrap_to_pi(a + math.pi)]
-    # j == 2: base, joint 2 and tip collinear; joint 1 turns
-    a = -np.arctan2(l3 * np.sin(v), l2 + l3 * np.cos(v))
-    return 1, 0, [wrap_to_pi(a), wrap_to_pi(a + math.pi)]
-
-
 def _in_limits(lim: np.ndarray, j: int, v: np.ndarray | float) -> np.ndarray | bool:
     if not np.isfinite(lim[j, 0]):
         return np.ones(np.shape(v), dtype=bool) if np.ndim(v) else True
@@ -110,12 +86,12 @@ def base_circle_radii(design: WorkspaceDesign) -> list[float]:
     pairs += [(v2, v3) for v2, _ in _joint_values(design, 1) for v3, _ in _joint_values(design, 2)]
     for j in (1, 2):
         for v, _ in _joint_values(design, j):
-            partner, free, values = _singular_partner(design.links, j, np.array(v))
+            partner, free, values = singular_partner(design.links, j, np.array(v))
             pairs += [(v, float(p)) if j == 1 else (float(p), v) for p in values]
     out = []
     for v2, v3 in pairs:
         if _in_limits(B, 1, v2) and _in_limits(B, 2, v3):
-            out.append(float(np.hypot(*_tip(design.links, np.array(0.0), np.array(v2), np.array(v3)))))
+            out.append(float(np.hypot(*tip(design.links, np.array(0.0), np.array(v2), np.array(v3)))))
     return out
 
 
@@ -134,7 +110,7 @@ def _arc_spec(design: WorkspaceDesign, fixed: dict[int, float], free: int, overs
     else:
         centre = np.array([l1 * math.cos(q[0]) + l2 * math.cos(q[0] + q[1]),
                            l1 * math.sin(q[0]) + l2 * math.sin(q[0] + q[1])])
-    v0 = _tip(design.links, *q) - centre
+    v0 = tip(design.links, *q) - centre
     radius = float(np.hypot(*v0))
     if radius < 1e-9 * design.reach:
         return None
@@ -236,7 +212,7 @@ def candidate_curves(design: WorkspaceDesign, *, step: float = math.radians(0.5)
     # Tangents: one joint at a limit, the sub-arm of the other two singular.
     for j in range(3):
         for vj, tj in _joint_values(design, j):
-            partner, free, values = _singular_partner(design.links, j, np.array(vj))
+            partner, free, values = singular_partner(design.links, j, np.array(vj))
             for vp in values:
                 add(f"{tj} tangent", {j: vj, partner: float(vp)}, free)
     # Concentric boundary arcs of a post-failure reach set that swap order as the lock value varies
@@ -313,7 +289,7 @@ def _family_circles(design: WorkspaceDesign, i: int) -> list[tuple[str, Callable
             else:
                 centre = np.stack([l1 * np.cos(q[0]) + l2 * np.cos(q[0] + q[1]),
                                    l1 * np.sin(q[0]) + l2 * np.sin(q[0] + q[1])], axis=-1)
-            v0 = _tip(links, *q) - centre
+            v0 = tip(links, *q) - centre
             ok = np.ones(c.shape, dtype=bool)
             for j, v in vals.items():
                 ok &= _in_limits(B, j, v)
@@ -326,10 +302,10 @@ def _family_circles(design: WorkspaceDesign, i: int) -> list[tuple[str, Callable
         free = 3 - i - j
         for v in (float(B[j, 0]), float(B[j, 1])):
             fams.append(("physical", circle(lambda c, j=j, v=v: {i: c, j: np.full_like(c, v)}, free)))
-    partner, free, _ = _singular_partner(links, i, np.zeros(1))
+    partner, free, _ = singular_partner(links, i, np.zeros(1))
     for branch in (0, 1):
         fams.append(("singular", circle(
-            lambda c, b=branch: {i: c, partner: _singular_partner(links, i, c)[2][b]}, free)))
+            lambda c, b=branch: {i: c, partner: singular_partner(links, i, c)[2][b]}, free)))
     return fams
 
 
