@@ -1,10 +1,13 @@
-"""Compiled (numba) kernels for serial revolute chains: task error and Jacobian, and the
-predictor–corrector continuation along a self-motion manifold.
+"""Compiled (numba) kernels for serial revolute chains: task error and Jacobian, the
+predictor–corrector continuation along a self-motion manifold, and damped least-squares
+tracking of arms with one joint locked (the fixed-path baseline's alternate trajectories).
 
 Tracing is sequential — every sample depends on the previous one — so it cannot be batched
 with numpy; each step costs a handful of 6×7 linear-algebra calls, where interpreter overhead
-would dominate. Compiled, a step takes microseconds. The kinematics here are the same chain
-as `ft_ompl.kinematics` (tested against pinocchio).
+would dominate. Compiled, a step takes microseconds. The chain itself is walked by the one
+forward-kinematics kernel (`ft_ompl.fk_kernels.chain_frames`, tested against pinocchio); the
+arguments are the arrays of `Robot.kernel_data` (`KernelData.chain`). The planar 3R closed
+form lives in `ft_ompl.planar3r`.
 
 Task kinds: 0 planar (x, y), 1 position, 2 pose (position + cross-product orientation error).
 Errors are unitless: positions divided by `scale` (the arm's reach).
@@ -15,52 +18,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["ChainData", "chain_data", "error_and_jacobian", "trace_run", "limit_crossing",
-           "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR", "REASON_MAX"]
+from ft_ompl.angles import wrap_angle
+from ft_ompl.fk_kernels import chain_frames, mul33
+
+__all__ = ["error_and_jacobian", "initial_tangent", "trace_run", "limit_crossing", "near_polyline",
+           "track_locked_batch", "track_locked_planar", "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR",
+           "REASON_MAX", "IK_TOL"]
 
 REASON_CLOSED, REASON_LIMIT, REASON_SINGULAR, REASON_MAX = 0, 1, 2, 3
 IK_TOL = 1e-12
-
-ChainData = tuple  # (Rp, tp, axes, tipR, tipp, kind, scale)
-
-
-def chain_data(robot) -> ChainData:
-    """The chain constants of a `Robot`, as contiguous arrays for the kernels."""
-    kind = {"planar": 0, "position": 1, "pose": 2}[robot.task.value]
-    return (
-        np.ascontiguousarray(robot.placement_rotations, dtype=np.float64),
-        np.ascontiguousarray(robot.placement_translations, dtype=np.float64),
-        np.ascontiguousarray(robot.axes, dtype=np.float64),
-        np.ascontiguousarray(robot.tip_rotation, dtype=np.float64),
-        np.ascontiguousarray(robot.tip_translation, dtype=np.float64),
-        kind,
-        float(robot.scale),
-    )
-
-
-@njit(cache=True)
-def _mul33(a, b, out):
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
-
-
-@njit(cache=True)
-def _rot_into(axis, angle, out):
-    """Rotation about a unit axis (Rodrigues) written into out (3, 3)."""
-    c, s = np.cos(angle), np.sin(angle)
-    x, y, z = axis[0], axis[1], axis[2]
-    v = 1.0 - c
-    out[0, 0] = c + x * x * v
-    out[0, 1] = x * y * v - z * s
-    out[0, 2] = x * z * v + y * s
-    out[1, 0] = y * x * v + z * s
-    out[1, 1] = c + y * y * v
-    out[1, 2] = y * z * v - x * s
-    out[2, 0] = z * x * v - y * s
-    out[2, 1] = z * y * v + x * s
-    out[2, 2] = c + z * z * v
-
 
 @njit(cache=True)
 def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r):
@@ -68,24 +34,11 @@ def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, tar
     (rows: positions / scale, then L·J_ω for pose tasks, with L the rate matrix of the
     cross-product orientation error)."""
     n = q.shape[0]
-    rot = np.eye(3)
-    tmp = np.empty((3, 3))
-    jrot = np.empty((3, 3))
-    pos = np.zeros(3)
+    rot = np.empty((3, 3))
     origins = np.empty((n, 3))
     zs = np.empty((n, 3))
-    for k in range(n):
-        for i in range(3):
-            pos[i] += rot[i, 0] * tp[k, 0] + rot[i, 1] * tp[k, 1] + rot[i, 2] * tp[k, 2]
-        _mul33(rot, rp[k], tmp)
-        for i in range(3):
-            zs[k, i] = tmp[i, 0] * axes[k, 0] + tmp[i, 1] * axes[k, 1] + tmp[i, 2] * axes[k, 2]
-            origins[k, i] = pos[i]
-        _rot_into(axes[k], q[k], jrot)
-        _mul33(tmp, jrot, rot)
     tip = np.empty(3)
-    for i in range(3):
-        tip[i] = pos[i] + rot[i, 0] * tip_p[0] + rot[i, 1] * tip_p[1] + rot[i, 2] * tip_p[2]
+    chain_frames(q, rp, tp, axes, tip_p, origins, zs, rot, tip, True)
     m = 2 if kind == 0 else (3 if kind == 1 else 6)
     k_pos = 2 if kind == 0 else 3
     err = np.empty(m)
@@ -101,7 +54,7 @@ def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, tar
             jac[2, j] = (zx * ly - zy * lx) / scale
     if kind == 2:
         frame = np.empty((3, 3))
-        _mul33(rot, tip_r, frame)
+        mul33(rot, tip_r, frame)
         lmat = np.zeros((3, 3))
         for a in range(3):
             r0, r1, r2 = frame[0, a], frame[1, a], frame[2, a]
@@ -249,11 +202,6 @@ def limit_crossing(q_in, q_out, lo, hi, rp, tp, axes, tip_r, tip_p, kind, scale,
 
 
 @njit(cache=True)
-def _wrap(x):
-    return (x + np.pi) % (2.0 * np.pi) - np.pi
-
-
-@njit(cache=True)
 def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip_p, kind, scale,
               target_p, target_r, out):
     """Continuation from q0 along t0. Writes samples into out (max_samples, n), q0 first.
@@ -280,7 +228,7 @@ def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip
             # Back at the start? q0's representative nearest q_new, against the last chord.
             for i in range(n):
                 diff = q0[i] - q_new[i]
-                ref[i] = q_new[i] + (_wrap(diff) if wraps[i] else diff)
+                ref[i] = q_new[i] + (wrap_angle(diff) if wraps[i] else diff)
             ab = q_new - q
             s = (ref - q) @ ab / max(ab @ ab, 1e-300)
             s = min(1.0, max(0.0, s))
@@ -318,7 +266,7 @@ def near_polyline(points, polyline, wraps, tol):
             for i in range(n):
                 diff = points[k, i] - polyline[0, i]
                 if wraps[i]:
-                    diff = _wrap(diff)
+                    diff = wrap_angle(diff)
                 d2 += diff * diff
             out[k] = d2 < tol2
             continue
@@ -328,7 +276,7 @@ def near_polyline(points, polyline, wraps, tol):
             for i in range(n):
                 diff = points[k, i] - polyline[s, i]
                 if wraps[i]:
-                    diff = _wrap(diff)
+                    diff = wrap_angle(diff)
                 p[i] = diff
                 ab = polyline[s + 1, i] - polyline[s, i]
                 ab2 += ab * ab
@@ -341,101 +289,6 @@ def near_polyline(points, polyline, wraps, tol):
             if d2 < tol2:
                 out[k] = True
                 break
-    return out
-
-
-# --- the planar 3R closed form, resampled at equal joint-space arc length ------------------------------
-
-
-@njit(cache=True)
-def _planar3r_point(l1, l2, l3, x, y, phi, elbow, out):
-    wx = x - l3 * np.cos(phi)
-    wy = y - l3 * np.sin(phi)
-    c2 = min(1.0, max(-1.0, (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)))
-    q2 = elbow * np.arccos(c2)
-    q1 = np.arctan2(wy, wx) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    out[0] = q1
-    out[1] = q2
-    out[2] = phi - q1 - q2
-
-
-@njit(cache=True)
-def _near(value, reference):
-    """value shifted by a multiple of 2π next to reference."""
-    return reference + _wrap(value - reference)
-
-
-@njit(cache=True)
-def planar3r_resample(l1, l2, l3, x, y, phi, elbow, step, closed):
-    """Samples (K, 3) at equal joint-space arc length ~ step along the closed-form curve through
-    the end-link angles `phi` on elbow branches `elbow` (±1), continuous (unwrapped).
-
-    The φ grid is refined where a chord exceeds step/2 (q1 turns fast when the wrist passes near
-    the base); samples are then placed by arc length and evaluated exactly."""
-    n = phi.shape[0]
-    q = np.empty((n, 3))
-    tmp = np.empty(3)
-    for k in range(n):
-        _planar3r_point(l1, l2, l3, x, y, phi[k], elbow[k], q[k])
-        if k:
-            for i in range(3):
-                q[k, i] = _near(q[k, i], q[k - 1, i])
-    for _ in range(16):
-        extra = 0
-        for k in range(n - 1):
-            d2 = 0.0
-            for i in range(3):
-                d2 += (q[k + 1, i] - q[k, i]) ** 2
-            if elbow[k] == elbow[k + 1] and d2 > 0.25 * step * step:
-                extra += 1
-        if extra == 0:
-            break
-        phi2 = np.empty(n + extra)
-        el2 = np.empty(n + extra)
-        q2 = np.empty((n + extra, 3))
-        j = 0
-        for k in range(n):
-            phi2[j] = phi[k]
-            el2[j] = elbow[k]
-            q2[j] = q[k]
-            j += 1
-            if k < n - 1:
-                d2 = 0.0
-                for i in range(3):
-                    d2 += (q[k + 1, i] - q[k, i]) ** 2
-                if elbow[k] == elbow[k + 1] and d2 > 0.25 * step * step:
-                    phi2[j] = 0.5 * (phi[k] + phi[k + 1])
-                    el2[j] = elbow[k]
-                    _planar3r_point(l1, l2, l3, x, y, phi2[j], el2[j], tmp)
-                    for i in range(3):
-                        q2[j, i] = _near(tmp[i], q[k, i])
-                    j += 1
-        phi, elbow, q, n = phi2, el2, q2, n + extra
-    s = np.zeros(n)
-    for k in range(n - 1):
-        d2 = 0.0
-        for i in range(3):
-            d2 += (q[k + 1, i] - q[k, i]) ** 2
-        s[k + 1] = s[k] + np.sqrt(d2)
-    total = s[n - 1]
-    if total < 1e-12:
-        return q[:1].copy()
-    count = max(1, int(np.round(total / step)))
-    size = count if closed else count + 1
-    out = np.empty((size, 3))
-    k = 0
-    for m in range(size):
-        target = total * m / count
-        while k < n - 2 and s[k + 1] <= target:
-            k += 1
-        seg = s[k + 1] - s[k]
-        frac = (target - s[k]) / seg if seg > 0 else 0.0
-        phi_t = phi[k] + frac * (phi[k + 1] - phi[k])
-        el = elbow[k] if (elbow[k] == elbow[k + 1] or frac < 0.5) else elbow[k + 1]
-        _planar3r_point(l1, l2, l3, x, y, phi_t, el, tmp)
-        for i in range(3):
-            ref = q[k, i] + frac * (q[k + 1, i] - q[k, i])
-            out[m, i] = _near(tmp[i], ref)
     return out
 
 

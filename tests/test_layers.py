@@ -172,10 +172,10 @@ def test_core_module_imports_no_ompl_nor_viewer(module):
     assert not bad, f"{module} reaches {', '.join(bad)}"
 
 
-# Long modules not split yet (issue 12): kernels, baseline, workspace and viewer internals are
-# another branch's; selfmotion and scenario are still to be split. Nothing new may join them.
-NOT_YET_SPLIT = {"ft_ompl.viz.meshcat_scene", "ft_ompl.workspace.boundary", "ft_ompl.baselines.paredis_khosla",
-                 "ft_ompl.chain_kernels", "ft_ompl.selfmotion", "ft_ompl.scenario"}
+# Modules still a little over ~450 lines (issue 12): the pk baseline's certificate and search,
+# and the workspace's candidate boundaries (its crossing paths need CandidateCurve moved first,
+# or the split makes an import cycle). Nothing new may join them.
+NOT_YET_SPLIT = {"ft_ompl.baselines.paredis_khosla", "ft_ompl.workspace.candidates"}
 
 
 def test_no_module_is_long():
