@@ -1,8 +1,9 @@
 """OMPL components over the certified recoverability grid (DESIGN.md section 14, "OMPL").
 
 `RecoverabilityValidityChecker` accepts a state iff its box is conservative FT, and
-`RecoverabilityMotionValidator` accepts a straight motion iff every closed box it meets (exact
-grid traversal, edge and corner touches included) is conservative FT. With both installed, any
+`RecoverabilityMotionValidator` accepts a straight motion iff every point of it lies in some
+closed conservative FT box (exact: the motion is cut at every grid plane it crosses and each
+piece is tested; a piece running along a shared face or edge may use either box). With both installed, any
 stock planner returns failure-tolerant paths: every configuration of every accepted edge lies in
 a box all of whose configurations are free and recoverable after any single failure-prone lock.
 
@@ -39,8 +40,8 @@ class RecoverabilityValidityChecker(ob.StateValidityChecker):
 
 
 class RecoverabilityMotionValidator(ob.MotionValidator):
-    """Valid iff every closed box met by the straight joint-space motion is conservative FT
-    (rigorous at the box resolution: no sampling along the motion)."""
+    """Valid iff every point of the straight joint-space motion lies in a closed conservative FT
+    box (exact grid traversal, no sampling along the motion)."""
 
     def __init__(self, si: ob.SpaceInformation, rmap: RecoverabilityMap) -> None:
         super().__init__(si)
