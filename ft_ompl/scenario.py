@@ -35,7 +35,8 @@ Schema (keys not listed are errors, so typos do not pass silently):
     p0 = [..]; p1 = [..]; radius = r          capsule
     [planner]
     manifold_step_deg, collision_resolution_deg, ik_seeds, alpha_levels,
-    shapes, conservative, time_limit_s, seed  (see `ft_ompl.settings.PlannerSettings`)
+    shapes, conservative, time_limit_s, seed, grid_step_deg, grid_refine
+                                              (see `ft_ompl.settings.PlannerSettings`)
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ import copy
 import logging
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +81,17 @@ class Scenario:
     waypoints: tuple[TaskPoint, ...] = ()  # the fixed-path baseline's Cartesian path goes through them
     velocity_limits: np.ndarray | None = None  # rad/s per joint (robot.velocity_limits_deg), for trajectories
     acceleration_limits: np.ndarray | None = None  # rad/s² per joint (robot.acceleration_limits_deg)
+
+    def with_planner(self, **changes: Any) -> Scenario:
+        """The same scenario with some planner settings changed (field names of
+        `PlannerSettings`, radians); `source` carries them too, so plan files record them."""
+        planner = replace(self.planner, **changes)
+        field_to_key = {name: key for key, name in PlannerSettings.file_keys().items()}
+        stored = planner.to_json()
+        source = copy.deepcopy(self.source)
+        source["planner"] = dict(source.get("planner", {}))
+        source["planner"].update({field_to_key[f]: stored[field_to_key[f]] for f in changes})
+        return replace(self, planner=planner, source=source)
 
 
 # --- task ---------------------------------------------------------------------------------------
@@ -213,6 +225,10 @@ def _parse_planner(rd: FileReader, data: dict) -> PlannerSettings:
             kw[name] = deg * DEG
         elif name in ("ik_seeds", "alpha_levels", "seed"):
             kw[name] = rd.integer(value, key, minimum=1 if name == "ik_seeds" else 0)
+        elif name == "grid_refine":
+            kw[name] = rd.integer(value, key, minimum=0)
+            if kw[name] > 3:
+                raise rd.fail(key, f"expected at most 3 (memory grows 8x per halving), got {kw[name]}")
         elif name == "time_limit":
             kw[name] = rd.number(value, key, positive=True)
         elif name == "conservative":

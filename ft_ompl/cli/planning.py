@@ -21,6 +21,16 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
     if args.time_limit is not None and args.time_limit <= 0:
         raise InputError("--time-limit must be > 0")
     sc = load_scenario(args.scenario)
+    if args.grid_step_deg is not None or args.grid_refine is not None:
+        if args.method != "grid":
+            raise InputError("--grid-step-deg and --grid-refine go with --method grid")
+        if args.grid_step_deg is not None and not 0.05 <= args.grid_step_deg <= 30:
+            raise InputError("--grid-step-deg must be within [0.05, 30] degrees")
+        if args.grid_refine is not None and not 0 <= args.grid_refine <= 3:
+            raise InputError("--grid-refine must be 0, 1, 2 or 3 (memory grows 8x per halving)")
+        sc = sc.with_planner(grid_step=math.radians(args.grid_step_deg) if args.grid_step_deg is not None
+                             else sc.planner.grid_step,
+                             grid_refine=sc.planner.grid_refine if args.grid_refine is None else args.grid_refine)
     result = plan(sc, args.method, time_limit=args.time_limit)
     if args.trajectory and result.path is not None:
         from ft_ompl.trajectory import plan_trajectory
@@ -70,7 +80,12 @@ def add_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", choices=list(METHODS), default="surface", help="planner (default surface)")
     p.add_argument("--out", metavar="PLAN.json", help="write the plan file")
     p.add_argument("--time-limit", type=float, metavar="S", help="planning time limit in seconds (default: the scenario's)")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the plan: workspace, joint space and its 2-D projections")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the plan: workspace, joint space and its 2-D projections "
+                                                      "(grid: and the map's failure-tolerant boxes)")
+    p.add_argument("--grid-step-deg", type=float, metavar="D", help="grid: box side in degrees (default: the "
+                                                                     "scenario's grid_step_deg, 1)")
+    p.add_argument("--grid-refine", type=int, metavar="N", help="grid: halve the box side up to N times while "
+                                                                 "undecided (default: the scenario's grid_refine, 0)")
     p.add_argument("--trajectory", action="store_true",
                    help="add the nominal trajectory (t, q, qd, qdd under the joint velocity/acceleration limits)")
 
