@@ -40,6 +40,7 @@ from ft_ompl.planfile_methods import PLAN_METHODS
 from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.robot import RobotError
 from ft_ompl.scenario import Scenario, ScenarioError, scenario_from_dict
+from ft_ompl.trajectory import Trajectory
 
 __all__ = ["PLAN_FORMAT", "LAYOUTS", "PlanMethod", "PLAN_METHODS", "PlanFile", "PlanFileError", "plan_to_json",
            "plan_from_json", "read_plan_data", "read_plan_file", "save_plan", "load_plan"]
@@ -140,6 +141,8 @@ def plan_to_json(result: PlanResult, *, full: bool = False) -> dict:
         "timings_ms": result.timings_ms,
     }
     out.update(PLAN_METHODS[result.method].write(result, full))
+    if result.trajectory is not None:  # only when asked for (plan --trajectory)
+        out["trajectory"] = result.trajectory.to_json()
     return out
 
 
@@ -159,6 +162,11 @@ def read_plan_data(data: dict, *, origin: str = "<plan>") -> PlanFile:
         raise PlanFileError(f"{origin}: malformed plan file ({exc.__class__.__name__}: {exc})") from None
     result = PlanResult(status=PlanStatus(c.status), method=c.method, scenario=c.scenario, path=c.path,
                         certificate=certificate, reason=c.reason, stats=c.stats, timings_ms=c.timings_ms)
+    if data.get("trajectory") is not None:
+        try:
+            result.trajectory = Trajectory.from_json(data["trajectory"])
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            r.fail("trajectory", f"malformed ({exc.__class__.__name__}: {exc})")
     return PlanFile(result=result, layout=c.layout, origin=origin, stored_paths=stored, inconsistencies=tuple(found))
 
 

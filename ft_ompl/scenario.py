@@ -19,6 +19,8 @@ Schema (keys not listed are errors, so typos do not pass silently):
     link_radius = 0                           capsule radius of every link
     physical_limits_deg = [[lo, hi] | [], ..] one row per joint; [] means no limit (wraps)
     failure_prone = [1, 2, 3]                 1-based joint numbers, default: the robot's
+    velocity_limits_deg = [..]                deg/s per joint, for trajectories (default: the
+    acceleration_limits_deg = [..]            catalog's / URDF's, else 90 deg/s and 180 deg/s²)
     [task]
     start = [x, y(, z)]  or  [task.start] position = [..], orientation_rpy_deg = [r, p, y]
                                                (or quaternion_xyzw / quaternion_wxyz)
@@ -33,7 +35,8 @@ Schema (keys not listed are errors, so typos do not pass silently):
     p0 = [..]; p1 = [..]; radius = r          capsule
     [planner]
     manifold_step_deg, collision_resolution_deg, ik_seeds, alpha_levels,
-    shapes, conservative, time_limit_s, seed  (see `ft_ompl.settings.PlannerSettings`)
+    shapes, conservative, time_limit_s, seed, grid_step_deg, grid_refine
+                                              (see `ft_ompl.settings.PlannerSettings`)
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ import copy
 import logging
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -51,24 +54,14 @@ import pinocchio as pin
 
 from ft_ompl.collision import Box, CapsuleObstacle, Obstacle, Sphere
 from ft_ompl.kinematics import TaskPoint
-from ft_ompl.robot import Robot, RobotError, TaskKind, dh_robot, planar_robot, urdf_robot
-from ft_ompl.robots.catalog import CATALOG, catalog_robot
+from ft_ompl.robot import Robot, TaskKind
+from ft_ompl.scenario_reader import DEG, FileReader, ScenarioError, kind_name
+from ft_ompl.scenario_robot import parse_motion_limits, parse_robot
 from ft_ompl.settings import RETIRED_FILE_KEYS, PlannerSettings
 
 log = logging.getLogger(__name__)
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "scenario_from_dict", "scenario_to_dict", "random_planar_scenario"]
-
-_DEG = math.pi / 180.0
-
-
-class ScenarioError(ValueError):
-    """Bad scenario input. The message is one line: 'FILE: KEY: what was expected'."""
-
-    def __init__(self, origin: str, key: str, message: str) -> None:
-        self.origin, self.key = origin, key
-        super().__init__(f"{origin}: {key}: {message}" if key else f"{origin}: {message}")
-
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Scenario:
@@ -86,207 +79,25 @@ class Scenario:
     source: dict
     origin: str = "<scenario>"
     waypoints: tuple[TaskPoint, ...] = ()  # the fixed-path baseline's Cartesian path goes through them
+    velocity_limits: np.ndarray | None = None  # rad/s per joint (robot.velocity_limits_deg), for trajectories
+    acceleration_limits: np.ndarray | None = None  # rad/s² per joint (robot.acceleration_limits_deg)
 
-
-# --- reading helpers ----------------------------------------------------------------------------
-
-
-class _Reader:
-    """Typed access to a nested dict that reports errors with a dotted key path."""
-
-    def __init__(self, origin: str) -> None:
-        self.origin = origin
-
-    def fail(self, key: str, message: str) -> ScenarioError:
-        return ScenarioError(self.origin, key, message)
-
-    def table(self, data: dict, key: str, *, required: bool = True) -> dict:
-        value = data.get(key.rsplit(".", 1)[-1])
-        if value is None:
-            if required:
-                raise self.fail(key, "missing table")
-            return {}
-        if not isinstance(value, dict):
-            raise self.fail(key, f"expected a table, got {_kind(value)}")
-        return value
-
-    def check_keys(self, data: dict, prefix: str, allowed: set[str]) -> None:
-        for k in data:
-            if k not in allowed:
-                where = f"{prefix}.{k}" if prefix else k
-                raise self.fail(where, f"unknown key (expected one of: {', '.join(sorted(allowed))})")
-
-    def number(self, value: Any, key: str, *, positive: bool = False, nonnegative: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, f"expected a number, got {_kind(value)}")
-        x = float(value)
-        if not math.isfinite(x):
-            raise self.fail(key, f"expected a finite number, got {value}")
-        if positive and x <= 0:
-            raise self.fail(key, f"expected a number > 0, got {value:g}")
-        if nonnegative and x < 0:
-            raise self.fail(key, f"expected a number >= 0, got {value:g}")
-        return x
-
-    def integer(self, value: Any, key: str, *, minimum: int | None = None) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"expected an integer, got {_kind(value)}")
-        if minimum is not None and value < minimum:
-            raise self.fail(key, f"expected an integer >= {minimum}, got {value}")
-        return int(value)
-
-    def vector(self, value: Any, key: str, *, length: int | None = None, **kw: bool) -> list[float]:
-        if not isinstance(value, list):
-            raise self.fail(key, f"expected an array of numbers, got {_kind(value)}")
-        if length is not None and len(value) != length:
-            raise self.fail(key, f"expected {length} numbers, got {len(value)}")
-        return [self.number(v, f"{key}[{i}]", **kw) for i, v in enumerate(value)]
-
-    def string(self, value: Any, key: str) -> str:
-        if not isinstance(value, str):
-            raise self.fail(key, f"expected a string, got {_kind(value)}")
-        return value
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return f"a boolean ({str(value).lower()})"
-    if isinstance(value, (int, float)):
-        return f"a number ({value})"
-    if isinstance(value, str):
-        return f"a string ({value!r})"
-    if isinstance(value, list):
-        return "an array"
-    if isinstance(value, dict):
-        return "a table"
-    return type(value).__name__
-
-
-# --- robot ---------------------------------------------------------------------------------------
-
-_ROBOT_KEYS = {"model", "links", "a", "d", "alpha_deg", "offset_deg", "urdf", "tip_frame", "package_dirs",
-               "task", "tool_length", "link_radius", "physical_limits_deg", "failure_prone"}
-
-
-def _parse_limits(rd: _Reader, value: Any, n: int) -> np.ndarray:
-    key = "robot.physical_limits_deg"
-    if not isinstance(value, list):
-        raise rd.fail(key, f"expected an array of [low, high] pairs, got {_kind(value)}")
-    if len(value) != n:
-        raise rd.fail(key, f"expected {n} rows (one per joint), got {len(value)}")
-    rows = []
-    for i, row in enumerate(value):
-        if isinstance(row, list) and len(row) == 0:
-            rows.append([-math.inf, math.inf])
-            continue
-        lo, hi = rd.vector(row, f"{key}[{i}]", length=2)
-        if lo > hi:
-            raise rd.fail(f"{key}[{i}]", f"low ({lo:g}) is above high ({hi:g})")
-        rows.append([lo * _DEG, hi * _DEG])
-    return np.array(rows)
-
-
-def _parse_robot(rd: _Reader, data: dict, base_dir: Path | None) -> Robot:
-    r = rd.table(data, "robot")
-    rd.check_keys(r, "robot", _ROBOT_KEYS)
-    if "model" not in r:
-        raise rd.fail("robot.model", "missing key (planar, dh, urdf or a catalog name)")
-    model = rd.string(r["model"], "robot.model")
-    options: dict[str, Any] = {}
-    if "link_radius" in r:
-        options["link_radius"] = rd.number(r["link_radius"], "robot.link_radius", nonnegative=True)
-    task = TaskKind.POSE
-    if "task" in r:
-        name = rd.string(r["task"], "robot.task")
-        try:
-            task = TaskKind(name)
-        except ValueError:
-            raise rd.fail("robot.task", f"expected planar, position or pose, got {name!r}") from None
-
-    def only_for(keys: set[str], which: str) -> None:
-        for k in keys & set(r):
-            raise rd.fail(f"robot.{k}", f"only allowed with model = {which!r}")
-
-    try:
-        if model == "planar":
-            only_for({"a", "d", "alpha_deg", "offset_deg", "urdf", "tip_frame", "package_dirs", "tool_length", "task"}, "dh/urdf")
-            if "links" not in r:
-                raise rd.fail("robot.links", "missing key (link lengths of the planar arm)")
-            links = rd.vector(r["links"], "robot.links", positive=True)
-            if len(links) < 2:
-                raise rd.fail("robot.links", f"expected at least 2 links, got {len(links)}")
-            robot = planar_robot(links, name=f"planar{len(links)}r", **options)
-        elif model == "dh":
-            only_for({"links", "urdf", "tip_frame", "package_dirs", "tool_length"}, "planar/urdf")
-            cols = {}
-            for k in ("a", "d", "alpha_deg"):
-                if k not in r:
-                    raise rd.fail(f"robot.{k}", "missing key (DH column)")
-                cols[k] = rd.vector(r[k], f"robot.{k}")
-            n = len(cols["a"])
-            for k in ("d", "alpha_deg"):
-                if len(cols[k]) != n:
-                    raise rd.fail(f"robot.{k}", f"expected {n} numbers (as many as robot.a), got {len(cols[k])}")
-            offset = rd.vector(r["offset_deg"], "robot.offset_deg", length=n) if "offset_deg" in r else [0.0] * n
-            robot = dh_robot(a=cols["a"], d=cols["d"], alpha=np.array(cols["alpha_deg"]) * _DEG,
-                             offset=np.array(offset) * _DEG, name="dh", task=task, **options)
-        elif model == "urdf":
-            only_for({"links", "a", "d", "alpha_deg", "offset_deg", "tool_length"}, "planar/dh")
-            for k in ("urdf", "tip_frame"):
-                if k not in r:
-                    raise rd.fail(f"robot.{k}", "missing key")
-            path = Path(rd.string(r["urdf"], "robot.urdf"))
-            if base_dir is not None and not path.is_absolute():
-                path = base_dir / path
-            if not path.is_file():
-                raise rd.fail("robot.urdf", f"file not found: {path}")
-            dirs = r.get("package_dirs", [])
-            if not isinstance(dirs, list) or not all(isinstance(x, str) for x in dirs):
-                raise rd.fail("robot.package_dirs", "expected an array of directory names")
-            dirs = [str(base_dir / x) if base_dir is not None and not Path(x).is_absolute() else x for x in dirs]
-            r["urdf"], r["package_dirs"] = str(path.resolve()), dirs
-            robot = urdf_robot(path, rd.string(r["tip_frame"], "robot.tip_frame"), package_dirs=dirs, task=task, **options)
-        elif model in CATALOG:
-            only_for({"links", "a", "d", "alpha_deg", "offset_deg", "urdf", "tip_frame", "package_dirs"}, "planar/dh/urdf")
-            if "tool_length" in r:
-                if model != "pa10":
-                    raise rd.fail("robot.tool_length", "only the pa10 takes a tool length")
-                options["tool_length"] = rd.number(r["tool_length"], "robot.tool_length", nonnegative=True)
-            if "task" in r:
-                if model in ("planar3r", "pa10_planar") and task is not TaskKind.PLANAR:
-                    raise rd.fail("robot.task", f"{model} is a planar arm; its task is 'planar'")
-                if model not in ("planar3r", "pa10_planar"):
-                    if task is TaskKind.PLANAR:
-                        raise rd.fail("robot.task", f"{model} is a spatial arm; use 'position' or 'pose'")
-                    options["task"] = task
-            robot = catalog_robot(model, **options)
-        else:
-            raise rd.fail("robot.model", f"unknown model {model!r} (planar, dh, urdf, or one of {', '.join(sorted(CATALOG))})")
-    except RobotError as exc:
-        raise rd.fail("robot", str(exc)) from None
-
-    if "physical_limits_deg" in r:
-        try:
-            robot = robot.with_options(limits=_parse_limits(rd, r["physical_limits_deg"], robot.n))
-        except RobotError as exc:
-            raise rd.fail("robot.physical_limits_deg", str(exc)) from None
-    if "failure_prone" in r:
-        key = "robot.failure_prone"
-        value = r["failure_prone"]
-        if not isinstance(value, list):
-            raise rd.fail(key, f"expected an array of 1-based joint numbers, got {_kind(value)}")
-        joints = [rd.integer(v, f"{key}[{i}]") for i, v in enumerate(value)]
-        for i, j in enumerate(joints):
-            if not 1 <= j <= robot.n:
-                raise rd.fail(f"{key}[{i}]", f"joint {j} does not exist (the arm has joints 1..{robot.n})")
-        robot = robot.with_options(failure_prone=[j - 1 for j in joints])
-    return robot
+    def with_planner(self, **changes: Any) -> Scenario:
+        """The same scenario with some planner settings changed (field names of
+        `PlannerSettings`, radians); `source` carries them too, so plan files record them."""
+        planner = replace(self.planner, **changes)
+        field_to_key = {name: key for key, name in PlannerSettings.file_keys().items()}
+        stored = planner.to_json()
+        source = copy.deepcopy(self.source)
+        source["planner"] = dict(source.get("planner", {}))
+        source["planner"].update({field_to_key[f]: stored[field_to_key[f]] for f in changes})
+        return replace(self, planner=planner, source=source)
 
 
 # --- task ---------------------------------------------------------------------------------------
 
 
-def _rotation(rd: _Reader, t: dict, key: str) -> np.ndarray | None:
+def _rotation(rd: FileReader, t: dict, key: str) -> np.ndarray | None:
     given = [k for k in ("orientation_rpy_deg", "quaternion_xyzw", "quaternion_wxyz") if k in t]
     if len(given) > 1:
         raise rd.fail(f"{key}.{given[1]}", f"give one orientation, not both {given[0]} and {given[1]}")
@@ -294,7 +105,7 @@ def _rotation(rd: _Reader, t: dict, key: str) -> np.ndarray | None:
         return None
     k = given[0]
     if k == "orientation_rpy_deg":
-        rpy = np.array(rd.vector(t[k], f"{key}.{k}", length=3)) * _DEG
+        rpy = np.array(rd.vector(t[k], f"{key}.{k}", length=3)) * DEG
         return pin.rpy.rpyToMatrix(*rpy)
     quat = rd.vector(t[k], f"{key}.{k}", length=4)
     x, y, z, w = quat if k == "quaternion_xyzw" else quat[1:] + quat[:1]
@@ -304,7 +115,7 @@ def _rotation(rd: _Reader, t: dict, key: str) -> np.ndarray | None:
     return pin.Quaternion(w / norm, x / norm, y / norm, z / norm).toRotationMatrix()
 
 
-def _parse_point(rd: _Reader, task: dict, which: str, robot: Robot) -> TaskPoint:
+def _parse_point(rd: FileReader, task: dict, which: str, robot: Robot) -> TaskPoint:
     key = f"task.{which}"
     if which not in task:
         raise rd.fail(key, "missing key (the task point)")
@@ -329,7 +140,7 @@ def _parse_point(rd: _Reader, task: dict, which: str, robot: Robot) -> TaskPoint
     return TaskPoint(position=position, rotation=rotation)
 
 
-def _check_reach(rd: _Reader, robot: Robot, position: np.ndarray, key: str) -> None:
+def _check_reach(rd: FileReader, robot: Robot, position: np.ndarray, key: str) -> None:
     """Reject points no configuration can reach: beyond the arm's total length from joint 1,
     and (planar arms without limits) inside the annulus' hole."""
     origin = robot.chain_points_at(np.zeros(robot.n))[1][: len(position)]
@@ -348,7 +159,7 @@ def _check_reach(rd: _Reader, robot: Robot, position: np.ndarray, key: str) -> N
 # --- obstacles ----------------------------------------------------------------------------------
 
 
-def _parse_obstacles(rd: _Reader, data: dict, robot: Robot) -> tuple[Obstacle, ...]:
+def _parse_obstacles(rd: FileReader, data: dict, robot: Robot) -> tuple[Obstacle, ...]:
     value = data.get("obstacles", [])
     if not isinstance(value, list):
         raise rd.fail("obstacles", "expected an array of tables ([[obstacles]])")
@@ -357,7 +168,7 @@ def _parse_obstacles(rd: _Reader, data: dict, robot: Robot) -> tuple[Obstacle, .
     for i, o in enumerate(value):
         key = f"obstacles[{i}]"
         if not isinstance(o, dict):
-            raise rd.fail(key, f"expected a table, got {_kind(o)}")
+            raise rd.fail(key, f"expected a table, got {kind_name(o)}")
         kind = rd.string(o.get("type", "sphere"), f"{key}.type")
         if kind == "sphere":
             rd.check_keys(o, key, {"type", "center", "radius"})
@@ -373,10 +184,10 @@ def _parse_obstacles(rd: _Reader, data: dict, robot: Robot) -> tuple[Obstacle, .
                 if k not in o:
                     raise rd.fail(f"{key}.{k}", "missing key")
             if robot.is_planar:
-                yaw = rd.number(o.get(angle_key, 0.0), f"{key}.{angle_key}") * _DEG
+                yaw = rd.number(o.get(angle_key, 0.0), f"{key}.{angle_key}") * DEG
                 rot = pin.rpy.rpyToMatrix(0.0, 0.0, yaw)
             else:
-                rot = pin.rpy.rpyToMatrix(*(np.array(rd.vector(o.get(angle_key, [0, 0, 0]), f"{key}.{angle_key}", length=3)) * _DEG))
+                rot = pin.rpy.rpyToMatrix(*(np.array(rd.vector(o.get(angle_key, [0, 0, 0]), f"{key}.{angle_key}", length=3)) * DEG))
             out.append(Box(center=tuple(rd.vector(o["center"], f"{key}.center", length=dim)),
                            size=tuple(rd.vector(o["size"], f"{key}.size", length=dim, positive=True)),
                            rotation=tuple(tuple(float(x) for x in row) for row in rot)))
@@ -396,7 +207,7 @@ def _parse_obstacles(rd: _Reader, data: dict, robot: Robot) -> tuple[Obstacle, .
 # --- planner settings -----------------------------------------------------------------------------
 
 
-def _parse_planner(rd: _Reader, data: dict) -> PlannerSettings:
+def _parse_planner(rd: FileReader, data: dict) -> PlannerSettings:
     p = rd.table(data, "planner", required=False)
     keys = PlannerSettings.file_keys()
     rd.check_keys(p, "planner", set(keys) | set(RETIRED_FILE_KEYS))
@@ -411,14 +222,18 @@ def _parse_planner(rd: _Reader, data: dict) -> PlannerSettings:
             deg = rd.number(value, key, positive=True)
             if deg > 30:
                 raise rd.fail(key, f"expected at most 30 degrees, got {deg:g}")
-            kw[name] = deg * _DEG
+            kw[name] = deg * DEG
         elif name in ("ik_seeds", "alpha_levels", "seed"):
             kw[name] = rd.integer(value, key, minimum=1 if name == "ik_seeds" else 0)
+        elif name == "grid_refine":
+            kw[name] = rd.integer(value, key, minimum=0)
+            if kw[name] > 3:
+                raise rd.fail(key, f"expected at most 3 (memory grows 8x per halving), got {kw[name]}")
         elif name == "time_limit":
             kw[name] = rd.number(value, key, positive=True)
         elif name == "conservative":
             if not isinstance(value, bool):
-                raise rd.fail(key, f"expected true or false, got {_kind(value)}")
+                raise rd.fail(key, f"expected true or false, got {kind_name(value)}")
             kw[name] = value
         elif name == "shapes":
             allowed = {"quadratic", "cubic"}
@@ -433,25 +248,27 @@ def _parse_planner(rd: _Reader, data: dict) -> PlannerSettings:
 
 def scenario_from_dict(data: dict, *, origin: str = "<scenario>", base_dir: Path | None = None) -> Scenario:
     """Validate scenario data (as read from TOML) and build the `Scenario`."""
-    rd = _Reader(origin)
+    rd = FileReader(origin)
     if not isinstance(data, dict):
         raise rd.fail("", "expected a table at the top level")
     data = copy.deepcopy(data)
     rd.check_keys(data, "", {"name", "description", "robot", "task", "obstacles", "planner"})
-    robot = _parse_robot(rd, data, base_dir)
+    robot = parse_robot(rd, data, base_dir)
+    velocity_limits, acceleration_limits = parse_motion_limits(rd, data, robot)
     task = rd.table(data, "task")
     rd.check_keys(task, "task", {"start", "goal", "waypoints"})
     start = _parse_point(rd, task, "start", robot)
     goal = _parse_point(rd, task, "goal", robot)
     via = task.get("waypoints", [])
     if not isinstance(via, list):
-        raise rd.fail("task.waypoints", f"expected an array of task points, got {_kind(via)}")
+        raise rd.fail("task.waypoints", f"expected an array of task points, got {kind_name(via)}")
     waypoints = tuple(_parse_point(rd, {f"waypoints[{k}]": w}, f"waypoints[{k}]", robot) for k, w in enumerate(via))
     obstacles = _parse_obstacles(rd, data, robot)
     planner = _parse_planner(rd, data)
     name = rd.string(data["name"], "name") if "name" in data else Path(origin).stem
     return Scenario(name=name, robot=robot, start=start, goal=goal, obstacles=obstacles,
-                    planner=planner, source=data, origin=origin, waypoints=waypoints)
+                    planner=planner, source=data, origin=origin, waypoints=waypoints,
+                    velocity_limits=velocity_limits, acceleration_limits=acceleration_limits)
 
 
 def load_scenario(path: str | Path) -> Scenario:

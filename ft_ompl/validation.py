@@ -44,11 +44,12 @@ def densify(q: np.ndarray, resolution: float) -> np.ndarray:
     if len(q) < 2:
         return q
     steps = np.maximum(1, np.ceil(np.abs(np.diff(q, axis=0)).max(axis=1) / resolution - 1e-12).astype(int))
-    out = [q[:1]]
-    for k, m in enumerate(steps):
-        t = (np.arange(1, m + 1) / m)[:, None]
-        out.append(q[k] + t * (q[k + 1] - q[k]))
-    return np.vstack(out)
+    # Vectorised (the same arithmetic as a loop over segments k of q[k] + (i/m)·(q[k+1] − q[k])).
+    k = np.repeat(np.arange(len(steps)), steps)
+    m = steps[k]
+    i = np.arange(len(k)) - np.repeat(np.cumsum(steps) - steps, steps) + 1
+    t = (i / m)[:, None]
+    return np.vstack([q[:1], q[k] + t * (q[k + 1] - q[k])])
 
 
 def point_at_fraction(path: np.ndarray, t: float) -> tuple[np.ndarray, int]:
@@ -117,13 +118,18 @@ class PathValidator:
             setattr(self.stats, f.name, getattr(saved, f.name))
 
     # --- states --------------------------------------------------------------------------------
-    def clearance(self, q: np.ndarray) -> np.ndarray:
-        """(N,) clearance of configurations (N, n); -inf outside the physical limits."""
+    def _counted(self, check, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q as (N, n), check(q)), with the time and the states counted in the statistics."""
         q = np.atleast_2d(q)
         t0 = time.perf_counter()
-        c = self.checker.clearance_batch(q)
+        out = check(q)
         self.stats.check_time += time.perf_counter() - t0
         self.stats.states += len(q)
+        return q, out
+
+    def clearance(self, q: np.ndarray) -> np.ndarray:
+        """(N,) clearance of configurations (N, n); -inf outside the physical limits."""
+        q, c = self._counted(self.checker.clearance_batch, q)
         return np.where(self.within_limits(q), c, -np.inf)
 
     def within_limits(self, q: np.ndarray) -> np.ndarray:
@@ -134,11 +140,7 @@ class PathValidator:
 
     def states_valid(self, q: np.ndarray) -> np.ndarray:
         """(N,) bool: configurations (N, n) collision free and within the physical limits."""
-        q = np.atleast_2d(q)
-        t0 = time.perf_counter()
-        free = self.checker.is_free_batch(q)
-        self.stats.check_time += time.perf_counter() - t0
-        self.stats.states += len(q)
+        q, free = self._counted(self.checker.is_free_batch, q)
         return free & self.within_limits(q)
 
     def _paths_free(self, states: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ NON_CORE_PACKAGES = ("ft_ompl.ompl_bridge", "ft_ompl.viz", "ft_ompl.cli")
 NON_CORE_MODULES = {
     "ft_ompl.plan",  # runs the methods as OMPL planners
     "ft_ompl.verify",  # fault injection replans with OMPL's RRTConnect
+    "ft_ompl.runtime_recovery",  # off the certificate it replans with OMPL's RRTConnect
     "ft_ompl.bench",  # times the OMPL planners
     "ft_ompl.recoverability.bench",  # compares the grid with the OMPL-run methods on the study protocol
     "ft_ompl.study.runners",  # plans every study scenario with the OMPL methods
@@ -171,10 +172,10 @@ def test_core_module_imports_no_ompl_nor_viewer(module):
     assert not bad, f"{module} reaches {', '.join(bad)}"
 
 
-# Long modules not split yet (issue 12): kernels, baseline, workspace and viewer internals are
-# another branch's; selfmotion and scenario are still to be split. Nothing new may join them.
-NOT_YET_SPLIT = {"ft_ompl.viz.meshcat_scene", "ft_ompl.workspace.boundary", "ft_ompl.baselines.paredis_khosla",
-                 "ft_ompl.chain_kernels", "ft_ompl.selfmotion", "ft_ompl.scenario"}
+# Modules still a little over ~450 lines (issue 12): the pk baseline's certificate and search,
+# and the workspace's candidate boundaries (its crossing paths need CandidateCurve moved first,
+# or the split makes an import cycle). Nothing new may join them.
+NOT_YET_SPLIT = {"ft_ompl.baselines.paredis_khosla", "ft_ompl.workspace.candidates"}
 
 
 def test_no_module_is_long():
