@@ -58,8 +58,11 @@ def crossing_events(polyline: np.ndarray, theta: np.ndarray, joints: Sequence[in
     """Where the polyline (N, n) passes through θ_i (+2πm if joint i wraps), for i in `joints`.
 
     A segment [g_k, g_k+1] crosses at τ in [0, 1) (the last segment also at τ = 1), so a
-    crossing exactly at a sample is counted once. A joint constant along a segment crosses
-    only if equal to the level within `tol`, at τ = 0.
+    crossing exactly at a sample is counted once. Which segment holds a crossing is decided by
+    the signs of g − level at its ends (half-open: the end sample belongs to the next segment),
+    not by the computed τ, so a level within rounding of a sample is counted exactly once too. A
+    joint constant along a segment (|Δ| ≤ `tol`) crosses only if equal to the level within
+    `tol`, at τ = 0.
     """
     joints = np.asarray(joints, dtype=int)
     if len(polyline) < 2 or joints.size == 0:
@@ -70,21 +73,27 @@ def crossing_events(polyline: np.ndarray, theta: np.ndarray, joints: Sequence[in
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     wrap = np.asarray(wraps)[joints]
     m = np.where(wrap, np.ceil((lo - tol) / TWO_PI), 0.0)
-    # Segments span far less than 2π, so one level per segment and joint is all there is room for;
-    # still, take every level in [lo, hi] to be exact.
+    # Candidate levels per segment and joint (segments span far less than 2π, so one at most in
+    # practice; still, take every level in [lo, hi] to be exact); the sign test below decides.
     count = np.where(wrap, np.floor((hi + tol) / TWO_PI) - m + 1, ((lo <= tol) & (hi >= -tol)).astype(float))
     count = np.maximum(count, 0).astype(int)
     seg_idx, col = np.nonzero(count)
     positions, joints_out, levels = [], [], []
     last = len(polyline) - 2
+    below_one = np.nextafter(1.0, 0.0)
     for k, c in zip(seg_idx, col):
         for extra in range(count[k, c]):
             level = (m[k, c] + extra) * TWO_PI if wrap[c] else 0.0
-            den = b[k, c] - a[k, c]
-            tau = 0.0 if abs(den) <= tol else (level - a[k, c]) / den
-            tau = min(1.0, max(0.0, tau))
-            if tau >= 1.0 and k != last:
-                continue  # counted at τ = 0 of the next segment
+            da, db = a[k, c] - level, b[k, c] - level
+            den = db - da
+            if abs(den) <= tol:  # constant along the segment
+                if abs(da) > tol:
+                    continue
+                tau = 0.0
+            else:
+                if not ((da <= 0.0 < db) or (da >= 0.0 > db) or (k == last and db == 0.0)):
+                    continue
+                tau = min(max(-da / den, 0.0), 1.0 if (k == last and db == 0.0) else below_one)
             positions.append(k + tau)
             joints_out.append(joints[c])
             levels.append(level + theta[joints[c]])

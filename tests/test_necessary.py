@@ -139,8 +139,6 @@ def test_windows_hit_every_hyperplane_exactly():
     assert margins == sorted(margins, reverse=True)
 
 
-@pytest.mark.xfail(strict=True, reason="crossing_events counts a crossing within rounding of an interior sample on both "
-                   "segments (found in planar3r_scattered's goal manifold); remove this mark when fixed")
 def test_a_monotone_polyline_crosses_a_level_near_a_sample_once():
     # q decreases strictly along the polyline, so it meets any level at most once. A level one
     # part in 10^15 above the middle sample lies inside the first segment only.
