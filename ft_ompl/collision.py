@@ -189,6 +189,7 @@ class CollisionChecker:
             raise ValueError(f"unknown backend {backend!r}")
         self.robot = robot
         self.backend = backend
+        self.self_collision = bool(self_collision and robot.self_collision_pairs)
         self.obstacles = tuple(obstacles)
         d = robot.workspace_dim
         spheres = [o for o in self.obstacles if isinstance(o, Sphere)]
@@ -241,6 +242,14 @@ class CollisionChecker:
             pts = chain_points_batch(self.robot, q[start : start + _CHUNK])
             out[start : start + _CHUNK] = self.clearance_of_points(pts)
         return out
+
+    def link_clearance_batch(self, q: np.ndarray) -> np.ndarray:
+        """(N, L + S) clearance per capsule (against the obstacles) and per self-collision pair,
+        for configurations (N, n); a row's minimum is `clearance_batch`'s value (kernel backend
+        for every obstacle kind; see `collision_kernels.states_link_clearance`)."""
+        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        self.checks += q.shape[0]
+        return collision_kernels.states_link_clearance(q, *self._kernel)
 
     def paths_free(self, states: np.ndarray, order: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """(P,) bool for paths of states (P, U, n), visiting states in `order` (default: every

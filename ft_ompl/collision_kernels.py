@@ -15,7 +15,7 @@ from numba import njit
 
 from ft_ompl.fk_kernels import chain_points
 
-__all__ = ["states_clearance", "paths_free", "monotone_paths_free"]
+__all__ = ["states_clearance", "states_link_clearance", "paths_free", "monotone_paths_free"]
 
 
 @njit(cache=True)
@@ -228,6 +228,38 @@ def states_clearance(q, stop_at_contact, planar, links, rp, tp, axes, tip_p, d, 
         chain_points(q[k], planar, links, rp, tp, axes, tip_p, pts)
         out[k] = _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius,
                                   stop_at_contact)
+    return out
+
+
+@njit(cache=True)
+def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr,
+                          bc, brot, bhalf, bradius):
+    """(N, L + S) clearances of configurations (N, n) per group: column k < L is capsule k's
+    smallest signed distance to the obstacles (inf without obstacles), column L + s the signed
+    distance of self-collision pair s. The minimum of a row is `states_clearance`'s value
+    (the continuum certificate compares each column with its own displacement bound)."""
+    count, n = q.shape
+    nl = link_a.shape[0]
+    pts = np.empty((n + 2, d))
+    out = np.full((count, nl + pair_i.shape[0]), np.inf)
+    for row in range(count):
+        chain_points(q[row], planar, links, rp, tp, axes, tip_p, pts)
+        for li in range(nl):
+            a = pts[link_a[li]]
+            b = pts[link_a[li] + 1]
+            rl = link_r[li]
+            best = np.inf
+            for k in range(sr.shape[0]):
+                best = min(best, np.sqrt(_seg_point_d2(a, b, sc[k], d)) - rl - sr[k])
+            for k in range(bc.shape[0]):
+                best = min(best, np.sqrt(_seg_box_d2(a, b, bc[k], brot[k], bhalf[k], d)) - rl)
+            for k in range(cr.shape[0]):
+                best = min(best, np.sqrt(_seg_seg_d2(a, b, c0[k], c1[k], d)) - rl - cr[k])
+            out[row, li] = best
+        for k in range(pair_i.shape[0]):
+            i, j = pair_i[k], pair_j[k]
+            d2 = _seg_seg_d2(pts[link_a[i]], pts[link_a[i] + 1], pts[link_a[j]], pts[link_a[j] + 1], d)
+            out[row, nl + k] = np.sqrt(d2) - link_r[i] - link_r[j]
     return out
 
 

@@ -12,7 +12,8 @@ and redoing the failed samples when some sample cannot be connected. Then the pa
 neighbouring samples (shape parameters interpolated) are checked so that checked paths are at
 most the collision resolution apart everywhere: this is the continuity rule, and it makes the
 sampled certificate cover the surface at the resolution in both directions. In conservative
-mode, cells between checked paths are certified with the clearance bound as well.
+(continuum) mode, every checked path is certified between its samples and every cell between
+neighbouring checked paths with the per-link bounds (`ft_ompl.continuum`), subdivided as needed.
 """
 
 from __future__ import annotations
@@ -325,42 +326,80 @@ def _between_paths_ok(surface: FailureSurface, validator: PathValidator) -> int 
     return int(np.concatenate(owner)[np.argmin(ok)])
 
 
-def _cells_certified(surface: FailureSurface, validator: PathValidator, depth: int = 5) -> int | None:
+def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int | None:
     """Conservative mode across v: every cell between neighbouring checked paths is certified by
-    the clearance bound, subdividing a cell in v (and u) up to `depth` times. Returns the index
-    of the first window interval that cannot be certified, or None."""
+    the per-link bounds (`PathValidator.cell_certified`). A cell the bounds do not cover is split
+    in four (halving its u and v intervals), and only the failing children are split further, up
+    to the validator's `depth` levels: what still fails is a near-contact. Returns the index of
+    the first window interval that cannot be certified (noting where in the validator's
+    statistics), or None."""
     theta = surface.theta_s
     res = validator.resolution
+    n = len(theta)
+    j = surface.shape_joint
 
-    def paths_at(vs: np.ndarray, count: int) -> np.ndarray:
-        u = np.linspace(0.0, 1.0, count)
-        return np.stack([surface.evaluate(u, np.full(count, v)) for v in vs])  # (V, U, n)
+    def extra_of(va: np.ndarray, vb: np.ndarray) -> np.ndarray | None:
+        """(C, n) the spread of the shaped joint beyond the corners' box (it is quadratic in v)."""
+        if j < 0:
+            return None
+        ga, sa0, sa1 = surface._interp(va)
+        gb, sb0, sb1 = surface._interp(vb)
+        out = np.zeros((len(va), n))
+        out[:, j] = (np.abs(sb0 - sa0) + np.abs(sb1 - sa1)) * _BASIS_MAX * np.abs(gb[:, j] - ga[:, j]) / 4.0
+        return out
 
     for k in range(len(surface.v) - 1):
-        pending = [(float(surface.v[k]), float(surface.v[k + 1]), 0)]
-        while pending:
-            a, b, level = pending.pop()
-            ga, gb = surface._interp(np.array([a, b]))[0]
-            steps = max(np.abs(ga - theta).max(), np.abs(gb - theta).max()) * 3.0
-            count = int(max(2, math.ceil(steps / res) + 1)) * (2**level)
-            both = paths_at(np.array([a, b]), count)  # (2, U, n)
-            clear = validator.clearance(both.reshape(-1, both.shape[-1])).reshape(2, count)
-            corners = np.stack([both[0, :-1], both[0, 1:], both[1, :-1], both[1, 1:]], axis=1)  # (U-1, 4, n)
-            cc = np.stack([clear[0, :-1], clear[0, 1:], clear[1, :-1], clear[1, 1:]], axis=1)
-            extra = None
-            if surface.shape_joint >= 0:
-                j = surface.shape_joint
-                sa, sb = surface._interp(np.array([a, b]))[1:]
-                dh = (abs(sa[1] - sa[0]) + abs(sb[1] - sb[0])) * _BASIS_MAX
-                dd = abs((gb[j] - theta[j]) - (ga[j] - theta[j]))
-                extra = np.zeros((len(corners), len(theta)))
-                extra[:, j] = dh * dd / 4.0
-            if validator.cell_certified(corners, cc, extra).all():
-                continue
-            if level >= depth:
+        a, b = float(surface.v[k]), float(surface.v[k + 1])
+        ga, gb = surface._interp(np.array([a, b]))[0]
+        steps = max(np.abs(ga - theta).max(), np.abs(gb - theta).max()) * 3.0
+        count = int(max(2, math.ceil(steps / res) + 1))
+        u = np.linspace(0.0, 1.0, count)
+        grid_v = np.repeat([a, b], count)
+        q = surface.evaluate(np.tile(u, 2), grid_v).reshape(2, count, n)
+        clear = validator.group_clearance(q.reshape(-1, n)).reshape(2, count, -1)
+        # Cells as (u0, u1, v0, v1) with their corner configurations and clearances, in the
+        # order (u0, v0), (u1, v0), (u0, v1), (u1, v1).
+        u0, u1 = u[:-1], u[1:]
+        v0, v1 = np.full(count - 1, a), np.full(count - 1, b)
+        corners = np.stack([q[0, :-1], q[0, 1:], q[1, :-1], q[1, 1:]], axis=1)
+        cc = np.stack([clear[0, :-1], clear[0, 1:], clear[1, :-1], clear[1, 1:]], axis=1)
+        for level in range(validator.depth + 1):
+            if (cc.min(axis=2) <= 0).any():
+                hit = int(np.argmax((cc.min(axis=2) <= 0).any(axis=1)))
+                validator.stats.between_contacts += 1
+                validator.stats.continuum_failure = (
+                    f"contact on the surface at v in [{v0[hit]:.6f}, {v1[hit]:.6f}], u in [{u0[hit]:.6f}, "
+                    f"{u1[hit]:.6f}] (between window samples {k} and {k + 1})")
                 return k
-            mid = 0.5 * (a + b)
-            pending += [(a, mid, level + 1), (mid, b, level + 1)]
+            good = validator.cell_certified(corners, cc, extra_of(v0, v1))
+            keep = ~good
+            if not keep.any():
+                break
+            if level == validator.depth:
+                cell = int(np.argmax(keep))
+                validator.stats.near_contacts += int(keep.sum())
+                validator.stats.continuum_failure = (
+                    f"near-contact on the surface cell v in [{v0[cell]:.6f}, {v1[cell]:.6f}], u in [{u0[cell]:.6f}, "
+                    f"{u1[cell]:.6f}] (between window samples {k} and {k + 1})")
+                return k
+            u0, u1, v0, v1, corners, cc = u0[keep], u1[keep], v0[keep], v1[keep], corners[keep], cc[keep]
+            um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
+            # The five new points of each cell: (um, v0), (u0, vm), (um, vm), (u1, vm), (um, v1).
+            nu = np.stack([um, u0, um, u1, um], axis=1).ravel()
+            nv = np.stack([v0, vm, vm, vm, v1], axis=1).ravel()
+            nq = surface.evaluate(nu, nv).reshape(-1, 5, n)
+            nc = validator.group_clearance(nq.reshape(-1, n)).reshape(len(um), 5, -1)
+            validator.stats.bisections += nq.shape[0] * 5
+            c00, c10, c01, c11 = corners[:, 0], corners[:, 1], corners[:, 2], corners[:, 3]
+            k00, k10, k01, k11 = cc[:, 0], cc[:, 1], cc[:, 2], cc[:, 3]
+            m0, l, m, r, m1 = (nq[:, i] for i in range(5))
+            n0, nl, nm, nr, n1 = (nc[:, i] for i in range(5))
+            corners = np.concatenate([np.stack(x, axis=1) for x in (
+                (c00, m0, l, m), (m0, c10, m, r), (l, m, c01, m1), (m, r, m1, c11))])
+            cc = np.concatenate([np.stack(x, axis=1) for x in (
+                (k00, n0, nl, nm), (n0, k10, nm, nr), (nl, nm, k01, n1), (nm, nr, n1, k11))])
+            u0, u1 = np.concatenate([u0, um, u0, um]), np.concatenate([um, u1, um, u1])
+            v0, v1 = np.concatenate([v0, v0, vm, vm]), np.concatenate([vm, vm, v1, v1])
     return None
 
 

@@ -5,13 +5,18 @@ resolution, plus a conservative (continuum) certificate from clearances.
 counts linear and shaped (quadratic/cubic) path evaluations and the time spent in collision
 checks, which the planner reports.
 
-Conservative mode (DESIGN.md section 6): while joint j moves by |Δq_j|, no point of the robot
-moves more than R_j |Δq_j|, where R_j bounds the distance from joint j's origin to any point of
-the links it carries (`lever_arms`). Between two configurations whose per-joint values bound
-every configuration in between (true along a monotone path, and on a surface cell whose
-corners bound it), every point moves at most D = Σ_j R_j |Δq_j| away from either end, so if
-clearance(a) + clearance(b) > D the whole motion is free (for self-collision the two links
-may both move: 2D).
+Displacement bound of the sampled mode's shortcuts (`segments_valid`, `clearance_lower_bound`):
+while joint j moves by |Δq_j|, no point of the robot moves more than R_j |Δq_j|, where R_j
+bounds the distance from joint j's origin to any point of the links it carries (`lever_arms`);
+if clearance(a) + clearance(b) > Σ_j R_j |Δq_j| (twice that with self-collision) the motion
+between two configurations whose joint values bound it is free.
+
+Conservative (continuum) mode (DESIGN.md section 15): every check compares each capsule's own
+clearance (and each self-collision pair's distance) with its own displacement bound
+(`ft_ompl.continuum.LinkBounds`), and bisects a segment — along a path, or a surface cell —
+until the clearances at its ends cover the bound, down to a minimum step of
+resolution / 2**depth. A piece that still fails is a near-contact: the check fails and
+`ValidationStats.continuum_failure` says where.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from ft_ompl.collision import CollisionChecker
+from ft_ompl.continuum import LinkBounds
 from ft_ompl.monotonic import Shapes, path_points, path_states
 from ft_ompl.robot import Robot
 
@@ -74,11 +80,21 @@ class ValidationStats:
     motions: int = 0  # plain motions and polylines (OMPL checkMotion, recovery paths)
     states: int = 0  # configurations collision checked
     check_time: float = 0.0  # seconds inside collision checks
+    # Conservative mode only (reported only then, so sampled plan files keep their keys):
+    bisections: int = 0  # configurations added by continuum subdivision
+    near_contacts: int = 0  # pieces still uncovered at the minimum step (both ends free)
+    between_contacts: int = 0  # contacts found at bisection points between free checked samples
+    continuum_failure: str = ""  # the last failure: which check, where
 
-    def to_json(self) -> dict:
-        return {"linear_evaluations": self.linear, "shaped_evaluations": self.shaped,
-                "between_evaluations": self.between, "motions": self.motions,
-                "states_checked": self.states, "collision_time_ms": 1e3 * self.check_time}
+    def to_json(self, conservative: bool = False) -> dict:
+        out = {"linear_evaluations": self.linear, "shaped_evaluations": self.shaped,
+               "between_evaluations": self.between, "motions": self.motions,
+               "states_checked": self.states, "collision_time_ms": 1e3 * self.check_time}
+        if conservative:
+            out.update({"continuum_bisections": self.bisections, "continuum_near_contacts": self.near_contacts,
+                        "continuum_between_contacts": self.between_contacts,
+                        "continuum_last_failure": self.continuum_failure})
+        return out
 
 
 @dataclass
@@ -86,17 +102,20 @@ class PathValidator:
     """Validates monotone paths and polylines of one robot among obstacles.
 
     resolution: largest per-joint step between checked states (rad).
-    conservative: certify the continuum between checked states with the clearance bound.
+    conservative: certify the continuum between checked states with the per-link bounds.
+    depth: continuum mode's bisection levels: the minimum step is resolution / 2**depth.
     """
 
     robot: Robot
     checker: CollisionChecker
     resolution: float
     conservative: bool = False
+    depth: int = 8
     stats: ValidationStats = field(default_factory=ValidationStats)
 
     def __post_init__(self) -> None:
         self._levers = lever_arms(self.robot)
+        self.links = LinkBounds.of(self.robot, self.checker.self_collision)
         self._self_factor = 2.0 if self.robot.self_collision_pairs else 1.0
         self._lo = np.where(self.robot.wraps, -np.inf, self.robot.limits[:, 0])
         self._hi = np.where(self.robot.wraps, np.inf, self.robot.limits[:, 1])
@@ -125,6 +144,21 @@ class PathValidator:
         self.stats.check_time += time.perf_counter() - t0
         self.stats.states += len(q)
         return np.where(self.within_limits(q), c, -np.inf)
+
+    def group_clearance(self, q: np.ndarray) -> np.ndarray:
+        """(N, G) clearance per capsule and per self-collision pair (`LinkBounds` groups) of
+        configurations (N, n); -inf outside the physical limits."""
+        q = np.atleast_2d(q)
+        t0 = time.perf_counter()
+        c = self.checker.link_clearance_batch(q)
+        self.stats.check_time += time.perf_counter() - t0
+        self.stats.states += len(q)
+        return np.where(self.within_limits(q)[:, None], c, -np.inf)
+
+    def covered(self, qa: np.ndarray, qb: np.ndarray, ca: np.ndarray, cb: np.ndarray) -> np.ndarray:
+        """(S,) bool: every group's clearances at the ends (S, G) cover its displacement bound
+        between qa and qb (S, n), so everything inside their box is free."""
+        return (ca + cb > self.links.bound(qa, qb)).all(axis=-1)
 
     def within_limits(self, q: np.ndarray) -> np.ndarray:
         """(...) bool over the last axis: inside the physical limits (wrapping joints always are)."""
@@ -185,57 +219,77 @@ class PathValidator:
         u = np.linspace(0.0, 1.0, count_u)
         states = path_states(theta, goals, shapes, u)  # (P, U, n)
         n = states.shape[-1]
+        groups = self.links.groups.shape[1]
         # Coarse pass first: most colliding paths hit an obstacle at every 4th state already,
         # so they are rejected at a quarter of the cost; the survivors get the full check.
         coarse = np.arange(0, len(u), 4)
-        clear = np.empty((count, len(u)))
-        clear[:, coarse] = self.clearance(states[:, coarse].reshape(-1, n)).reshape(count, len(coarse))
-        alive = np.nonzero((clear[:, coarse] > 0).all(axis=1))[0]
+        clear = np.empty((count, len(u), groups))
+        clear[:, coarse] = self.group_clearance(states[:, coarse].reshape(-1, n)).reshape(count, len(coarse), groups)
+        alive = np.nonzero((clear[:, coarse].min(axis=2) > 0).all(axis=1))[0]
         rest = np.setdiff1d(np.arange(len(u)), coarse)
         if alive.size and rest.size:
-            clear[np.ix_(alive, rest)] = self.clearance(states[np.ix_(alive, rest)].reshape(-1, n)).reshape(len(alive), len(rest))
+            clear[np.ix_(alive, rest)] = self.group_clearance(
+                states[np.ix_(alive, rest)].reshape(-1, n)).reshape(len(alive), len(rest), groups)
         ok = np.zeros(count, dtype=bool)
-        ok[alive] = (clear[alive] > 0).all(axis=1)
+        ok[alive] = (clear[alive].min(axis=2) > 0).all(axis=1)
+        alive = np.nonzero(ok)[0]
         if alive.size == 0:
             return ok
-        # Certify every segment with the clearance bound, bisecting the ones it cannot cover.
+        # Certify every segment with the per-link bounds, bisecting the ones they cannot cover.
         seg_p, seg_k = np.nonzero(np.ones((len(alive), len(u) - 1), dtype=bool))
         paths = alive[seg_p]
         good = self._certify(
             states[paths, seg_k], states[paths, seg_k + 1], clear[paths, seg_k], clear[paths, seg_k + 1],
             u[seg_k], u[seg_k + 1],
-            lambda idx, um: path_points(theta, goals[paths[idx]], shapes.take(paths[idx]), um))
+            lambda idx, um: path_points(theta, goals[paths[idx]], shapes.take(paths[idx]), um),
+            where=f"{kind} path")
         bad_paths = np.unique(paths[~good])
         ok[bad_paths] = False
         return ok
 
     def _certify(self, qa: np.ndarray, qb: np.ndarray, ca: np.ndarray, cb: np.ndarray, ua: np.ndarray, ub: np.ndarray,
-                 point_at, depth: int = 6) -> np.ndarray:
-        """(S,) bool: segments [qa, qb] (each joint monotone between them) certified free by
-        clearance(a) + clearance(b) > bound, bisecting an interval up to `depth` times where the
-        bound is not met. `point_at(segment indices, u)` gives configurations inside segments."""
+                 point_at, *, where: str = "path") -> np.ndarray:
+        """(S,) bool: segments [qa, qb] (each joint monotone between them; group clearances ca,
+        cb (S, G) at the ends) certified free by the per-link bounds, bisecting an interval
+        [ua, ub] of the path parameter up to `depth` times where a bound is not covered.
+        `point_at(segment indices, u)` gives configurations inside segments. Failures are
+        counted and the last one described in the statistics (`where`: which check)."""
         count = len(qa)
-        failed = ~((ca > 0) & (cb > 0))
-        open_ = ~failed & ~(ca + cb > self._bound(qa, qb))
+        failed = ~((ca.min(axis=1) > 0) & (cb.min(axis=1) > 0))
+        open_ = ~failed & ~self.covered(qa, qb, ca, cb)
         seg = np.nonzero(open_)[0]
         qa, qb, ca, cb, ua, ub = qa[seg], qb[seg], ca[seg], cb[seg], ua[seg], ub[seg]
-        for _ in range(depth):
+        for _ in range(self.depth):
             if seg.size == 0:
                 break
             um = 0.5 * (ua + ub)
             qm = point_at(seg, um)
-            cm = self.clearance(qm)
-            failed[seg[cm <= 0]] = True
-            free = cm > 0
+            cm = self.group_clearance(qm)
+            self.stats.bisections += len(qm)
+            free = cm.min(axis=1) > 0
+            if not free.all():
+                hit = int(np.argmin(free))
+                self.stats.between_contacts += int((~free).sum())
+                self._note_failure(where, "contact", float(um[hit]), qm[hit], float(cm[hit].min()))
+            failed[seg[~free]] = True
             # Children: [a, m] and [m, b]; keep the ones the bound does not cover yet.
-            left_open = free & ~(ca + cm > self._bound(qa, qm))
-            right_open = free & ~(cm + cb > self._bound(qm, qb))
+            left_open = free & ~self.covered(qa, qm, ca, cm)
+            right_open = free & ~self.covered(qm, qb, cm, cb)
             seg = np.concatenate([seg[left_open], seg[right_open]])
             qa, qb = np.vstack([qa[left_open], qm[right_open]]), np.vstack([qm[left_open], qb[right_open]])
-            ca, cb = np.concatenate([ca[left_open], cm[right_open]]), np.concatenate([cm[left_open], cb[right_open]])
+            ca, cb = np.vstack([ca[left_open], cm[right_open]]), np.vstack([cm[left_open], cb[right_open]])
             ua, ub = np.concatenate([ua[left_open], um[right_open]]), np.concatenate([um[left_open], ub[right_open]])
-        failed[seg] = True  # still open after the last bisection
+        if seg.size:  # still open at the minimum step: a near-contact
+            self.stats.near_contacts += int(seg.size)
+            margin = (ca + cb - self.links.bound(qa, qb)).min(axis=1)
+            worst = int(np.argmin(margin))
+            self._note_failure(where, "near-contact", float(ua[worst]), qa[worst], float(margin[worst]))
+        failed[seg] = True
         return ~failed[:count]
+
+    def _note_failure(self, where: str, what: str, u: float, q: np.ndarray, value: float) -> None:
+        self.stats.continuum_failure = (f"{what} on a {where} at u = {u:.6f}, q = {np.round(q, 6).tolist()} rad "
+                                        f"({'clearance' if what == 'contact' else 'uncovered margin'} {value:.3g})")
 
     # --- polylines and motions -------------------------------------------------------------------
     def check_polyline(self, q: np.ndarray) -> bool:
@@ -244,15 +298,22 @@ class PathValidator:
         pts = densify(q, self.resolution)
         if not self.conservative:
             return bool(self._paths_free(pts[None])[0])
-        clear = self.clearance(pts)
-        if not (clear > 0).all():
+        return self.polyline_certified(pts)
+
+    def polyline_certified(self, pts: np.ndarray, *, where: str = "polyline") -> bool:
+        """Continuum check of a polyline (M, n) followed linearly (its states at most the
+        resolution apart, e.g. from `densify`): every state free and every segment certified by
+        the per-link bounds (bisected as needed). Independent of the `conservative` flag."""
+        pts = np.atleast_2d(pts)
+        clear = self.group_clearance(pts)
+        if not (clear.min(axis=1) > 0).all():
             return False
         if len(pts) == 1:
             return True
         ua, ub = np.zeros(len(pts) - 1), np.ones(len(pts) - 1)
         a, b = pts[:-1], pts[1:]
         good = self._certify(a, b, clear[:-1], clear[1:], ua, ub,
-                             lambda idx, um: a[idx] + um[:, None] * (b[idx] - a[idx]))
+                             lambda idx, um: a[idx] + um[:, None] * (b[idx] - a[idx]), where=where)
         return bool(good.all())
 
     def check_motion(self, a: np.ndarray, b: np.ndarray) -> bool:
@@ -313,12 +374,11 @@ class PathValidator:
         return np.asarray(known, dtype=float) - self._bound(q_known, q)
 
     def cell_certified(self, corners: np.ndarray, clear: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
-        """Conservative test of surface cells: corners (C, 4, n) bound every configuration of
-        their cell (joint by joint), `clear` (C, 4) their clearances, `extra` (C, n) any additional
-        per-joint spread. A cell is free if some corner's clearance exceeds the displacement
-        bound across the cell's box."""
+        """Continuum test of surface cells: corners (C, 4, n) bound every configuration of
+        their cell (joint by joint), `clear` (C, 4, G) their group clearances, `extra` (C, n) any
+        additional per-joint spread. A cell is free if, for every group, some corner's
+        clearance exceeds the group's displacement bound across the cell's box."""
         spread = corners.max(axis=1) - corners.min(axis=1)
         if extra is not None:
             spread = spread + extra
-        bound = self._self_factor * (spread @ self._levers)
-        return clear.max(axis=1) > bound
+        return (clear.max(axis=1) > self.links.bound_spread(spread)).all(axis=-1)
