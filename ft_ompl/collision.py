@@ -244,9 +244,11 @@ class CollisionChecker:
         return out
 
     def link_clearance_batch(self, q: np.ndarray) -> np.ndarray:
-        """(N, L + S) clearance per capsule (against the obstacles) and per self-collision pair,
-        for configurations (N, n); a row's minimum is `clearance_batch`'s value (kernel backend
-        for every obstacle kind; see `collision_kernels.states_link_clearance`)."""
+        """(N, L + S + n·L) for configurations (N, n): the clearance per capsule (against the
+        obstacles) and per self-collision pair (the minimum of these is `clearance_batch`'s
+        value), then the distance from each joint's axis to each capsule (the continuum
+        bounds' levers); see `collision_kernels.states_link_clearance` (kernel backend for every
+        obstacle kind)."""
         q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
         self.checks += q.shape[0]
         return collision_kernels.states_link_clearance(q, *self._kernel)

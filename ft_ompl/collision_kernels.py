@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ft_ompl.fk_kernels import chain_points
+from ft_ompl.fk_kernels import chain_frames, chain_points
 
 __all__ = ["states_clearance", "states_link_clearance", "paths_free", "monotone_paths_free"]
 
@@ -234,16 +234,31 @@ def states_clearance(q, stop_at_contact, planar, links, rp, tp, axes, tip_p, d, 
 @njit(cache=True)
 def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr,
                           bc, brot, bhalf, bradius):
-    """(N, L + S) clearances of configurations (N, n) per group: column k < L is capsule k's
-    smallest signed distance to the obstacles (inf without obstacles), column L + s the signed
-    distance of self-collision pair s. The minimum of a row is `states_clearance`'s value
-    (the continuum certificate compares each column with its own displacement bound)."""
+    """(N, L + S + n·L) per configuration of q (N, n): column k < L is capsule k's smallest
+    signed distance to the obstacles (inf without obstacles); column L + s the signed distance of
+    self-collision pair s; then, row-major (n, L), the largest distance from joint j's axis to
+    capsule k (its radius included; 0 when joint j does not carry the capsule). The minimum over
+    the first L + S columns is `states_clearance`'s value; the last n·L columns are the levers of
+    the continuum bounds (`ft_ompl.continuum`)."""
     count, n = q.shape
     nl = link_a.shape[0]
+    ns = pair_i.shape[0]
     pts = np.empty((n + 2, d))
-    out = np.full((count, nl + pair_i.shape[0]), np.inf)
+    origins = np.empty((n, 3))
+    zs = np.empty((n, 3))
+    rot = np.empty((3, 3))
+    tip = np.empty(3)
+    out = np.full((count, nl + ns + n * nl), np.inf)
     for row in range(count):
-        chain_points(q[row], planar, links, rp, tp, axes, tip_p, pts)
+        if planar:
+            chain_points(q[row], planar, links, rp, tp, axes, tip_p, pts)
+        else:
+            chain_frames(q[row], rp, tp, axes, tip_p, origins, zs, rot, tip, True)
+            for i in range(d):
+                pts[0, i] = 0.0
+                pts[n + 1, i] = tip[i]
+                for k in range(n):
+                    pts[k + 1, i] = origins[k, i]
         for li in range(nl):
             a = pts[link_a[li]]
             b = pts[link_a[li] + 1]
@@ -256,7 +271,26 @@ def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link
             for k in range(cr.shape[0]):
                 best = min(best, np.sqrt(_seg_seg_d2(a, b, c0[k], c1[k], d)) - rl - cr[k])
             out[row, li] = best
-        for k in range(pair_i.shape[0]):
+            for j in range(n):
+                lever = 0.0
+                if link_a[li] >= j + 1:
+                    o = pts[j + 1]
+                    for p in (a, b):
+                        r2 = 0.0
+                        if planar:
+                            for i in range(d):
+                                r2 += (p[i] - o[i]) * (p[i] - o[i])
+                        else:
+                            along = 0.0
+                            for i in range(3):
+                                along += (p[i] - o[i]) * zs[j, i]
+                            for i in range(3):
+                                g = p[i] - o[i] - along * zs[j, i]
+                                r2 += g * g
+                        lever = max(lever, np.sqrt(r2))
+                    lever += rl
+                out[row, nl + ns + j * nl + li] = lever
+        for k in range(ns):
             i, j = pair_i[k], pair_j[k]
             d2 = _seg_seg_d2(pts[link_a[i]], pts[link_a[i] + 1], pts[link_a[j]], pts[link_a[j] + 1], d)
             out[row, nl + k] = np.sqrt(d2) - link_r[i] - link_r[j]

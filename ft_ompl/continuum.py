@@ -9,14 +9,20 @@ step stays in the box. Clearance is 1-Lipschitz in that displacement, so capsule
 the way when clearance_k(a) + clearance_k(b) > D_k; a self-collision pair (k, l) when its
 distance at a plus at b exceeds D_k + D_l.
 
-ρ_jk here holds for every configuration: the distance from joint j's origin (a point of its
-axis) to the capsule's far end along the chain, plus the capsule radius. Segment lengths between
-chain points are constants of the chain, so this is exact for the planar arms' fully stretched
-posture and an upper bound for spatial arms (planar and spatial alike: read off the chain).
+Two levers, both read off the chain (planar and spatial arms alike):
+- `link_levers`: valid in every configuration: the chain length from joint j's origin (a point
+  of its axis) to the capsule's far end, plus the capsule radius (segment lengths between chain
+  points are constants of the chain);
+- at a configuration x, the capsule endpoints' distance to joint j's axis plus the radius (the
+  distance to a line is convex along a segment), which the collision kernel returns with the
+  clearances. Over a box of configurations around x the capsule moves relative to joint j's
+  frame only through the joints after j, so ρ_jk(box) ≤ lever_jk(x) + Σ_{i>j} ρ_ik spread_i
+  (ρ_ik the any-configuration lever); the smaller of the two is used.
 
-Groups ("columns") are what `CollisionChecker.link_clearance_batch` returns: L capsules against
-the obstacles, then S self-collision pairs. `LinkBounds.bound(a, b)` gives each group's
-displacement bound, in the robot's length unit, for joint differences in radians.
+Data rows (`CollisionChecker.link_clearance_batch`): G = L + S clearance groups — the L capsules
+against the obstacles, then the S self-collision pairs — followed by the n·L levers (row-major
+(n, L)). `LinkBounds.bound(a, b, data_a, data_b)` is each group's displacement bound in the
+robot's length unit, for joint values in radians.
 """
 
 from __future__ import annotations
@@ -48,30 +54,62 @@ def link_levers(robot: Robot) -> np.ndarray:
 class LinkBounds:
     """The displacement bounds of one robot's clearance groups.
 
-    levers (n, L): ρ_jk; groups (n, L + S): ρ summed over the capsules of each group (a pair
-    adds both capsules' bounds)."""
+    levers (n, L): ρ_jk valid in every configuration; member (L, G): capsule k belongs to group
+    g (a pair's group holds both capsules, so its bound is D_k + D_l)."""
 
     levers: np.ndarray
-    groups: np.ndarray
+    member: np.ndarray
 
     @staticmethod
     def of(robot: Robot, self_collision: bool = True) -> LinkBounds:
         rho = link_levers(robot)
         pairs = robot.self_collision_pairs if self_collision else ()
-        member = np.zeros((len(robot.capsules), len(robot.capsules) + len(pairs)))
-        member[np.arange(len(robot.capsules)), np.arange(len(robot.capsules))] = 1.0
+        count = len(robot.capsules)
+        member = np.zeros((count, count + len(pairs)))
+        member[np.arange(count), np.arange(count)] = 1.0
         for s, (i, j) in enumerate(pairs):
-            member[i, len(robot.capsules) + s] = member[j, len(robot.capsules) + s] = 1.0
-        return LinkBounds(levers=rho, groups=rho @ member)
+            member[i, count + s] = member[j, count + s] = 1.0
+        return LinkBounds(levers=rho, member=member)
 
-    def bound(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(..., G) displacement bound of every group between configurations a and b (..., n)."""
-        return np.abs(np.asarray(b) - np.asarray(a)) @ self.groups
+    @property
+    def groups(self) -> int:
+        """G, the number of clearance groups (capsules, then self-collision pairs)."""
+        return self.member.shape[1]
 
-    def bound_spread(self, spread: np.ndarray) -> np.ndarray:
-        """(..., G) the bound for per-joint spreads (..., n) of a box of configurations."""
-        return np.asarray(spread) @ self.groups
+    def clearance(self, data: np.ndarray) -> np.ndarray:
+        """(..., G) the group clearances of data rows (..., G + n·L)."""
+        return data[..., : self.groups]
 
-    def point_bound(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(..., L) the bound of each capsule's points alone (no pairs)."""
-        return np.abs(np.asarray(b) - np.asarray(a)) @ self.levers
+    def free(self, data: np.ndarray) -> np.ndarray:
+        """(...) bool: every group's clearance is positive."""
+        return data[..., : self.groups].min(axis=-1) > 0
+
+    def _box_levers(self, spread: np.ndarray, levers_at: np.ndarray | None) -> np.ndarray:
+        """(..., n, L) ρ_jk over a box of per-joint spreads (..., n) around configurations whose
+        levers are levers_at (..., n, L) (None: the any-configuration levers alone)."""
+        if levers_at is None:
+            return np.broadcast_to(self.levers, spread.shape + self.levers.shape[1:])
+        contrib = spread[..., :, None] * self.levers  # joint i's share of capsule k's motion
+        tail = np.flip(np.cumsum(np.flip(contrib, axis=-2), axis=-2), axis=-2) - contrib  # Σ_{i>j}
+        return np.minimum(self.levers, levers_at + tail)
+
+    def levers_at(self, data: np.ndarray) -> np.ndarray:
+        """(..., n, L) the levers of data rows (..., G + n·L)."""
+        n, count = self.levers.shape
+        return data[..., self.groups :].reshape(data.shape[:-1] + (n, count))
+
+    def bound_spread(self, spread: np.ndarray, levers_at: np.ndarray | None = None) -> np.ndarray:
+        """(..., G) each group's displacement bound over a box of per-joint spreads (..., n)
+        (rad); `levers_at` (..., n, L): the levers at one of the box's configurations, or the
+        smallest of several (tighter)."""
+        spread = np.asarray(spread, dtype=float)
+        rho = self._box_levers(spread, levers_at)
+        return np.einsum("...j,...jk->...k", spread, rho) @ self.member
+
+    def bound(self, a: np.ndarray, b: np.ndarray, data_a: np.ndarray | None = None,
+              data_b: np.ndarray | None = None) -> np.ndarray:
+        """(..., G) each group's displacement bound between configurations a and b (..., n)
+        (their box), tightened by the levers of their data rows when given."""
+        spread = np.abs(np.asarray(b, dtype=float) - np.asarray(a, dtype=float))
+        levers = None if data_a is None else np.minimum(self.levers_at(data_a), self.levers_at(data_b))
+        return self.bound_spread(spread, levers)

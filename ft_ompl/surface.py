@@ -364,8 +364,9 @@ def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int |
         corners = np.stack([q[0, :-1], q[0, 1:], q[1, :-1], q[1, 1:]], axis=1)
         cc = np.stack([clear[0, :-1], clear[0, 1:], clear[1, :-1], clear[1, 1:]], axis=1)
         for level in range(validator.depth + 1):
-            if (cc.min(axis=2) <= 0).any():
-                hit = int(np.argmax((cc.min(axis=2) <= 0).any(axis=1)))
+            hits = ~validator.links.free(cc).all(axis=1)
+            if hits.any():
+                hit = int(np.argmax(hits))
                 validator.stats.between_contacts += 1
                 validator.stats.continuum_failure = (
                     f"contact on the surface at v in [{v0[hit]:.6f}, {v1[hit]:.6f}], u in [{u0[hit]:.6f}, "

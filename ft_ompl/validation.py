@@ -146,19 +146,22 @@ class PathValidator:
         return np.where(self.within_limits(q), c, -np.inf)
 
     def group_clearance(self, q: np.ndarray) -> np.ndarray:
-        """(N, G) clearance per capsule and per self-collision pair (`LinkBounds` groups) of
-        configurations (N, n); -inf outside the physical limits."""
+        """(N, G + n·L) data rows of configurations (N, n) for the continuum bounds: clearance
+        per capsule and per self-collision pair (the `LinkBounds` groups; -inf outside the
+        physical limits), then the levers at the configuration (see `ft_ompl.continuum`)."""
         q = np.atleast_2d(q)
         t0 = time.perf_counter()
         c = self.checker.link_clearance_batch(q)
         self.stats.check_time += time.perf_counter() - t0
         self.stats.states += len(q)
-        return np.where(self.within_limits(q)[:, None], c, -np.inf)
+        c[~self.within_limits(q), : self.links.groups] = -np.inf
+        return c
 
     def covered(self, qa: np.ndarray, qb: np.ndarray, ca: np.ndarray, cb: np.ndarray) -> np.ndarray:
-        """(S,) bool: every group's clearances at the ends (S, G) cover its displacement bound
-        between qa and qb (S, n), so everything inside their box is free."""
-        return (ca + cb > self.links.bound(qa, qb)).all(axis=-1)
+        """(S,) bool: every group's clearances at the ends (data rows ca, cb (S, G + n·L)) cover
+        its displacement bound between qa and qb (S, n), so everything inside their box is free."""
+        links = self.links
+        return (links.clearance(ca) + links.clearance(cb) > links.bound(qa, qb, ca, cb)).all(axis=-1)
 
     def within_limits(self, q: np.ndarray) -> np.ndarray:
         """(...) bool over the last axis: inside the physical limits (wrapping joints always are)."""
@@ -209,42 +212,31 @@ class PathValidator:
         else:
             setattr(self.stats, kind, getattr(self.stats, kind) + count)
         count_u = self.path_count(theta, goals, shapes)
+        t0 = time.perf_counter()
+        free, checked = self.checker.monotone_paths_free(theta, goals, shapes.joint, shapes.s0, shapes.s1, count_u,
+                                                         self._lo, self._hi)
+        self.stats.check_time += time.perf_counter() - t0
+        self.stats.states += checked
         if not self.conservative:
-            t0 = time.perf_counter()
-            free, checked = self.checker.monotone_paths_free(theta, goals, shapes.joint, shapes.s0, shapes.s1, count_u,
-                                                             self._lo, self._hi)
-            self.stats.check_time += time.perf_counter() - t0
-            self.stats.states += checked
             return free
-        u = np.linspace(0.0, 1.0, count_u)
-        states = path_states(theta, goals, shapes, u)  # (P, U, n)
-        n = states.shape[-1]
-        groups = self.links.groups.shape[1]
-        # Coarse pass first: most colliding paths hit an obstacle at every 4th state already,
-        # so they are rejected at a quarter of the cost; the survivors get the full check.
-        coarse = np.arange(0, len(u), 4)
-        clear = np.empty((count, len(u), groups))
-        clear[:, coarse] = self.group_clearance(states[:, coarse].reshape(-1, n)).reshape(count, len(coarse), groups)
-        alive = np.nonzero((clear[:, coarse].min(axis=2) > 0).all(axis=1))[0]
-        rest = np.setdiff1d(np.arange(len(u)), coarse)
-        if alive.size and rest.size:
-            clear[np.ix_(alive, rest)] = self.group_clearance(
-                states[np.ix_(alive, rest)].reshape(-1, n)).reshape(len(alive), len(rest), groups)
-        ok = np.zeros(count, dtype=bool)
-        ok[alive] = (clear[alive].min(axis=2) > 0).all(axis=1)
-        alive = np.nonzero(ok)[0]
+        # Continuum mode: the paths free at their samples (found with early exit, above) get
+        # their segments certified by the per-link bounds, bisecting those they cannot cover.
+        ok = free.copy()
+        alive = np.nonzero(free)[0]
         if alive.size == 0:
             return ok
-        # Certify every segment with the per-link bounds, bisecting the ones they cannot cover.
+        u = np.linspace(0.0, 1.0, count_u)
+        states = path_states(theta, goals[alive], shapes.take(alive), u)  # (A, U, n)
+        n = states.shape[-1]
+        clear = self.group_clearance(states.reshape(-1, n)).reshape(len(alive), len(u), -1)
         seg_p, seg_k = np.nonzero(np.ones((len(alive), len(u) - 1), dtype=bool))
         paths = alive[seg_p]
         good = self._certify(
-            states[paths, seg_k], states[paths, seg_k + 1], clear[paths, seg_k], clear[paths, seg_k + 1],
+            states[seg_p, seg_k], states[seg_p, seg_k + 1], clear[seg_p, seg_k], clear[seg_p, seg_k + 1],
             u[seg_k], u[seg_k + 1],
             lambda idx, um: path_points(theta, goals[paths[idx]], shapes.take(paths[idx]), um),
             where=f"{kind} path")
-        bad_paths = np.unique(paths[~good])
-        ok[bad_paths] = False
+        ok[np.unique(paths[~good])] = False
         return ok
 
     def _certify(self, qa: np.ndarray, qb: np.ndarray, ca: np.ndarray, cb: np.ndarray, ua: np.ndarray, ub: np.ndarray,
@@ -255,7 +247,8 @@ class PathValidator:
         `point_at(segment indices, u)` gives configurations inside segments. Failures are
         counted and the last one described in the statistics (`where`: which check)."""
         count = len(qa)
-        failed = ~((ca.min(axis=1) > 0) & (cb.min(axis=1) > 0))
+        links = self.links
+        failed = ~(links.free(ca) & links.free(cb))
         open_ = ~failed & ~self.covered(qa, qb, ca, cb)
         seg = np.nonzero(open_)[0]
         qa, qb, ca, cb, ua, ub = qa[seg], qb[seg], ca[seg], cb[seg], ua[seg], ub[seg]
@@ -266,11 +259,11 @@ class PathValidator:
             qm = point_at(seg, um)
             cm = self.group_clearance(qm)
             self.stats.bisections += len(qm)
-            free = cm.min(axis=1) > 0
+            free = links.free(cm)
             if not free.all():
                 hit = int(np.argmin(free))
                 self.stats.between_contacts += int((~free).sum())
-                self._note_failure(where, "contact", float(um[hit]), qm[hit], float(cm[hit].min()))
+                self._note_failure(where, "contact", float(um[hit]), qm[hit], float(links.clearance(cm[hit]).min()))
             failed[seg[~free]] = True
             # Children: [a, m] and [m, b]; keep the ones the bound does not cover yet.
             left_open = free & ~self.covered(qa, qm, ca, cm)
@@ -281,7 +274,7 @@ class PathValidator:
             ua, ub = np.concatenate([ua[left_open], um[right_open]]), np.concatenate([um[left_open], ub[right_open]])
         if seg.size:  # still open at the minimum step: a near-contact
             self.stats.near_contacts += int(seg.size)
-            margin = (ca + cb - self.links.bound(qa, qb)).min(axis=1)
+            margin = (links.clearance(ca) + links.clearance(cb) - links.bound(qa, qb, ca, cb)).min(axis=1)
             worst = int(np.argmin(margin))
             self._note_failure(where, "near-contact", float(ua[worst]), qa[worst], float(margin[worst]))
         failed[seg] = True
@@ -306,7 +299,7 @@ class PathValidator:
         the per-link bounds (bisected as needed). Independent of the `conservative` flag."""
         pts = np.atleast_2d(pts)
         clear = self.group_clearance(pts)
-        if not (clear.min(axis=1) > 0).all():
+        if not self.links.free(clear).all():
             return False
         if len(pts) == 1:
             return True
@@ -375,10 +368,12 @@ class PathValidator:
 
     def cell_certified(self, corners: np.ndarray, clear: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
         """Continuum test of surface cells: corners (C, 4, n) bound every configuration of
-        their cell (joint by joint), `clear` (C, 4, G) their group clearances, `extra` (C, n) any
-        additional per-joint spread. A cell is free if, for every group, some corner's
-        clearance exceeds the group's displacement bound across the cell's box."""
+        their cell (joint by joint), `clear` (C, 4, G + n·L) their data rows (`group_clearance`),
+        `extra` (C, n) any additional per-joint spread. A cell is free if, for every group, some
+        corner's clearance exceeds the group's displacement bound across the cell's box."""
         spread = corners.max(axis=1) - corners.min(axis=1)
         if extra is not None:
             spread = spread + extra
-        return (clear.max(axis=1) > self.links.bound_spread(spread)).all(axis=-1)
+        links = self.links
+        bound = links.bound_spread(spread, links.levers_at(clear).min(axis=1))
+        return (links.clearance(clear).max(axis=1) > bound).all(axis=-1)
