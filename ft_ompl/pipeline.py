@@ -30,7 +30,7 @@ from ft_ompl.selfmotion import TaskManifolds, task_manifolds
 from ft_ompl.surface import FailureSurface, RecoveryPath, SurfaceCache, build_surface, recover
 from ft_ompl.validation import PathValidator
 
-__all__ = ["PlanStatus", "FailurePlan", "PlanResult", "plan_surface", "make_validator"]
+__all__ = ["PlanStatus", "FailurePlan", "PlanResult", "plan_surface", "make_validator", "guarantee"]
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +55,13 @@ def make_validator(scenario: Scenario, *, conservative: bool | None = None) -> P
                               conservative=scenario.planner.conservative if conservative is None else conservative)
     validator.warm_up(np.zeros((1, scenario.robot.n)))
     return validator
+
+
+def guarantee(continuum: bool, resolution: float) -> dict:
+    """The `guarantee` of a certificate: {"kind": "continuum"} (every configuration of every
+    path is free, DESIGN.md section 15) or {"kind": "samples"} (the checked samples are), with
+    the collision resolution in degrees."""
+    return {"kind": "continuum" if continuum else "samples", "resolution_deg": math.degrees(resolution)}
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -83,9 +90,15 @@ class FailurePlan:
         """The pre-failure path S(·, v) (default: the shortest), at the collision resolution."""
         return self.surface.path(self.nominal_v if v is None else float(v), self.resolution)
 
+    @property
+    def guarantee(self) -> dict:
+        """What the plan proves (`guarantee` of plan files): the continuum, or its samples."""
+        return guarantee(self.conservative, self.resolution)
+
     def recover(self, t: float, joint: int, *, validator: PathValidator | None = None) -> RecoveryPath:
-        """Recovery after `joint` (0-based) locks at fraction t in [0, 1] of the nominal path."""
-        validator = validator or make_validator(self.scenario, conservative=False)
+        """Recovery after `joint` (0-based) locks at fraction t in [0, 1] of the nominal path
+        (checked in the continuum when the plan claims it, else at the resolution)."""
+        validator = validator or make_validator(self.scenario, conservative=self.conservative)
         return recover(self.surface, self.nominal_v, t, joint, validator=validator,
                        kin=Kinematics(self.scenario.robot), goal=self.scenario.goal)
 
@@ -216,6 +229,11 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
             plan = FailurePlan(scenario=scenario, surface=surface, nominal_v=_nominal_v(surface, settings.collision_resolution),
                                resolution=settings.collision_resolution, conservative=validator.conservative,
                                arc_index=window.arc_index)
+            if validator.conservative:
+                why = _continuum_paths(plan, validator, stats)
+                if why:
+                    last_reason = why
+                    continue
             result.plan = plan
             result.path = plan.nominal_path()
             return finish(PlanStatus.CERTIFIED)
@@ -225,6 +243,26 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
     why = "time limit reached" if last_reason == "time limit reached" else "every feasible start and window was tried"
     return finish(PlanStatus.NO_SURFACE, f"the necessary condition holds but no failure surface was found ({why}; "
                                          f"last: {last_reason})")
+
+
+def _continuum_paths(plan: FailurePlan, validator: PathValidator, stats: dict, times: int = 5) -> str:
+    """Continuum mode: the nominal path as executed (its samples followed linearly) certified
+    with the per-link bounds, and the recovery paths of `times` failure times per failure-prone
+    joint. Returns why the plan cannot claim the continuum ("" if it can); counts in `stats`."""
+    if not validator.polyline_certified(plan.nominal_path(), where="nominal path"):
+        return "the nominal path is not certified in the continuum: " + validator.stats.continuum_failure
+    checked = failed = 0
+    for joint in plan.scenario.robot.failure_prone:
+        for t in np.linspace(0.0, 1.0, times):
+            rec = plan.recover(float(t), joint, validator=validator)
+            checked += 1
+            failed += not rec.valid
+    stats["continuum_recoveries_checked"] = checked
+    stats["continuum_recoveries_failed"] = failed
+    if failed:
+        return (f"{failed} of {checked} sampled recovery paths are not certified in the continuum: "
+                + validator.stats.continuum_failure)
+    return ""
 
 
 def _frozen_joints(robot, goal: TaskManifolds) -> list[int]:

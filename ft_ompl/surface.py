@@ -328,9 +328,9 @@ def _between_paths_ok(surface: FailureSurface, validator: PathValidator) -> int 
 
 def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int | None:
     """Conservative mode across v: every cell between neighbouring checked paths is certified by
-    the per-link bounds (`PathValidator.cell_certified`). A cell the bounds do not cover is split
-    in four (halving its u and v intervals), and only the failing children are split further, up
-    to the validator's `depth` levels: what still fails is a near-contact. Returns the index of
+    the per-link bounds (`PathValidator.cell_certified`). A cell the bounds do not cover is halved
+    across its costlier direction (u or v), and only the failing halves are split further, up to
+    2·`depth` times (`depth` halvings of each side): what still fails is a near-contact. Returns the index of
     the first window interval that cannot be certified (noting where in the validator's
     statistics), or None."""
     theta = surface.theta_s
@@ -351,7 +351,7 @@ def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int |
     for k in range(len(surface.v) - 1):
         a, b = float(surface.v[k]), float(surface.v[k + 1])
         ga, gb = surface._interp(np.array([a, b]))[0]
-        steps = max(np.abs(ga - theta).max(), np.abs(gb - theta).max()) * 3.0
+        steps = max(np.abs(ga - theta).max(), np.abs(gb - theta).max()) * 3.0  # 3: the steepest shape's slope
         count = int(max(2, math.ceil(steps / res) + 1))
         u = np.linspace(0.0, 1.0, count)
         grid_v = np.repeat([a, b], count)
@@ -363,7 +363,8 @@ def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int |
         v0, v1 = np.full(count - 1, a), np.full(count - 1, b)
         corners = np.stack([q[0, :-1], q[0, 1:], q[1, :-1], q[1, 1:]], axis=1)
         cc = np.stack([clear[0, :-1], clear[0, 1:], clear[1, :-1], clear[1, 1:]], axis=1)
-        for level in range(validator.depth + 1):
+        weight = validator.links.levers.sum(axis=1)  # (n,) how much each joint's spread costs
+        for level in range(2 * validator.depth + 1):
             hits = ~validator.links.free(cc).all(axis=1)
             if hits.any():
                 hit = int(np.argmax(hits))
@@ -376,7 +377,7 @@ def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int |
             keep = ~good
             if not keep.any():
                 break
-            if level == validator.depth:
+            if level == 2 * validator.depth:
                 cell = int(np.argmax(keep))
                 validator.stats.near_contacts += int(keep.sum())
                 validator.stats.continuum_failure = (
@@ -384,23 +385,30 @@ def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int |
                     f"{u1[cell]:.6f}] (between window samples {k} and {k + 1})")
                 return k
             u0, u1, v0, v1, corners, cc = u0[keep], u1[keep], v0[keep], v1[keep], corners[keep], cc[keep]
+            # Halve each failing cell across its costlier direction (u or v, by the joint spread
+            # along its edges weighted by the levers); two new points per cell.
+            along_u = np.maximum(np.abs(corners[:, 1] - corners[:, 0]), np.abs(corners[:, 3] - corners[:, 2])) @ weight
+            along_v = np.maximum(np.abs(corners[:, 2] - corners[:, 0]), np.abs(corners[:, 3] - corners[:, 1])) @ weight
+            split_u = along_u >= along_v
             um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
-            # The five new points of each cell: (um, v0), (u0, vm), (um, vm), (u1, vm), (um, v1).
-            nu = np.stack([um, u0, um, u1, um], axis=1).ravel()
-            nv = np.stack([v0, vm, vm, vm, v1], axis=1).ravel()
-            nq = surface.evaluate(nu, nv).reshape(-1, 5, n)
-            nc = validator.group_clearance(nq.reshape(-1, n)).reshape(len(um), 5, -1)
-            validator.stats.bisections += nq.shape[0] * 5
-            c00, c10, c01, c11 = corners[:, 0], corners[:, 1], corners[:, 2], corners[:, 3]
-            k00, k10, k01, k11 = cc[:, 0], cc[:, 1], cc[:, 2], cc[:, 3]
-            m0, l, m, r, m1 = (nq[:, i] for i in range(5))
-            n0, nl, nm, nr, n1 = (nc[:, i] for i in range(5))
-            corners = np.concatenate([np.stack(x, axis=1) for x in (
-                (c00, m0, l, m), (m0, c10, m, r), (l, m, c01, m1), (m, r, m1, c11))])
-            cc = np.concatenate([np.stack(x, axis=1) for x in (
-                (k00, n0, nl, nm), (n0, k10, nm, nr), (nl, nm, k01, n1), (nm, nr, n1, k11))])
-            u0, u1 = np.concatenate([u0, um, u0, um]), np.concatenate([um, u1, um, u1])
-            v0, v1 = np.concatenate([v0, v0, vm, vm]), np.concatenate([vm, vm, v1, v1])
+            pu = np.where(split_u[:, None], np.stack([um, um], axis=1), np.stack([u0, u1], axis=1))
+            pv = np.where(split_u[:, None], np.stack([v0, v1], axis=1), np.stack([vm, vm], axis=1))
+            nq = surface.evaluate(pu.ravel(), pv.ravel()).reshape(-1, 2, n)
+            nc = validator.group_clearance(nq.reshape(-1, n)).reshape(len(um), 2, -1)
+            validator.stats.bisections += 2 * len(um)
+            # Split in u: new points (um, v0), (um, v1); in v: (u0, vm), (u1, vm).
+            su = split_u[:, None, None]
+            first = np.where(su, np.stack([corners[:, 0], nq[:, 0], corners[:, 2], nq[:, 1]], axis=1),
+                             np.stack([corners[:, 0], corners[:, 1], nq[:, 0], nq[:, 1]], axis=1))
+            second = np.where(su, np.stack([nq[:, 0], corners[:, 1], nq[:, 1], corners[:, 3]], axis=1),
+                              np.stack([nq[:, 0], nq[:, 1], corners[:, 2], corners[:, 3]], axis=1))
+            cfirst = np.where(su, np.stack([cc[:, 0], nc[:, 0], cc[:, 2], nc[:, 1]], axis=1),
+                              np.stack([cc[:, 0], cc[:, 1], nc[:, 0], nc[:, 1]], axis=1))
+            csecond = np.where(su, np.stack([nc[:, 0], cc[:, 1], nc[:, 1], cc[:, 3]], axis=1),
+                               np.stack([nc[:, 0], nc[:, 1], cc[:, 2], cc[:, 3]], axis=1))
+            corners, cc = np.concatenate([first, second]), np.concatenate([cfirst, csecond])
+            u0, u1 = np.concatenate([u0, np.where(split_u, um, u0)]), np.concatenate([np.where(split_u, um, u1), u1])
+            v0, v1 = np.concatenate([v0, np.where(split_u, v0, vm)]), np.concatenate([np.where(split_u, v1, vm), v1])
     return None
 
 
