@@ -8,6 +8,7 @@ message and no traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -232,6 +233,8 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
     if args.time_limit is not None and args.time_limit <= 0:
         raise InputError("--time-limit must be > 0")
     sc = load_scenario(args.scenario)
+    if args.continuum:
+        sc = dataclasses.replace(sc, planner=dataclasses.replace(sc.planner, conservative=True))
     result = plan(sc, args.method, time_limit=args.time_limit)
     out = plan_to_json(result)
     if args.out:
@@ -251,6 +254,12 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
                      f"shape joint {st.get('shape_joint') or 'none (all linear)'}; {st.get('windows_tried')} window(s) tried")
         lines.append(f"  path evaluations: {st.get('linear_evaluations')} linear, {st.get('shaped_evaluations')} quadratic, "
                      f"{st.get('between_evaluations')} between samples")
+    if out.get("guarantee"):
+        g = out["guarantee"]
+        lines.append("  guarantee: " + ("continuum (every configuration of every path is free)" if g["kind"] == "continuum"
+                                        else f"samples (checked every {g['resolution_deg']:g} deg)"))
+    elif sc.planner.conservative and st.get("continuum_last_failure"):
+        lines.append(f"  continuum: last failure: {st['continuum_last_failure']}")
     t = result.timings_ms
     lines.append("  time (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()))
     if args.out:
@@ -271,6 +280,8 @@ def _add_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="PLAN.json", help="write the plan file")
     p.add_argument("--time-limit", type=float, metavar="S", help="planning time limit in seconds (default: the scenario's)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the plan: workspace, joint space and its 2-D projections")
+    p.add_argument("--continuum", action="store_true",
+                   help="certify the continuum, not only samples at the resolution (as [planner] conservative = true)")
 
 
 def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
@@ -295,6 +306,10 @@ def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
         lines.append(f"  {out['injections']} injected locks: {out['recovered']} recovered by reduced-space replanning"
                      + (f", {out['certificate_recovered']} along the certificate's own recovery paths"
                         if out["certificate_recovered"] is not None else ""))
+        if "continuum" in out:
+            c = out["continuum"]
+            lines.append(f"  continuum claim re-checked ({c['checked']['paths']} paths, {c['checked']['surface_intervals']} "
+                         f"surface intervals): {'holds' if c['ok'] else 'FAILS: ' + c['reason']}")
         lines.append(f"  failure rate {100 * out['failure_rate']:.1f}%; survived: {'yes' if out['survived'] else 'no'}")
         for f in out["failures"][:5]:
             lines.append(f"    t={f['time']:.3f} joint {f['joint']}: {f['why']}")

@@ -226,6 +226,7 @@ def plan_to_json(result: PlanResult) -> dict:
         "surface": None,
         "stats": result.stats,
         "timings_ms": result.timings_ms,
+        "guarantee": getattr(result.plan, "guarantee", None),
     }
     if isinstance(result.plan, PKPlan):
         out["pk"] = _pk_json(result.plan)
@@ -281,7 +282,8 @@ def plan_from_json(data: dict, *, origin: str = "<plan>") -> PlanResult:
                              next_point=np.array(pk["next_point"], dtype=int), nodes=np.array(pk["nodes"], dtype=int),
                              node_point=np.array(pk["node_point"], dtype=int),
                              resolution=math.radians(pk["resolution_deg"]),
-                             max_joint_step=math.radians(pk["max_joint_step_deg"]))
+                             max_joint_step=math.radians(pk["max_joint_step_deg"]),
+                             conservative=(data.get("guarantee") or {}).get("kind") == "continuum")
     surf = data.get("surface")
     if surf is not None:
         shapes = surf["shapes"]

@@ -16,6 +16,7 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
+from ft_ompl.continuum import ContinuumCheck, recheck_continuum
 from ft_ompl.kinematics import task_errors_batch
 from ft_ompl.ompl_bridge import CollisionValidityChecker, MonotonicMotionValidator, joint_space
 from ft_ompl.ompl_bridge.goals import post_failure_configurations, post_failure_goal
@@ -57,6 +58,7 @@ class VerifyReport:
     method: str
     injections: list[Injection] = field(default_factory=list)
     time_s: float = 0.0
+    continuum: ContinuumCheck | None = None  # the re-check of a continuum claim (plans that make one)
 
     @property
     def recovered(self) -> int:
@@ -69,14 +71,16 @@ class VerifyReport:
 
     @property
     def survived(self) -> bool:
-        """Every injection recovered (and the certificate's own paths, when there is one)."""
-        return all(i.recovered and i.certificate_recovered is not False for i in self.injections)
+        """Every injection recovered (and the certificate's own paths, when there is one), and a
+        continuum claim holds on re-check."""
+        return (all(i.recovered and i.certificate_recovered is not False for i in self.injections)
+                and (self.continuum is None or self.continuum.ok))
 
     def failures(self) -> list[Injection]:
         return [i for i in self.injections if not i.recovered or i.certificate_recovered is False]
 
     def to_json(self) -> dict:
-        return {
+        out = {
             "status": self.status,
             "method": self.method,
             "injections": len(self.injections),
@@ -88,6 +92,9 @@ class VerifyReport:
             "details": [i.to_json() for i in self.injections],
             "time_s": self.time_s,
         }
+        if self.continuum is not None:
+            out["continuum"] = self.continuum.to_json()
+        return out
 
 
 def _replan(result: PlanResult, validator, goal_manifolds: list[SelfMotionManifold], q_fail: np.ndarray, joint: int,
@@ -143,6 +150,11 @@ def verify_plan(result: PlanResult, *, injections: int = 200, seed: int = 0, tim
     robot = sc.robot
     rng = np.random.default_rng(seed)
     validator = make_validator(sc, conservative=False)
+    claims_continuum = (getattr(result.plan, "guarantee", None) or {}).get("kind") == "continuum"
+    if claims_continuum and result.status is PlanStatus.CERTIFIED:
+        report.continuum = recheck_continuum(result)
+    # The certificate's own recoveries are checked as the plan claims: in the continuum or at samples.
+    cert_validator = make_validator(sc, conservative=True) if claims_continuum else validator
     goal_manifolds = (result.goal_manifolds.manifolds if result.goal_manifolds is not None else
                       trace_manifolds(robot, sc.goal, step=sc.planner.manifold_step, seeds=sc.planner.ik_seeds,
                                       rng=np.random.default_rng(sc.planner.seed)))
@@ -162,7 +174,7 @@ def verify_plan(result: PlanResult, *, injections: int = 200, seed: int = 0, tim
         ok, why = _replan(result, validator, goal_manifolds, q_fail, joint, time_limit, clock)
         cert_ok, cert_why = None, ""
         if certified and check_certificate:
-            rec = result.plan.recover(t, joint, validator=validator)
+            rec = result.plan.recover(t, joint, validator=cert_validator)
             q = rec.configurations
             constant = bool(np.all(q[:, joint] == q[0, joint]))
             at_goal = float(task_errors_batch(robot, q[-1:], sc.goal)[0]) < 1e-6

@@ -115,16 +115,24 @@ class PKPlan:
     node_point: np.ndarray
     resolution: float
     max_joint_step: float
+    conservative: bool = False  # checked in the continuum (every path), not at the resolution
 
     def nominal_path(self) -> np.ndarray:
         return self.path
+
+    @property
+    def guarantee(self) -> dict:
+        """What the plan proves (`guarantee` of plan files): the continuum, or its samples."""
+        from ft_ompl.pipeline import guarantee
+
+        return guarantee(self.conservative, self.resolution)
 
     def _validator(self, validator: PathValidator | None) -> PathValidator:
         if validator is not None:
             return validator
         from ft_ompl.pipeline import make_validator
 
-        return make_validator(self.scenario, conservative=False)
+        return make_validator(self.scenario, conservative=self.conservative)
 
     def recover(self, t: float, joint: int, *, validator: PathValidator | None = None) -> RecoveryPath:
         """The alternate trajectory after `joint` (0-based) locks at fraction t in [0, 1] of the
@@ -392,7 +400,8 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
         stats["pk_points_computed"] = int(sum(p is not None for p in search.pre))
         timings["total"] = 1e3 * (time.perf_counter() - t_start)
         timings["collision"] = 1e3 * (validator.stats.check_time - check0)
-        stats.update({k: v for k, v in validator.stats.to_json().items() if k != "collision_time_ms"})
+        stats.update({k: v for k, v in validator.stats.to_json(validator.conservative).items()
+                      if k != "collision_time_ms"})
         result.stats, result.timings_ms = stats, timings
         return result
 
@@ -455,7 +464,8 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
         if not bad.any():
             timings["search"] = 1e3 * (time.perf_counter() - t0)
             result.plan = PKPlan(scenario=scenario, points=tuple(points), path=path, next_point=nxt, nodes=nodes,
-                                 node_point=ks, resolution=res, max_joint_step=options.max_joint_step)
+                                 node_point=ks, resolution=res, max_joint_step=options.max_joint_step,
+                                 conservative=validator.conservative)
             result.path = path
             stats["pk_nominal_states"] = len(path)
             stats["pk_self_motion_steps"] = int((np.diff(ks) == 0).sum())
