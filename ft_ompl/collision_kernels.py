@@ -244,6 +244,7 @@ def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link
     nl = link_a.shape[0]
     ns = pair_i.shape[0]
     pts = np.empty((n + 2, d))
+    mid = np.empty(d)
     origins = np.empty((n, 3))
     zs = np.empty((n, 3))
     rot = np.empty((3, 3))
@@ -263,10 +264,27 @@ def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link
             a = pts[link_a[li]]
             b = pts[link_a[li] + 1]
             rl = link_r[li]
+            # Broad phase: the link lies in the ball of radius `half` around its midpoint, so an
+            # obstacle whose ball-to-ball gap already exceeds the best distance is skipped.
+            half2 = 0.0
+            for i in range(d):
+                mid[i] = 0.5 * (a[i] + b[i])
+                half2 += 0.25 * (b[i] - a[i]) * (b[i] - a[i])
+            half = np.sqrt(half2)
             best = np.inf
             for k in range(sr.shape[0]):
+                m2 = 0.0
+                for i in range(d):
+                    m2 += (sc[k, i] - mid[i]) * (sc[k, i] - mid[i])
+                if np.sqrt(m2) - half - rl - sr[k] >= best:
+                    continue
                 best = min(best, np.sqrt(_seg_point_d2(a, b, sc[k], d)) - rl - sr[k])
             for k in range(bc.shape[0]):
+                m2 = 0.0
+                for i in range(d):
+                    m2 += (bc[k, i] - mid[i]) * (bc[k, i] - mid[i])
+                if np.sqrt(m2) - half - rl - bradius[k] >= best:
+                    continue
                 best = min(best, np.sqrt(_seg_box_d2(a, b, bc[k], brot[k], bhalf[k], d)) - rl)
             for k in range(cr.shape[0]):
                 best = min(best, np.sqrt(_seg_seg_d2(a, b, c0[k], c1[k], d)) - rl - cr[k])

@@ -107,8 +107,16 @@ class LinkBounds:
         (rad); `levers_at` (..., n, L): the levers at one of the box's configurations, or the
         smallest of several (tighter)."""
         spread = np.asarray(spread, dtype=float)
-        rho = self._box_levers(spread, levers_at)
+        return self.apply(self._box_levers(spread, levers_at), spread)
+
+    def apply(self, rho: np.ndarray, spread: np.ndarray) -> np.ndarray:
+        """(..., G) each group's bound for joint spreads (..., n) inside a box whose levers are
+        rho (..., n, L) (`box_levers`)."""
         return np.einsum("...j,...jk->...k", spread, rho) @ self.member
+
+    def box_levers(self, spread: np.ndarray, levers_at: np.ndarray | None = None) -> np.ndarray:
+        """(..., n, L) ρ_jk valid over a box of per-joint spreads (..., n) (see `bound_spread`)."""
+        return self._box_levers(np.asarray(spread, dtype=float), levers_at)
 
     def bound(self, a: np.ndarray, b: np.ndarray, data_a: np.ndarray | None = None,
               data_b: np.ndarray | None = None) -> np.ndarray:

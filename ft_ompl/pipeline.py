@@ -245,7 +245,7 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
                                          f"last: {last_reason})")
 
 
-def _continuum_paths(plan: FailurePlan, validator: PathValidator, stats: dict, times: int = 5) -> str:
+def _continuum_paths(plan: FailurePlan, validator: PathValidator, stats: dict, times: int = 3) -> str:
     """Continuum mode: the nominal path as executed (its samples followed linearly) certified
     with the per-link bounds, and the recovery paths of `times` failure times per failure-prone
     joint. Returns why the plan cannot claim the continuum ("" if it can); counts in `stats`."""

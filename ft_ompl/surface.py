@@ -351,7 +351,8 @@ def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int |
     for k in range(len(surface.v) - 1):
         a, b = float(surface.v[k]), float(surface.v[k + 1])
         ga, gb = surface._interp(np.array([a, b]))[0]
-        steps = max(np.abs(ga - theta).max(), np.abs(gb - theta).max()) * 3.0  # 3: the steepest shape's slope
+        slopes = Shapes(joint=np.full(2, j), s0=surface.s0[k : k + 2], s1=surface.s1[k : k + 2]).slope_max()
+        steps = max(np.abs(ga - theta).max() * slopes[0], np.abs(gb - theta).max() * slopes[1])
         count = int(max(2, math.ceil(steps / res) + 1))
         u = np.linspace(0.0, 1.0, count)
         grid_v = np.repeat([a, b], count)

@@ -367,13 +367,29 @@ class PathValidator:
         return np.asarray(known, dtype=float) - self._bound(q_known, q)
 
     def cell_certified(self, corners: np.ndarray, clear: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
-        """Continuum test of surface cells: corners (C, 4, n) bound every configuration of
-        their cell (joint by joint), `clear` (C, 4, G + n·L) their data rows (`group_clearance`),
-        `extra` (C, n) any additional per-joint spread. A cell is free if, for every group, some
-        corner's clearance exceeds the group's displacement bound across the cell's box."""
-        spread = corners.max(axis=1) - corners.min(axis=1)
-        if extra is not None:
-            spread = spread + extra
+        """Continuum test of surface cells. corners (C, 4, n), in the order (u0, v0), (u1, v0),
+        (u0, v1), (u1, v1): the edges at v0 and v1 are monotone path pieces and every
+        configuration of the cell lies, joint by joint, between a point of each (within `extra`
+        (C, n) more for a joint not linear in v). `clear` (C, 4, G + n·L): the corners' data rows
+        (`group_clearance`). A group is covered when some corner's clearance exceeds its bound
+        across the cell's box, or when the edges' lower bounds do: at any point of the edge at v0
+        the clearance is at least (k00 + k10 − D(c00, c10)) / 2 (likewise at v1), and between
+        the two edges the 1-D rule applies again with D across v. One set of levers, valid over
+        the whole box, serves every D."""
+        lo, hi = corners.min(axis=1), corners.max(axis=1)
+        spread = hi - lo if extra is None else hi - lo + extra
         links = self.links
-        bound = links.bound_spread(spread, links.levers_at(clear).min(axis=1))
-        return (links.clearance(clear).max(axis=1) > bound).all(axis=-1)
+        rho = links.box_levers(spread, links.levers_at(clear).min(axis=1))
+        k = links.clearance(clear)
+        corner_test = k.max(axis=1) > links.apply(rho, spread)
+        # Across v at one u: |S(u, v1) - S(u, v0)| is at most the larger corner difference for
+        # joints linear in v; for the shaped joint, whose edge points can be anywhere on their
+        # edges, the largest difference of any bottom and top corner.
+        across = np.maximum(np.abs(corners[:, 2] - corners[:, 0]), np.abs(corners[:, 3] - corners[:, 1]))
+        if extra is not None:
+            diagonal = np.maximum(np.abs(corners[:, 3] - corners[:, 0]), np.abs(corners[:, 2] - corners[:, 1]))
+            across = np.where(extra > 0, np.maximum(across, diagonal), across) + 2.0 * extra
+        low0 = 0.5 * (k[:, 0] + k[:, 1] - links.apply(rho, np.abs(corners[:, 1] - corners[:, 0])))
+        low1 = 0.5 * (k[:, 2] + k[:, 3] - links.apply(rho, np.abs(corners[:, 3] - corners[:, 2])))
+        edge_test = low0 + low1 > links.apply(rho, across)
+        return (corner_test | edge_test).all(axis=-1)
