@@ -247,8 +247,16 @@ def bench_workspace_optimize(*, seed: int = 0) -> dict:
     }
 
 
+def bench_continuum(**kw: object) -> dict:
+    """Continuum (conservative) mode against the sampled mode: see `ft_ompl.continuum_bench`."""
+    from ft_ompl.continuum_bench import bench_continuum as run
+
+    return run(**kw)
+
+
 BENCHMARKS: dict[str, Callable[..., dict]] = {
     "spatial": bench_spatial,
+    "continuum": bench_continuum,
     "planner": bench_planner,
     "manifolds": bench_manifolds,
     "collision": bench_collision,
