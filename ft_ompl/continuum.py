@@ -64,6 +64,13 @@ class LinkBounds:
     levers: np.ndarray
     member: np.ndarray
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_any", self.levers @ self.member)  # (n, G) the any-configuration bound
+
+    def bound_any(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(..., G) the bound from the any-configuration levers alone (cheaper, looser)."""
+        return np.abs(np.asarray(b) - np.asarray(a)) @ self._any
+
     @staticmethod
     def of(robot: Robot, self_collision: bool = True) -> LinkBounds:
         rho = link_levers(robot)

@@ -330,9 +330,9 @@ def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int |
     """Conservative mode across v: every cell between neighbouring checked paths is certified by
     the per-link bounds (`PathValidator.cell_certified`). A cell the bounds do not cover is halved
     across its costlier direction (u or v), and only the failing halves are split further, up to
-    2·`depth` times (`depth` halvings of each side): what still fails is a near-contact. Returns the index of
-    the first window interval that cannot be certified (noting where in the validator's
-    statistics), or None."""
+    2·`depth` times (`depth` halvings of each side): what still fails is a near-contact. Returns
+    the index of the first window interval that cannot be certified (noting where in the
+    validator's statistics), or None."""
     theta = surface.theta_s
     res = validator.resolution
     n = len(theta)
@@ -348,16 +348,17 @@ def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int |
         out[:, j] = (np.abs(sb0 - sa0) + np.abs(sb1 - sa1)) * _BASIS_MAX * np.abs(gb[:, j] - ga[:, j]) / 4.0
         return out
 
+    # One u grid for the whole surface, so every window sample's path is computed once and
+    # shared by the two intervals it bounds.
+    slopes = Shapes(joint=np.full(len(surface.v), j), s0=surface.s0, s1=surface.s1).slope_max()
+    steps = (np.abs(surface.goals - theta).max(axis=1) * slopes).max()
+    count = int(max(2, math.ceil(steps / res) + 1))
+    u = np.linspace(0.0, 1.0, count)
+    grid = surface.evaluate(np.tile(u, len(surface.v)), np.repeat(surface.v, count)).reshape(len(surface.v), count, n)
+    grid_clear = validator.group_clearance(grid.reshape(-1, n)).reshape(len(surface.v), count, -1)
     for k in range(len(surface.v) - 1):
         a, b = float(surface.v[k]), float(surface.v[k + 1])
-        ga, gb = surface._interp(np.array([a, b]))[0]
-        slopes = Shapes(joint=np.full(2, j), s0=surface.s0[k : k + 2], s1=surface.s1[k : k + 2]).slope_max()
-        steps = max(np.abs(ga - theta).max() * slopes[0], np.abs(gb - theta).max() * slopes[1])
-        count = int(max(2, math.ceil(steps / res) + 1))
-        u = np.linspace(0.0, 1.0, count)
-        grid_v = np.repeat([a, b], count)
-        q = surface.evaluate(np.tile(u, 2), grid_v).reshape(2, count, n)
-        clear = validator.group_clearance(q.reshape(-1, n)).reshape(2, count, -1)
+        q, clear = grid[k : k + 2], grid_clear[k : k + 2]
         # Cells as (u0, u1, v0, v1) with their corner configurations and clearances, in the
         # order (u0, v0), (u1, v0), (u0, v1), (u1, v1).
         u0, u1 = u[:-1], u[1:]

@@ -161,7 +161,12 @@ class PathValidator:
         """(S,) bool: every group's clearances at the ends (data rows ca, cb (S, G + n·L)) cover
         its displacement bound between qa and qb (S, n), so everything inside their box is free."""
         links = self.links
-        return (links.clearance(ca) + links.clearance(cb) > links.bound(qa, qb, ca, cb)).all(axis=-1)
+        total = links.clearance(ca) + links.clearance(cb)
+        ok = (total > links.bound_any(qa, qb)).all(axis=-1)  # the looser bound first: cheap
+        rest = np.nonzero(~ok)[0]
+        if rest.size:
+            ok[rest] = (total[rest] > links.bound(qa[rest], qb[rest], ca[rest], cb[rest])).all(axis=-1)
+        return ok
 
     def within_limits(self, q: np.ndarray) -> np.ndarray:
         """(...) bool over the last axis: inside the physical limits (wrapping joints always are)."""
