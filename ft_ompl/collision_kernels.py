@@ -156,6 +156,25 @@ def _fold(best, d2, reach, stop_at_contact):
     return min(best, np.sqrt(d2) - reach)
 
 
+@njit(cache=True, inline="always")
+def _link_ball(a, b, d, mid):
+    """The ball holding segment [a, b]: its centre written into mid (d,), its radius returned."""
+    half2 = 0.0
+    for i in range(d):
+        mid[i] = 0.5 * (a[i] + b[i])
+        half2 += 0.25 * (b[i] - a[i]) * (b[i] - a[i])
+    return np.sqrt(half2)
+
+
+@njit(cache=True, inline="always")
+def _gap(x, y, d):
+    """|x - y| over the first d coordinates."""
+    m2 = 0.0
+    for i in range(d):
+        m2 += (x[i] - y[i]) * (x[i] - y[i])
+    return np.sqrt(m2)
+
+
 @njit(cache=True)
 def _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius,
                      stop_at_contact):
@@ -168,11 +187,7 @@ def _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr,
         a = pts[link_a[li]]
         b = pts[link_a[li] + 1]
         rl = link_r[li]
-        half2 = 0.0
-        for i in range(d):
-            mid[i] = 0.5 * (a[i] + b[i])
-            half2 += 0.25 * (b[i] - a[i]) * (b[i] - a[i])
-        half = np.sqrt(half2)
+        half = _link_ball(a, b, d, mid)
         for k in range(sr.shape[0]):
             reach = rl + sr[k]
             if stop_at_contact:
@@ -266,26 +281,14 @@ def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link
             rl = link_r[li]
             # Broad phase: the link lies in the ball of radius `half` around its midpoint, so an
             # obstacle whose ball-to-ball gap already exceeds the best distance is skipped.
-            half2 = 0.0
-            for i in range(d):
-                mid[i] = 0.5 * (a[i] + b[i])
-                half2 += 0.25 * (b[i] - a[i]) * (b[i] - a[i])
-            half = np.sqrt(half2)
+            half = _link_ball(a, b, d, mid)
             best = np.inf
             for k in range(sr.shape[0]):
-                m2 = 0.0
-                for i in range(d):
-                    m2 += (sc[k, i] - mid[i]) * (sc[k, i] - mid[i])
-                if np.sqrt(m2) - half - rl - sr[k] >= best:
-                    continue
-                best = min(best, np.sqrt(_seg_point_d2(a, b, sc[k], d)) - rl - sr[k])
+                if _gap(sc[k], mid, d) - half - rl - sr[k] < best:
+                    best = min(best, np.sqrt(_seg_point_d2(a, b, sc[k], d)) - rl - sr[k])
             for k in range(bc.shape[0]):
-                m2 = 0.0
-                for i in range(d):
-                    m2 += (bc[k, i] - mid[i]) * (bc[k, i] - mid[i])
-                if np.sqrt(m2) - half - rl - bradius[k] >= best:
-                    continue
-                best = min(best, np.sqrt(_seg_box_d2(a, b, bc[k], brot[k], bhalf[k], d)) - rl)
+                if _gap(bc[k], mid, d) - half - rl - bradius[k] < best:
+                    best = min(best, np.sqrt(_seg_box_d2(a, b, bc[k], brot[k], bhalf[k], d)) - rl)
             for k in range(cr.shape[0]):
                 best = min(best, np.sqrt(_seg_seg_d2(a, b, c0[k], c1[k], d)) - rl - cr[k])
             out[row, li] = best

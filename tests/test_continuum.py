@@ -190,3 +190,28 @@ def test_link_bounds_of_a_pair_robot():
     bounds = LinkBounds.of(robot)
     assert bounds.groups == len(robot.capsules) + len(robot.self_collision_pairs)
     assert LinkBounds.of(robot, self_collision=False).groups == len(robot.capsules)
+
+
+@pytest.mark.parametrize("spatial", [False, True], ids=["planar3r", "panda"])
+def test_group_clearances_match_the_clearance(spatial):
+    """The per-capsule / per-pair clearances of the continuum kernel: their minimum is the
+    checker's clearance (every obstacle kind), and the capsules' columns do not depend on the
+    self-collision pairs."""
+    rng = np.random.default_rng(5)
+    if spatial:
+        robot = panda()
+        obstacles = [Sphere(center=(0.45, 0.1, 0.4), radius=0.1), Box(center=(0.3, -0.35, 0.3), size=(0.2, 0.1, 0.3)),
+                     Box(center=(0.5, 0.0, -0.15), size=(1.2, 1.6, 0.1))]
+    else:
+        robot = planar3r(link_radius=0.02)
+        obstacles = [Sphere(center=tuple(rng.uniform(-2.5, 2.5, 2)), radius=0.2) for _ in range(6)]
+    checker = CollisionChecker(robot, obstacles)
+    lo = np.where(robot.wraps, -np.pi, robot.limits[:, 0])
+    hi = np.where(robot.wraps, np.pi, robot.limits[:, 1])
+    q = rng.uniform(lo, hi, (500, robot.n))
+    groups = LinkBounds.of(robot).groups
+    rows = checker.link_clearance_batch(q)
+    assert rows.shape == (500, groups + robot.n * len(robot.capsules))
+    assert np.allclose(rows[:, :groups].min(axis=1), checker.clearance_batch(q), atol=1e-12)
+    without_pairs = CollisionChecker(robot, obstacles, self_collision=False).link_clearance_batch(q)
+    assert np.allclose(without_pairs[:, : len(robot.capsules)], rows[:, : len(robot.capsules)])
