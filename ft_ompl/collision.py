@@ -215,6 +215,11 @@ class CollisionChecker:
             *_box_arrays(self._boxes, d),
         )
 
+    @property
+    def has_geometry(self) -> bool:
+        """Any obstacle or self-collision pair to check (without, every configuration is free)."""
+        return bool(self.obstacles) or self._pair_i.size > 0
+
     # --- single configuration ----------------------------------------------------------------
     def is_free(self, q: np.ndarray) -> bool:
         return bool(self.clearance(q) > 0.0)

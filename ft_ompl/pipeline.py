@@ -245,15 +245,16 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
                                          f"last: {last_reason})")
 
 
-def _continuum_paths(plan: FailurePlan, validator: PathValidator, stats: dict, times: int = 3) -> str:
+def _continuum_paths(plan: FailurePlan, validator: PathValidator, stats: dict, times: int = 2) -> str:
     """Continuum mode: the nominal path as executed (its samples followed linearly) certified
     with the per-link bounds, and the recovery paths of `times` failure times per failure-prone
-    joint. Returns why the plan cannot claim the continuum ("" if it can); counts in `stats`."""
+    joint (equally spaced inside the nominal path; `recover()` certifies any other on demand).
+    Returns why the plan cannot claim the continuum ("" if it can); counts in `stats`."""
     if not validator.polyline_certified(plan.nominal_path(), where="nominal path"):
         return "the nominal path is not certified in the continuum: " + validator.stats.continuum_failure
     checked = failed = 0
     for joint in plan.scenario.robot.failure_prone:
-        for t in np.linspace(0.0, 1.0, times):
+        for t in np.linspace(0.0, 1.0, times + 2)[1:-1]:
             rec = plan.recover(float(t), joint, validator=validator)
             checked += 1
             failed += not rec.valid

@@ -333,6 +333,8 @@ def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int |
     2·`depth` times (`depth` halvings of each side): what still fails is a near-contact. Returns
     the index of the first window interval that cannot be certified (noting where in the
     validator's statistics), or None."""
+    if not validator.checker.has_geometry:
+        return None  # nothing to hit; the checked paths' samples are within the limits
     theta = surface.theta_s
     res = validator.resolution
     n = len(theta)

@@ -222,8 +222,8 @@ class PathValidator:
                                                          self._lo, self._hi)
         self.stats.check_time += time.perf_counter() - t0
         self.stats.states += checked
-        if not self.conservative:
-            return free
+        if not self.conservative or not self.checker.has_geometry:  # nothing to hit: the box of
+            return free  # two in-limit samples is in the limits, so the samples decide it all
         # Continuum mode: the paths free at their samples (found with early exit, above) get
         # their segments certified by the per-link bounds, bisecting those they cannot cover.
         ok = free.copy()
@@ -303,6 +303,8 @@ class PathValidator:
         resolution apart, e.g. from `densify`): every state free and every segment certified by
         the per-link bounds (bisected as needed). Independent of the `conservative` flag."""
         pts = np.atleast_2d(pts)
+        if not self.checker.has_geometry:
+            return bool(self.within_limits(pts).all())
         clear = self.group_clearance(pts)
         if not self.links.free(clear).all():
             return False
