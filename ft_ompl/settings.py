@@ -26,7 +26,8 @@ class PlannerSettings:
     alpha_levels: dyadic refinement levels of the quadratic-shape search (level 0: the two
         extremes and 0; each level halves the spacing).
     shapes: non-linear path families tried after the linear path, in order.
-    conservative: certify the continuum of the surface with the clearance bound, not samples.
+    conservative: certify the continuum (surface, nominal and recovery paths) with the per-link
+        displacement bounds of `ft_ompl.continuum`, not only samples at the resolution.
     time_limit: wall-clock budget of one plan (s).
     seed: seed of every random choice (IK seeds, samplers), for reproducible plans.
     """
