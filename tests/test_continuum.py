@@ -215,3 +215,19 @@ def test_group_clearances_match_the_clearance(spatial):
     assert np.allclose(rows[:, :groups].min(axis=1), checker.clearance_batch(q), atol=1e-12)
     without_pairs = CollisionChecker(robot, obstacles, self_collision=False).link_clearance_batch(q)
     assert np.allclose(without_pairs[:, : len(robot.capsules)], rows[:, : len(robot.capsules)])
+
+
+def test_recheck_catches_an_obstacle_between_samples():
+    """A continuum plan whose scenario gains a small disk on its nominal path between two free
+    samples: the samples stay free, the re-check of `ft-ompl verify` fails and says where."""
+    result = plan(_conservative("planar3r_corridor"))
+    path = result.path
+    k = len(path) // 2
+    mid = 0.5 * (path[k] + path[k + 1])
+    tip = chain_points_batch(result.scenario.robot, mid[None])[0, -1]
+    disk = Sphere(center=tuple(tip), radius=1e-3)
+    sc = replace(result.scenario, obstacles=tuple(result.scenario.obstacles) + (disk,))
+    assert (CollisionChecker(sc.robot, sc.obstacles).clearance_batch(path) > 0).all()
+    tampered = replace(result, scenario=sc, plan=replace(result.plan, scenario=sc))
+    check = recheck_continuum(tampered)
+    assert not check.ok and check.reason.startswith("nominal path")
