@@ -231,3 +231,28 @@ def test_recheck_catches_an_obstacle_between_samples():
     tampered = replace(result, scenario=sc, plan=replace(result.plan, scenario=sc))
     check = recheck_continuum(tampered)
     assert not check.ok and check.reason.startswith("nominal path")
+
+
+def test_pk_plans_check_their_alternates_in_the_continuum():
+    """The fixed-path baseline in continuum mode: its plan says so, and every stored alternate
+    trajectory re-checks in the continuum and is free every 0.05°."""
+    from ft_ompl.baselines import plan_pk
+    from ft_ompl.scenario import scenario_from_dict
+
+    sc = scenario_from_dict({"robot": {"model": "planar", "links": [100, 100, 100]},
+                             "task": {"start": [200, 0], "goal": [100, 100]},
+                             "obstacles": [{"center": [-150.0, 120.0], "radius": 20.0},
+                                           {"center": [60.0, -200.0], "radius": 20.0}],
+                             "planner": {"time_limit_s": 10, "conservative": True}}, origin="test")
+    result = plan_pk(sc)
+    assert result.status.value == "certified" and result.plan.guarantee["kind"] == "continuum"
+    data = plan_to_json(result)
+    assert data["guarantee"]["kind"] == "continuum"
+    again = plan_from_json(data)
+    assert again.plan.conservative
+    check = recheck_continuum(again)
+    assert check.ok and check.checked["paths"] > 1
+    checker = CollisionChecker(sc.robot, sc.obstacles)
+    for trajs in again.plan.node_trajectories().values():
+        for q in trajs:
+            assert _dense_free(checker, q, math.radians(0.05))
