@@ -174,7 +174,6 @@ def test_planar_scenarios_certify_in_the_continuum(name):
     assert result.stats["continuum_recoveries_failed"] == 0
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["pa10_down", "panda_pick_place"])
 def test_spatial_scenarios_certify_in_the_continuum(name):
     sc = _conservative(name)
