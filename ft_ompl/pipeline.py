@@ -245,7 +245,7 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
                                          f"last: {last_reason})")
 
 
-def _continuum_paths(plan: FailurePlan, validator: PathValidator, stats: dict, times: int = 2) -> str:
+def _continuum_paths(plan: FailurePlan, validator: PathValidator, stats: dict, times: int = 1) -> str:
     """Continuum mode: the nominal path as executed (its samples followed linearly) certified
     with the per-link bounds, and the recovery paths of `times` failure times per failure-prone
     joint (equally spaced inside the nominal path; `recover()` certifies any other on demand).

@@ -303,8 +303,6 @@ def _between_paths_ok(surface: FailureSurface, validator: PathValidator) -> int 
             gap = max(gap, (abs(surface.s0[k + 1] - surface.s0[k]) + abs(surface.s1[k + 1] - surface.s1[k]))
                       * _BASIS_MAX * max(delta[k, j], delta[k + 1, j]))
         between = int(math.ceil(gap / res - 1e-12)) - 1
-        if validator.conservative:
-            between = max(between, 1)
         if between <= 0:
             continue
         lam = np.arange(1, between + 1) / (between + 1)
@@ -313,17 +311,15 @@ def _between_paths_ok(surface: FailureSurface, validator: PathValidator) -> int 
         rows_s1.append(surface.s1[k] + lam * (surface.s1[k + 1] - surface.s1[k]))
         owner.append(np.full(between, k))
     if not rows_g:
-        return None
+        return _cells_certified(surface, validator) if validator.conservative else None
     g = np.vstack(rows_g)
     shapes = Shapes(joint=np.full(len(g), j), s0=np.concatenate(rows_s0), s1=np.concatenate(rows_s1))
-    ok = validator.check_paths(theta, g, shapes, kind="between")
-    if validator.conservative and ok.all():
-        ok_cells = _cells_certified(surface, validator)
-        if ok_cells is not None:
-            return ok_cells
-    if ok.all():
-        return None
-    return int(np.concatenate(owner)[np.argmin(ok)])
+    # In conservative mode the cells below certify the continuum between the sample paths,
+    # these paths included, so their samples are enough here (a quick rejection).
+    ok = validator.check_paths(theta, g, shapes, kind="between", certify=False)
+    if not ok.all():
+        return int(np.concatenate(owner)[np.argmin(ok)])
+    return _cells_certified(surface, validator) if validator.conservative else None
 
 
 def _cells_certified(surface: FailureSurface, validator: PathValidator) -> int | None:

@@ -202,10 +202,13 @@ class PathValidator:
         delta = np.abs(goals - theta).max(axis=1) * shapes.slope_max()
         return int(max(2, np.ceil(delta.max(initial=0.0) / self.resolution) + 1))
 
-    def check_paths(self, theta: np.ndarray, goals: np.ndarray, shapes: Shapes, *, kind: str = "auto") -> np.ndarray:
+    def check_paths(self, theta: np.ndarray, goals: np.ndarray, shapes: Shapes, *, kind: str = "auto",
+                    certify: bool = True) -> np.ndarray:
         """(P,) bool: which monotone paths from θ to goals (P, n) with `shapes` are valid.
 
-        kind: what to count them as ("linear", "shaped", "between" or "auto" from the shapes)."""
+        kind: what to count them as ("linear", "shaped", "between" or "auto" from the shapes).
+        certify: in conservative mode, certify the continuum along them (False: their samples
+        only, for paths whose continuum another check covers, e.g. inside surface cells)."""
         goals = np.atleast_2d(goals)
         count = len(goals)
         if count == 0:
@@ -222,7 +225,7 @@ class PathValidator:
                                                          self._lo, self._hi)
         self.stats.check_time += time.perf_counter() - t0
         self.stats.states += checked
-        if not self.conservative or not self.checker.has_geometry:  # nothing to hit: the box of
+        if not (self.conservative and certify) or not self.checker.has_geometry:  # nothing to hit: the box of
             return free  # two in-limit samples is in the limits, so the samples decide it all
         # Continuum mode: the paths free at their samples (found with early exit, above) get
         # their segments certified by the per-link bounds, bisecting those they cannot cover.
