@@ -154,11 +154,7 @@ class PathValidator:
         """(N, G + n·L) data rows of configurations (N, n) for the continuum bounds: clearance
         per capsule and per self-collision pair (the `LinkBounds` groups; -inf outside the
         physical limits), then the levers at the configuration (see `ft_ompl.continuum`)."""
-        q = np.atleast_2d(q)
-        t0 = time.perf_counter()
-        c = self.checker.link_clearance_batch(q)
-        self.stats.check_time += time.perf_counter() - t0
-        self.stats.states += len(q)
+        q, c = self._counted(self.checker.link_clearance_batch, q)
         c[~self.within_limits(q), : self.links.groups] = -np.inf
         return c
 
