@@ -233,8 +233,8 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
     if args.time_limit is not None and args.time_limit <= 0:
         raise InputError("--time-limit must be > 0")
     sc = load_scenario(args.scenario)
-    if args.continuum:
-        sc = dataclasses.replace(sc, planner=dataclasses.replace(sc.planner, conservative=True))
+    if args.continuum is not None:
+        sc = dataclasses.replace(sc, planner=dataclasses.replace(sc.planner, conservative=args.continuum))
     result = plan(sc, args.method, time_limit=args.time_limit)
     out = plan_to_json(result)
     if args.out:
@@ -280,8 +280,9 @@ def _add_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="PLAN.json", help="write the plan file")
     p.add_argument("--time-limit", type=float, metavar="S", help="planning time limit in seconds (default: the scenario's)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the plan: workspace, joint space and its 2-D projections")
-    p.add_argument("--continuum", action="store_true",
-                   help="certify the continuum, not only samples at the resolution (as [planner] conservative = true)")
+    p.add_argument("--continuum", action=argparse.BooleanOptionalAction, default=None,
+                   help="certify the continuum (default), or with --no-continuum only the samples at the resolution "
+                        "(as [planner] conservative = true / false; default: the scenario's)")
 
 
 def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:

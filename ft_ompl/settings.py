@@ -27,7 +27,8 @@ class PlannerSettings:
         extremes and 0; each level halves the spacing).
     shapes: non-linear path families tried after the linear path, in order.
     conservative: certify the continuum (surface, nominal and recovery paths) with the per-link
-        displacement bounds of `ft_ompl.continuum`, not only samples at the resolution.
+        displacement bounds of `ft_ompl.continuum` (the default); False: only the samples at
+        the resolution.
     time_limit: wall-clock budget of one plan (s).
     seed: seed of every random choice (IK seeds, samplers), for reproducible plans.
     """
@@ -38,7 +39,7 @@ class PlannerSettings:
     ik_seeds: int = 64
     alpha_levels: int = 4
     shapes: tuple[str, ...] = ("quadratic",)
-    conservative: bool = False
+    conservative: bool = True
     time_limit: float = 30.0
     seed: int = 0
 

@@ -163,7 +163,8 @@ def test_corridor_plan_is_continuum_certified_and_free_at_a_fine_resolution():
 
 def test_sampled_plans_say_so():
     sc = load_scenario(SCENARIOS / "planar3r_corridor.toml")
-    data = plan_to_json(plan(sc))
+    assert sc.planner.conservative  # the continuum is the default
+    data = plan_to_json(plan(replace(sc, planner=replace(sc.planner, conservative=False))))
     assert data["guarantee"] == {"kind": "samples", "resolution_deg": pytest.approx(1.0)}
 
 
