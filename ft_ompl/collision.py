@@ -189,6 +189,7 @@ class CollisionChecker:
             raise ValueError(f"unknown backend {backend!r}")
         self.robot = robot
         self.backend = backend
+        self.self_collision = bool(self_collision and robot.self_collision_pairs)
         self.obstacles = tuple(obstacles)
         d = robot.workspace_dim
         spheres = [o for o in self.obstacles if isinstance(o, Sphere)]
@@ -213,6 +214,11 @@ class CollisionChecker:
             c(self._sphere_c), c(self._sphere_r), c(self._cap_p0), c(self._cap_p1), c(self._cap_r),
             *_box_arrays(self._boxes, d),
         )
+
+    @property
+    def has_geometry(self) -> bool:
+        """Any obstacle or self-collision pair to check (without, every configuration is free)."""
+        return bool(self.obstacles) or self._pair_i.size > 0
 
     # --- single configuration ----------------------------------------------------------------
     def is_free(self, q: np.ndarray) -> bool:
@@ -241,6 +247,16 @@ class CollisionChecker:
             pts = chain_points_batch(self.robot, q[start : start + _CHUNK])
             out[start : start + _CHUNK] = self.clearance_of_points(pts)
         return out
+
+    def link_clearance_batch(self, q: np.ndarray) -> np.ndarray:
+        """(N, L + S + n·L) for configurations (N, n): the clearance per capsule (against the
+        obstacles) and per self-collision pair (the minimum of these is `clearance_batch`'s
+        value), then the distance from each joint's axis to each capsule (the continuum
+        bounds' levers); see `collision_kernels.states_link_clearance` (kernel backend for every
+        obstacle kind)."""
+        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        self.checks += q.shape[0]
+        return collision_kernels.states_link_clearance(q, *self._kernel)
 
     def paths_free(self, states: np.ndarray, order: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """(P,) bool for paths of states (P, U, n), visiting states in `order` (default: every

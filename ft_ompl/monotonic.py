@@ -22,7 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["Shapes", "hermite", "hermite_slope_max", "quadratic_order", "cubic_order", "path_states",
-           "path_points", "is_monotone_region"]
+           "path_points", "is_monotone_region", "HERMITE_BASIS_MAX"]
+
+# max |u(1-u)²| = max |u²(1-u)| on [0, 1]: how far a slope change moves a Hermite path
+HERMITE_BASIS_MAX = 4.0 / 27.0
 
 
 def hermite(u: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ from ft_ompl.surface import FailureSurface, RecoveryPath, SurfaceCache, build_su
 from ft_ompl.validation import PathValidator
 
 __all__ = ["FailurePlan", "plan_surface", "make_validator", "ScenarioManifolds", "scenario_manifolds", "trace_target",
-           "free_samples"]
+           "free_samples", "guarantee"]
 
 log = logging.getLogger(__name__)
 
@@ -102,6 +102,13 @@ def scenario_manifolds(scenario: Scenario, validator: PathValidator,
     return ScenarioManifolds(start=start, goal=goal, n=scenario.robot.n)
 
 
+def guarantee(continuum: bool, resolution: float) -> dict:
+    """The `guarantee` of a certificate: {"kind": "continuum"} (every configuration of every
+    path is free, DESIGN.md section 15) or {"kind": "samples"} (the checked samples are), with
+    the collision resolution in degrees."""
+    return {"kind": "continuum" if continuum else "samples", "resolution_deg": math.degrees(resolution)}
+
+
 # --- step 4's certificate -----------------------------------------------------------------------------
 
 
@@ -131,19 +138,25 @@ class FailurePlan:
         """The pre-failure path S(·, v) (default: the shortest), at the collision resolution."""
         return self.surface.path(self.nominal_v if v is None else float(v), self.resolution)
 
+    @property
+    def guarantee(self) -> dict:
+        """What the plan proves (`guarantee` of plan files): the continuum, or its samples."""
+        return guarantee(self.conservative, self.resolution)
+
     @cached_property
     def _recovery_validator(self) -> PathValidator:
         # Built on the first recovery and kept: recover() is called hundreds of times by fault
         # injection, and a validator (compiled-kernel warm-up) and a Kinematics cost far more
         # than one recovery. Like Kinematics, one certificate's recoveries belong to one thread.
-        return make_validator(self.scenario, conservative=False)
+        return make_validator(self.scenario, conservative=self.conservative)
 
     @cached_property
     def _kinematics(self) -> Kinematics:
         return Kinematics(self.scenario.robot)
 
     def recover(self, t: float, joint: int, *, validator: PathValidator | None = None) -> RecoveryPath:
-        """Recovery after `joint` (0-based) locks at fraction t in [0, 1] of the nominal path."""
+        """Recovery after `joint` (0-based) locks at fraction t in [0, 1] of the nominal path
+        (checked in the continuum when the plan claims it, else at the resolution)."""
         return recover(self.surface, self.nominal_v, t, joint, validator=validator or self._recovery_validator,
                        kin=self._kinematics, goal=self.scenario.goal)
 
@@ -193,7 +206,8 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
         result.status, result.reason = status, reason
         timings["total"] = 1e3 * (time.perf_counter() - t_start)
         timings["collision"] = 1e3 * (validator.stats.check_time - check0)
-        stats.update({k: v for k, v in validator.stats.to_json().items() if k != "collision_time_ms"})
+        stats.update({k: v for k, v in validator.stats.to_json(validator.conservative).items()
+                      if k != "collision_time_ms"})
         result.stats, result.timings_ms = stats, timings
         return result
 
@@ -250,6 +264,11 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
             plan = FailurePlan(scenario=scenario, surface=surface, nominal_v=_nominal_v(surface, settings.collision_resolution),
                                resolution=settings.collision_resolution, conservative=validator.conservative,
                                arc_index=window.arc_index)
+            if validator.conservative:
+                why = _continuum_paths(plan, validator, stats)
+                if why:
+                    last_reason = why
+                    continue
             result.certificate = plan
             result.path = plan.nominal_path()
             return finish(PlanStatus.CERTIFIED)
@@ -259,6 +278,27 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
     why = "time limit reached" if last_reason == "time limit reached" else "every feasible start and window was tried"
     return finish(PlanStatus.NO_SURFACE, f"the necessary condition holds but no failure surface was found ({why}; "
                                          f"last: {last_reason})")
+
+
+def _continuum_paths(plan: FailurePlan, validator: PathValidator, stats: dict, times: int = 1) -> str:
+    """Continuum mode: the nominal path as executed (its samples followed linearly) certified
+    with the per-link bounds, and the recovery paths of `times` failure times per failure-prone
+    joint (equally spaced inside the nominal path; `recover()` certifies any other on demand).
+    Returns why the plan cannot claim the continuum ("" if it can); counts in `stats`."""
+    if not validator.polyline_certified(plan.nominal_path(), where="nominal path"):
+        return "the nominal path is not certified in the continuum: " + validator.stats.continuum_failure
+    checked = failed = 0
+    for joint in plan.scenario.robot.failure_prone:
+        for t in np.linspace(0.0, 1.0, times + 2)[1:-1]:
+            rec = plan.recover(float(t), joint, validator=validator)
+            checked += 1
+            failed += not rec.valid
+    stats["continuum_recoveries_checked"] = checked
+    stats["continuum_recoveries_failed"] = failed
+    if failed:
+        return (f"{failed} of {checked} sampled recovery paths are not certified in the continuum: "
+                + validator.stats.continuum_failure)
+    return ""
 
 
 def _frozen_joints(robot, goal: TaskManifolds) -> list[int]:

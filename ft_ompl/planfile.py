@@ -139,6 +139,8 @@ def plan_to_json(result: PlanResult, *, full: bool = False) -> dict:
         "surface": None,
         "stats": result.stats,
         "timings_ms": result.timings_ms,
+        # what the certificate proves: {"kind": "continuum" | "samples", "resolution_deg": …}
+        "guarantee": getattr(result.certificate, "guarantee", None),
     }
     out.update(PLAN_METHODS[result.method].write(result, full))
     if result.trajectory is not None:  # only when asked for (plan --trajectory)
@@ -160,6 +162,11 @@ def read_plan_data(data: dict, *, origin: str = "<plan>") -> PlanFile:
         certificate, stored, found = PLAN_METHODS[c.method].read(data, r, c)
     except (KeyError, TypeError, IndexError, AttributeError) as exc:  # a gap in the checks: still one line
         raise PlanFileError(f"{origin}: malformed plan file ({exc.__class__.__name__}: {exc})") from None
+    stated, given = data.get("guarantee"), getattr(certificate, "guarantee", None)
+    if stated is not None and not isinstance(stated, dict):
+        r.fail("guarantee", "expected an object {kind, resolution_deg} or null")
+    if "guarantee" in data and not _same_guarantee(stated, given):
+        found = [*found, Inconsistency("guarantee", f"states {stated!r}, but the certificate gives {given!r}")]
     result = PlanResult(status=PlanStatus(c.status), method=c.method, scenario=c.scenario, path=c.path,
                         certificate=certificate, reason=c.reason, stats=c.stats, timings_ms=c.timings_ms)
     if data.get("trajectory") is not None:
@@ -168,6 +175,16 @@ def read_plan_data(data: dict, *, origin: str = "<plan>") -> PlanFile:
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             r.fail("trajectory", f"malformed ({exc.__class__.__name__}: {exc})")
     return PlanFile(result=result, layout=c.layout, origin=origin, stored_paths=stored, inconsistencies=tuple(found))
+
+
+def _same_guarantee(a: dict | None, b: dict | None) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    try:
+        return (a.get("kind") == b.get("kind") and a.get("statement") == b.get("statement")
+                and abs(float(a.get("resolution_deg")) - float(b.get("resolution_deg"))) <= 1e-9)
+    except (TypeError, ValueError):
+        return False
 
 
 def plan_from_json(data: dict, *, origin: str = "<plan>") -> PlanResult:

@@ -236,8 +236,12 @@ def _read_pk(data: dict, r: Reader, c: CommonPart) -> ReadOut:
     resolution = stated_resolution(r.field(pk, "resolution_deg", "pk.resolution_deg"), "pk.resolution_deg", c, r)
     step = r.number(r.field(pk, "max_joint_step_deg", "pk.max_joint_step_deg"), "pk.max_joint_step_deg", lo=0.0,
                     hi=180.0, lo_open=True)
+    # A continuum claim (the top-level guarantee) makes the alternate trajectories checked in the
+    # continuum; the planfile checks that the claim is the certificate's.
+    guarantee = data.get("guarantee")
+    conservative = isinstance(guarantee, dict) and guarantee.get("kind") == "continuum"
     plan = PKPlan(scenario=sc, points=points, path=path, next_point=nxt, nodes=nodes, node_point=node_point,
-                  resolution=resolution, max_joint_step=math.radians(step))
+                  resolution=resolution, max_joint_step=math.radians(step), conservative=conservative)
     stored = {"nominal_path": path}
     found: list[Inconsistency | None] = []
     if c.layout == "full" or pk.get("alternate_trajectories") is not None:

@@ -25,7 +25,9 @@ class PlannerSettings:
     alpha_levels: dyadic refinement levels of the quadratic-shape search (level 0: the two
         extremes and 0; each level halves the spacing).
     shapes: non-linear path families tried after the linear path, in order.
-    conservative: certify the continuum of the surface with the clearance bound, not samples.
+    conservative: certify the continuum (surface, nominal and recovery paths) with the per-link
+        displacement bounds of `ft_ompl.continuum` (the default); False: only the samples at
+        the resolution.
     grid_step: side of the boxes of the recoverability grid (method "grid", rad).
     grid_refine: how many times the grid method may halve `grid_step` while undecided (memory
         grows 8x per halving).
@@ -38,7 +40,7 @@ class PlannerSettings:
     ik_seeds: int = 64
     alpha_levels: int = 4
     shapes: tuple[str, ...] = ("quadratic",)
-    conservative: bool = False
+    conservative: bool = True
     grid_step: float = 1.0 * _DEG
     grid_refine: int = 0
     time_limit: float = 30.0

@@ -12,7 +12,8 @@ and redoing the failed samples when some sample cannot be connected. Then the pa
 neighbouring samples (shape parameters interpolated) are checked so that checked paths are at
 most the collision resolution apart everywhere: this is the continuity rule, and it makes the
 sampled certificate cover the surface at the resolution in both directions. In conservative
-mode, cells between checked paths are certified with the clearance bound as well.
+(continuum) mode, every checked path is certified between its samples and every cell between
+neighbouring checked paths with the per-link bounds (`ft_ompl.continuum`), subdivided as needed.
 """
 
 from __future__ import annotations
@@ -26,11 +27,11 @@ import numpy as np
 from ft_ompl.kinematics import Kinematics, TaskPoint
 from ft_ompl.monotonic import Shapes, cubic_order, hermite, path_states, quadratic_order
 from ft_ompl.necessary import Window
+from ft_ompl.surface_continuity import between_paths_ok
 from ft_ompl.validation import PathValidator, densify, point_at_fraction
 
 __all__ = ["FailureSurface", "SurfaceOutcome", "SurfaceCache", "build_surface", "RecoveryPath", "recover"]
 
-_BASIS_MAX = 4.0 / 27.0  # max |u(1-u)²| = max |u²(1-u)| on [0, 1]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -268,7 +269,7 @@ def build_surface(window: Window, validator: PathValidator, *, alpha_levels: int
             return outcome
     surface = FailureSurface(theta_s=theta.copy(), samples=goals.copy(), v=window.v.copy(), crossing=dict(window.crossing),
                              shape_joint=shape_joint, s0=s0, s1=s1)
-    gap = _between_paths_ok(surface, validator)
+    gap = between_paths_ok(surface, validator)
     if gap is not None:
         outcome.reason = f"surface not continuous between window samples {gap} and {gap + 1}"
         return outcome
@@ -296,81 +297,6 @@ def _find_shape(validator: PathValidator, theta: np.ndarray, goal: np.ndarray, j
         if passed.any():
             first = int(np.argmax(passed))
             return (float(cand[first, 0]), float(cand[first, 1]))
-    return None
-
-
-def _between_paths_ok(surface: FailureSurface, validator: PathValidator) -> int | None:
-    """Check the paths between neighbouring samples; the first failing pair's index, or None."""
-    theta, goals = surface.theta_s, surface.samples
-    res = validator.resolution
-    j = surface.shape_joint
-    delta = np.abs(goals - theta)
-    rows_g, rows_s0, rows_s1, owner = [], [], [], []
-    for k in range(len(goals) - 1):
-        gap = np.abs(goals[k + 1] - goals[k]).max()
-        if j >= 0:
-            gap = max(gap, (abs(surface.s0[k + 1] - surface.s0[k]) + abs(surface.s1[k + 1] - surface.s1[k]))
-                      * _BASIS_MAX * max(delta[k, j], delta[k + 1, j]))
-        between = int(math.ceil(gap / res - 1e-12)) - 1
-        if validator.conservative:
-            between = max(between, 1)
-        if between <= 0:
-            continue
-        lam = np.arange(1, between + 1) / (between + 1)
-        rows_g.append(goals[k] + lam[:, None] * (goals[k + 1] - goals[k]))
-        rows_s0.append(surface.s0[k] + lam * (surface.s0[k + 1] - surface.s0[k]))
-        rows_s1.append(surface.s1[k] + lam * (surface.s1[k + 1] - surface.s1[k]))
-        owner.append(np.full(between, k))
-    if not rows_g:
-        return None
-    g = np.vstack(rows_g)
-    shapes = Shapes(joint=np.full(len(g), j), s0=np.concatenate(rows_s0), s1=np.concatenate(rows_s1))
-    ok = validator.check_paths(theta, g, shapes, kind="between")
-    if validator.conservative and ok.all():
-        ok_cells = _cells_certified(surface, validator)
-        if ok_cells is not None:
-            return ok_cells
-    if ok.all():
-        return None
-    return int(np.concatenate(owner)[np.argmin(ok)])
-
-
-def _cells_certified(surface: FailureSurface, validator: PathValidator, depth: int = 5) -> int | None:
-    """Conservative mode across v: every cell between neighbouring checked paths is certified by
-    the clearance bound, subdividing a cell in v (and u) up to `depth` times. Returns the index
-    of the first window interval that cannot be certified, or None."""
-    theta = surface.theta_s
-    res = validator.resolution
-
-    def paths_at(vs: np.ndarray, count: int) -> np.ndarray:
-        u = np.linspace(0.0, 1.0, count)
-        return np.stack([surface.evaluate(u, np.full(count, v)) for v in vs])  # (V, U, n)
-
-    for k in range(len(surface.v) - 1):
-        pending = [(float(surface.v[k]), float(surface.v[k + 1]), 0)]
-        while pending:
-            a, b, level = pending.pop()
-            ga, gb = surface._interp(np.array([a, b]))[0]
-            steps = max(np.abs(ga - theta).max(), np.abs(gb - theta).max()) * 3.0
-            count = int(max(2, math.ceil(steps / res) + 1)) * (2**level)
-            both = paths_at(np.array([a, b]), count)  # (2, U, n)
-            clear = validator.clearance(both.reshape(-1, both.shape[-1])).reshape(2, count)
-            corners = np.stack([both[0, :-1], both[0, 1:], both[1, :-1], both[1, 1:]], axis=1)  # (U-1, 4, n)
-            cc = np.stack([clear[0, :-1], clear[0, 1:], clear[1, :-1], clear[1, 1:]], axis=1)
-            extra = None
-            if surface.shape_joint >= 0:
-                j = surface.shape_joint
-                sa, sb = surface._interp(np.array([a, b]))[1:]
-                dh = (abs(sa[1] - sa[0]) + abs(sb[1] - sb[0])) * _BASIS_MAX
-                dd = abs((gb[j] - theta[j]) - (ga[j] - theta[j]))
-                extra = np.zeros((len(corners), len(theta)))
-                extra[:, j] = dh * dd / 4.0
-            if validator.cell_certified(corners, cc, extra).all():
-                continue
-            if level >= depth:
-                return k
-            mid = 0.5 * (a + b)
-            pending += [(a, mid, level + 1), (mid, b, level + 1)]
     return None
 
 

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from ompl import geometric as og
 
+from ft_ompl.continuum import ContinuumCheck, recheck_continuum
 from ft_ompl.kinematics import task_errors_batch
 from ft_ompl.ompl_bridge.planners import termination_condition
 from ft_ompl.ompl_bridge.setup import reduced_setup
@@ -37,7 +38,7 @@ from ft_ompl.planfile import PlanFile, read_plan_file
 from ft_ompl.planfile_check import Inconsistency, compare_paths
 from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.selfmotion import SelfMotionManifold, trace_manifolds
-from ft_ompl.surface import _between_paths_ok
+from ft_ompl.surface_continuity import between_paths_ok
 from ft_ompl.validation import PathValidator, point_at_fraction
 
 __all__ = ["Injection", "VerifyReport", "verify_plan"]
@@ -78,6 +79,7 @@ class VerifyReport:
     method: str
     injections: list[Injection] = field(default_factory=list)
     time_s: float = 0.0
+    continuum: ContinuumCheck | None = None  # the re-check of a continuum claim (plans that make one)
     inconsistencies: list[Inconsistency] = field(default_factory=list)
     paths_checked: int = 0
     path_failures: list[Inconsistency] = field(default_factory=list)
@@ -94,7 +96,8 @@ class VerifyReport:
         (nothing failed, nothing was injected: a plan without a path, or no failure-prone joint)."""
         if self.inconsistencies:
             return "inconsistent"
-        if self.path_failures or self.certificate_valid is False or self.failures():
+        if (self.path_failures or self.certificate_valid is False or self.failures()
+                or (self.continuum is not None and not self.continuum.ok)):
             return "failed"
         return "survived" if self.injections else "no injections"
 
@@ -110,15 +113,17 @@ class VerifyReport:
     @property
     def survived(self) -> bool:
         """Consistent, every stored path and the certificate valid, every injection recovered (and
-        along the certificate's own paths, when there is one)."""
+        along the certificate's own paths, when there is one), and a continuum claim holds on
+        re-check."""
         return (self.consistent and not self.path_failures and self.certificate_valid is not False
-                and all(i.recovered and i.certificate_recovered is not False for i in self.injections))
+                and all(i.recovered and i.certificate_recovered is not False for i in self.injections)
+                and (self.continuum is None or self.continuum.ok))
 
     def failures(self) -> list[Injection]:
         return [i for i in self.injections if not i.recovered or i.certificate_recovered is False]
 
     def to_json(self) -> dict:
-        return {
+        out = {
             "status": self.status,
             "method": self.method,
             "injections": len(self.injections),
@@ -137,6 +142,9 @@ class VerifyReport:
             "details": [i.to_json() for i in self.injections],
             "time_s": self.time_s,
         }
+        if self.continuum is not None:
+            out["continuum"] = self.continuum.to_json()
+        return out
 
 
 def _replan(result: PlanResult, validator, goal_manifolds: list[SelfMotionManifold], q_fail: np.ndarray, joint: int,
@@ -168,7 +176,7 @@ def _check_certificate(result: PlanResult, validator: PathValidator) -> tuple[bo
             return False, f"the surface path to window sample {int(np.argmin(ok))} collides or leaves the limits"
         checker = validator if cert.conservative == validator.conservative else make_validator(
             sc, conservative=cert.conservative)
-        gap = _between_paths_ok(s, checker)
+        gap = between_paths_ok(s, checker)
         if gap is not None:
             return False, f"the surface is not free between window samples {gap} and {gap + 1}"
         return True, ""
@@ -206,6 +214,11 @@ def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 2
     sc = result.scenario
     robot = sc.robot
     validator = make_validator(sc, conservative=False)
+    claims_continuum = (getattr(result.certificate, "guarantee", None) or {}).get("kind") == "continuum"
+    if claims_continuum and result.status is PlanStatus.CERTIFIED:
+        report.continuum = recheck_continuum(result)
+    # The certificate's own recoveries are checked as the plan claims: in the continuum or at samples.
+    cert_validator = make_validator(sc, conservative=True) if claims_continuum else validator
     for key, q in stored.items():
         report.paths_checked += 1
         if not validator.check_polyline(q):
@@ -236,7 +249,7 @@ def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 2
         cert_ok, cert_why = None, ""
         if certified and check_certificate:
             try:
-                rec = result.certificate.recover(t, joint, validator=validator)
+                rec = result.certificate.recover(t, joint, validator=cert_validator)
             except (ValueError, IndexError, ArithmeticError) as exc:  # a certificate that cannot recover fails
                 cert_ok, cert_why = False, f"recover() failed ({exc.__class__.__name__}: {exc})"
             else:

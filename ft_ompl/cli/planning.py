@@ -31,6 +31,8 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
         sc = sc.with_planner(grid_step=math.radians(args.grid_step_deg) if args.grid_step_deg is not None
                              else sc.planner.grid_step,
                              grid_refine=sc.planner.grid_refine if args.grid_refine is None else args.grid_refine)
+    if args.continuum is not None:
+        sc = sc.with_planner(conservative=args.continuum)
     result = plan(sc, args.method, time_limit=args.time_limit)
     if args.trajectory and result.path is not None:
         from ft_ompl.trajectory import plan_trajectory
@@ -61,6 +63,12 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
         lim = result.trajectory.limits
         lines.append(f"  trajectory: {result.trajectory.duration:.3f} s, {len(result.trajectory.t)} samples "
                      f"(limits from {lim.source})")
+    g = out.get("guarantee")
+    if g:
+        lines.append("  guarantee: " + ("continuum (every configuration of the certified paths is free)"
+                                        if g["kind"] == "continuum" else f"samples (checked every {g['resolution_deg']:g} deg)"))
+    elif sc.planner.conservative and st.get("continuum_last_failure"):
+        lines.append(f"  continuum: last failure: {st['continuum_last_failure']}")
     t = result.timings_ms
     lines.append("  time (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()))
     if args.out:
@@ -87,6 +95,9 @@ def add_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time-limit", type=float, metavar="S", help="planning time limit in seconds (default: the scenario's)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the plan: workspace, joint space and its 2-D projections "
                                                       "(grid: and the map's failure-tolerant boxes)")
+    p.add_argument("--continuum", action=argparse.BooleanOptionalAction, default=None,
+                   help="certify the continuum (default), or with --no-continuum only the samples at the resolution "
+                        "(as [planner] conservative = true / false; default: the scenario's)")
     p.add_argument("--grid-step-deg", type=float, metavar="D", help="grid: box side in degrees (default: the "
                                                                      "scenario's grid_step_deg, 1)")
     p.add_argument("--grid-refine", type=int, metavar="N", help="grid: halve the box side up to N times while "
@@ -121,6 +132,10 @@ def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
     if report.certificate_valid is not None:
         lines.append("  certificate regenerated and checked: "
                      + ("valid" if report.certificate_valid else f"INVALID ({report.certificate_why})"))
+    if "continuum" in out:
+        c = out["continuum"]
+        lines.append(f"  continuum claim re-checked ({c['checked']['paths']} paths, {c['checked']['surface_intervals']} "
+                     f"surface intervals): {'holds' if c['ok'] else 'FAILS: ' + c['reason']}")
     if result.path is None:
         lines.append("  no path to inject failures into")
     else:

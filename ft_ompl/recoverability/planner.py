@@ -23,7 +23,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -103,7 +103,13 @@ class GridPlan:
     chain: np.ndarray
     path: np.ndarray
     resolution: float
-    guarantee: str = GUARANTEE
+    statement: str = GUARANTEE  # what the guarantee covers, in words
+
+    @property
+    def guarantee(self) -> dict:
+        """The plan file's `guarantee`: the continuum (every configuration of the nominal path),
+        with the path's resolution and the statement (DESIGN.md sections 14 and 15)."""
+        return {"kind": "continuum", "resolution_deg": math.degrees(self.resolution), "statement": self.statement}
 
     @property
     def h(self) -> float:
@@ -143,7 +149,7 @@ class GridPlan:
                     "h": self.rmap.options.h, "manifold_step": self.rmap.options.manifold_step,
                     "goal_tol": self.rmap.options.goal_tol, "align": self.rmap.options.align},
                 "grid": self.rmap.spec.to_json(), "chain": self.chain.tolist(), "nominal_path": self.path.tolist(),
-                "resolution_deg": math.degrees(self.resolution), "guarantee": self.guarantee}
+                "resolution_deg": math.degrees(self.resolution), "guarantee": self.statement}
 
     @classmethod
     def from_json(cls, data: dict, scenario: Scenario | dict) -> GridPlan:
@@ -154,7 +160,7 @@ class GridPlan:
         rmap = RecoverabilityMap.build(scenario.robot, scenario.obstacles, scenario.start, scenario.goal, options)
         return cls(scenario=scenario, rmap=rmap, chain=np.array(data["chain"], dtype=np.int64),
                    path=np.array(data["nominal_path"], dtype=float), resolution=math.radians(data["resolution_deg"]),
-                   guarantee=data.get("guarantee", GUARANTEE))
+                   statement=data.get("guarantee", GUARANTEE))
 
 
 def recovery_path(rmap: RecoverabilityMap, q_fail: np.ndarray, joint: int) -> tuple[np.ndarray | None, str]:
