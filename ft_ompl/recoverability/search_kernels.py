@@ -16,9 +16,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ft_ompl.recoverability.slab_kernels import ft_lazy, point_ft_lazy
+from ft_ompl.recoverability.slab_kernels import boxes_around, ft_lazy, point_ft_lazy
 
-__all__ = ["bfs_chain_2d", "segment_ok", "segment_ok_lazy", "astar_chain_lazy"]
+__all__ = ["bfs_chain_2d", "point_in_ok_box", "plane_crossings", "segment_ok", "segment_ok_lazy", "astar_chain_lazy"]
 
 _START = 28  # BFS parent code of a start box
 _GOAL = 254  # BFS mark of a not yet reached goal box
@@ -110,27 +110,13 @@ def bfs_chain_2d(ok2, wrap_a, wrap_b, start, goals):
 
 
 @njit(cache=True, inline="always")
-def _point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, tol):
+def point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, tol):
     """Some closed box containing grid point u (within tol on each axis) is ok; a point outside
     the grid of a joint with limits is in none. On `fixed_axis` (≥ 0) only box `fixed_index`."""
     lo = np.empty(3, np.int64)
     hi = np.empty(3, np.int64)
-    for k in range(3):
-        if k == fixed_axis:
-            lo[k] = fixed_index
-            hi[k] = fixed_index
-            continue
-        r = math.floor(u[k] + 0.5)
-        if abs(u[k] - r) <= tol:
-            lo[k], hi[k] = r - 1, r
-        else:
-            lo[k] = math.floor(u[k])
-            hi[k] = lo[k]
-        if not wraps[k]:
-            if u[k] < -tol or u[k] > count[k] + tol:
-                return False
-            lo[k] = max(lo[k], 0)
-            hi[k] = min(hi[k], count[k] - 1)
+    if not boxes_around(u, count, wraps, tol, fixed_axis, fixed_index, lo, hi):
+        return False
     for i0 in range(lo[0], hi[0] + 1):
         for i1 in range(lo[1], hi[1] + 1):
             for i2 in range(lo[2], hi[2] + 1):
@@ -140,6 +126,26 @@ def _point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, tol):
                 if ok[j0, j1, j2]:
                     return True
     return False
+
+
+@njit(cache=True)
+def plane_crossings(ua, ub, fixed_axis):
+    """Sorted fractions t in [0, 1] where the segment ua -> ub (grid coordinates) crosses a grid
+    plane of an axis other than `fixed_axis`, with 0 and 1: between two of them the segment
+    stays inside one closed box."""
+    ts = [0.0, 1.0]
+    for k in range(3):
+        if k == fixed_axis:
+            continue
+        a, b = ua[k], ub[k]
+        if b == a:
+            continue
+        lo, hi = min(a, b), max(a, b)
+        for p in range(math.ceil(lo), math.floor(hi) + 1):
+            t = (p - a) / (b - a)
+            if 0.0 < t < 1.0:
+                ts.append(t)
+    return np.sort(np.array(ts))
 
 
 @njit(cache=True)
@@ -154,23 +160,11 @@ def segment_ok(ok, count, wraps, ua, ub, fixed_axis, fixed_index):
     within 1e-9 grid units of an ok box count as in it, so that a piece running along a face is
     not lost to rounding (1e-9 grid units is 2·10⁻¹¹ rad at 1°, below the free tests' angular
     margin of 1e-9 rad)."""
-    ts = [0.0, 1.0]
-    for k in range(3):
-        if k == fixed_axis:
-            continue
-        a, b = ua[k], ub[k]
-        if b == a:
-            continue
-        lo, hi = min(a, b), max(a, b)
-        for p in range(math.ceil(lo), math.floor(hi) + 1):
-            t = (p - a) / (b - a)
-            if 0.0 < t < 1.0:
-                ts.append(t)
-    tarr = np.sort(np.array(ts))
+    tarr = plane_crossings(ua, ub, fixed_axis)
     u = np.empty(3)
     for k in range(3):
         u[k] = ua[k]
-    if not _point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, 1e-9):
+    if not point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, 1e-9):
         return False
     for idx in range(tarr.size - 1):
         if tarr[idx + 1] - tarr[idx] <= 0.0:
@@ -178,7 +172,7 @@ def segment_ok(ok, count, wraps, ua, ub, fixed_axis, fixed_index):
         tm = 0.5 * (tarr[idx] + tarr[idx + 1])
         for k in range(3):
             u[k] = ua[k] + tm * (ub[k] - ua[k])
-        if not _point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, 1e-9):
+        if not point_in_ok_box(ok, count, wraps, u, fixed_axis, fixed_index, 1e-9):
             return False
     return True
 
@@ -186,17 +180,7 @@ def segment_ok(ok, count, wraps, ua, ub, fixed_axis, fixed_index):
 @njit(cache=True)
 def segment_ok_lazy(ua, ub, free, rec, done, count, wraps, segs, first, fp, conservative, tol):
     """`segment_ok` over the lazy FT bits (grid coordinates)."""
-    ts = [0.0, 1.0]
-    for k in range(3):
-        a, b = ua[k], ub[k]
-        if b == a:
-            continue
-        lo, hi = min(a, b), max(a, b)
-        for p in range(math.ceil(lo), math.floor(hi) + 1):
-            t = (p - a) / (b - a)
-            if 0.0 < t < 1.0:
-                ts.append(t)
-    tarr = np.sort(np.array(ts))
+    tarr = plane_crossings(ua, ub, -1)
     u = np.empty(3)
     for k in range(3):
         u[k] = ua[k]

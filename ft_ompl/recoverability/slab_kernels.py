@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["label_slice", "goal_segments", "ensure_slab", "ft_lazy", "materialize", "ft_lazy_boxes",
+__all__ = ["boxes_around", "label_slice", "goal_segments", "ensure_slab", "ft_lazy", "materialize", "ft_lazy_boxes",
            "point_ft_lazy", "points_ft_lazy"]
 
 
@@ -327,23 +327,37 @@ def ft_lazy_boxes(idx, free, rec, done, count, wraps, segs, first, fp, conservat
     return out
 
 
-@njit(cache=True)
-def point_ft_lazy(u, free, rec, done, count, wraps, segs, first, fp, conservative, tol, ptol):
-    """`_point_in_ok_box` over the lazy FT bits."""
-    lo = np.empty(3, np.int64)
-    hi = np.empty(3, np.int64)
+@njit(cache=True, inline="always")
+def boxes_around(u, count, wraps, tol, fixed_axis, fixed_index, lo, hi):
+    """The closed boxes holding grid point u: index ranges lo[k]..hi[k] per axis (two boxes where
+    u is within `tol` of a grid plane; wrapped later), only box `fixed_index` on `fixed_axis`
+    (≥ 0). False when u lies outside the grid of a joint with limits."""
     for k in range(3):
+        if k == fixed_axis:
+            lo[k] = fixed_index
+            hi[k] = fixed_index
+            continue
         r = math.floor(u[k] + 0.5)
-        if abs(u[k] - r) <= ptol:
+        if abs(u[k] - r) <= tol:
             lo[k], hi[k] = r - 1, r
         else:
             lo[k] = math.floor(u[k])
             hi[k] = lo[k]
         if not wraps[k]:
-            if u[k] < -ptol or u[k] > count[k] + ptol:
+            if u[k] < -tol or u[k] > count[k] + tol:
                 return False
             lo[k] = max(lo[k], 0)
             hi[k] = min(hi[k], count[k] - 1)
+    return True
+
+
+@njit(cache=True)
+def point_ft_lazy(u, free, rec, done, count, wraps, segs, first, fp, conservative, tol, ptol):
+    """`search_kernels.point_in_ok_box` over the lazy FT bits."""
+    lo = np.empty(3, np.int64)
+    hi = np.empty(3, np.int64)
+    if not boxes_around(u, count, wraps, ptol, -1, 0, lo, hi):
+        return False
     for i0 in range(lo[0], hi[0] + 1):
         for i1 in range(lo[1], hi[1] + 1):
             for i2 in range(lo[2], hi[2] + 1):
