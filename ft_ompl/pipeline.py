@@ -205,9 +205,7 @@ def plan_surface(scenario: Scenario, *, validator: PathValidator | None = None,
     def finish(status: PlanStatus, reason: str = "") -> PlanResult:
         result.status, result.reason = status, reason
         timings["total"] = 1e3 * (time.perf_counter() - t_start)
-        timings["collision"] = 1e3 * (validator.stats.check_time - check0)
-        stats.update({k: v for k, v in validator.stats.to_json(validator.conservative).items()
-                      if k != "collision_time_ms"})
+        validator.report_into(stats, timings, check0)
         result.stats, result.timings_ms = stats, timings
         return result
 

@@ -122,6 +122,13 @@ class PathValidator:
         self._hi = np.where(self.robot.wraps, np.inf, self.robot.limits[:, 1])
         self._limited = bool(np.isfinite(self.robot.limits).any())
 
+    def report_into(self, stats: dict, timings: dict, check_start: float) -> None:
+        """A planner's closing bookkeeping: the collision time since `check_start` (the
+        `stats.check_time` it started from) into timings["collision"] (ms), and the counters
+        into stats."""
+        timings["collision"] = 1e3 * (self.stats.check_time - check_start)
+        stats.update({k: v for k, v in self.stats.to_json(self.conservative).items() if k != "collision_time_ms"})
+
     def warm_up(self, q: np.ndarray) -> None:
         """Run every check once on configurations like `q` (M >= 1, n), so numba compiles or
         loads the kernels behind them now, before a planner's clock starts: a first call inside a

@@ -395,9 +395,7 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
         stats["pk_preimage_samples"] = int(sum(len(p) for p in search.pre if p is not None))
         stats["pk_points_computed"] = int(sum(p is not None for p in search.pre))
         timings["total"] = 1e3 * (time.perf_counter() - t_start)
-        timings["collision"] = 1e3 * (validator.stats.check_time - check0)
-        stats.update({k: v for k, v in validator.stats.to_json(validator.conservative).items()
-                      if k != "collision_time_ms"})
+        validator.report_into(stats, timings, check0)
         result.stats, result.timings_ms = stats, timings
         return result
 
