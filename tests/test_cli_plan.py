@@ -98,3 +98,34 @@ def test_verify_rejects_a_malformed_plan(tmp_path, capsys):
     bad.write_text(json.dumps({"format": "ft_ompl.plan/1", "status": "certified"}))
     assert main(["verify", str(bad)]) == 2
     assert "malformed" in capsys.readouterr().err
+
+
+def test_plan_grid_cli_certifies_verifies_and_plots(capsys, tmp_path):
+    """The grid method end to end on the scenario the failure surface cannot certify: a
+    continuum certificate, a plan file verify accepts, and a plot of the map."""
+    from conftest import png_pixels
+
+    out, png = tmp_path / "grid.json", tmp_path / "grid.png"
+    assert main(["plan", str(SCENARIOS / "planar3r_no_surface.toml"), "--method", "grid", "--json", "--out", str(out),
+                 "--plot", str(png)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "certified" and data["method"] == "grid"
+    assert data["guarantee"]["kind"] == "continuum"
+    path = np.array(data["nominal_path"])
+    assert np.abs(np.diff(path, axis=0)).max() <= np.radians(1.0) + 1e-9
+    assert main(["verify", str(out), "--injections", "20", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["recovered"] == 20 and report["certificate_recovered"] == 20 and report["verdict"] == "survived"
+    pixels = png_pixels(png, (1500, 960))
+    assert pixels.std() > 10  # not blank: the map's projections and the plan are drawn
+
+
+@pytest.mark.parametrize("argv", [
+    ["--method", "surface", "--grid-step-deg", "2"],   # a grid flag without the grid method
+    ["--method", "grid", "--grid-step-deg", "0"],
+    ["--method", "grid", "--grid-refine", "7"],
+])
+def test_plan_grid_flags_bad_input_exit_2(capsys, argv):
+    assert main(["plan", str(SCENARIOS / "planar3r_no_surface.toml"), *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "grid" in err[0]

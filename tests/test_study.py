@@ -129,7 +129,7 @@ def test_a_database_of_other_settings_is_refused(reference, capsys):
     assert capsys.readouterr().err.count("\n") == 1
 
 
-def _fixture_record(count: int, index: int, rng: np.random.Generator) -> dict:
+def _fixture_record(count: int, index: int, rng: np.random.Generator, grid: bool = True) -> dict:
     nc = bool(rng.uniform() < 0.7)
     surface = nc and bool(rng.uniform() < 0.7)
     pk = bool(rng.uniform() < 0.4)
@@ -151,7 +151,11 @@ def _fixture_record(count: int, index: int, rng: np.random.Generator) -> dict:
         "rrt_injection_ms": 60.0, "total_ms": 200.0, "cpu_ms": 150.0, "surface_cpu_ms": 7.0, "pk_cpu_ms": 40.0,
         "rrtconnect_cpu_ms": 30.0,
         "scenario": {"name": f"fixture-{count}-{index}"}, "steps": {"pk": {"pk_found": pk}},
-    }
+    } | ({} if not grid else {
+        # the grid certifies what the others do and, in index 2 scenarios, proves the rest infeasible
+        "grid_status": "certified" if surface or pk else "infeasible" if index == 2 else "undecided",
+        "grid_found": surface or pk, "grid_infeasible": not (surface or pk) and index == 2,
+        "grid_undecided": not (surface or pk) and index != 2, "grid_ms": 400.0 + count, "grid_cpu_ms": 380.0})
 
 
 @pytest.fixture
@@ -189,8 +193,35 @@ def test_report_from_a_fixture_database_has_every_table_and_plot(fixture_db, tmp
     row = summary["per_count"]["10"]
     recs = StudyStore(fixture_db).records([10])
     assert row["surface_rate"] == pytest.approx(sum(r["surface_found"] for r in recs) / 3)
+    assert row["grid_rate"] == pytest.approx(sum(r["grid_found"] for r in recs) / 3)
+    assert row["grid_only"] == 0 and row["grid_missed"] == 0 and row["grid_contradicted"] == 0
+    assert row["grid_infeasible_rate"] + row["grid_undecided_rate"] == pytest.approx(1 - row["grid_rate"])
     plans = [r for r in recs if r["rrt_found"]]
     assert row["rrtconnect_ft_rate"] == (0.0 if plans else None)
+
+
+def test_report_leaves_out_the_tables_of_methods_the_study_did_not_run(tmp_path, capsys):
+    db = tmp_path / "no_grid.db"
+    store = StudyStore(db, StudySpec(counts=(0,), per_count=2, seed=5).identity())
+    rng = np.random.default_rng(0)
+    for k in range(2):
+        store.add(_fixture_record(0, k, rng, grid=False))
+    store.close()
+    assert main(["report", str(db), "--out", str(tmp_path / "r"), "--json"]) == 0
+    md = Path(json.loads(capsys.readouterr().out)["markdown"]).read_text()
+    assert "## Recoverability grid" not in md and "## Failure surface" in md
+
+
+def test_grid_in_a_study_scenario_records_its_outcome_beside_the_others():
+    identity = StudySpec(counts=(4,), per_count=1, seed=11, methods=("surface", "pk", "grid")).identity()
+    from ft_ompl.study import run_scenario
+
+    rec = run_scenario(identity, 4, 0)
+    assert rec["grid_status"] in ("certified", "infeasible", "undecided")
+    assert rec["grid_found"] == (rec["grid_status"] == "certified") and rec["grid_cpu_ms"] > 0
+    if rec["grid_infeasible"]:  # a proof: no other method may certify it
+        assert not rec["surface_found"] and not rec["pk_found"]
+    assert set(rec["steps"]["grid"]) >= {"grid_status", "grid_ms", "grid_attempts"}
 
 
 def test_report_of_a_missing_database_is_an_input_error(tmp_path, capsys):

@@ -111,8 +111,8 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
              "over the scenarios of a count unless marked max or CPU (wall times grow on a busy machine; CPU times "
              "do not).", ""]
     for title, cols in REPORT_TABLES:
-        if all(row.get(k) is None for row in rows.values() for _, k, _ in cols):
-            continue  # a method the study did not run
+        if all(row.get(cols[0][1]) is None for row in rows.values()):
+            continue  # the table of a method the study did not run (its first column is its own)
         lines += [f"## {title}", "", "| obstacles | n | " + " | ".join(h for h, _, _ in cols) + " |",
                   "|---:|---:|" + "---:|" * len(cols)]
         for c, row in rows.items():
