@@ -28,7 +28,7 @@ _kernel_cache.configure()
 # name -> module that defines it
 _API = {
     "load_scenario": "ft_ompl.scenario",
-    "plan": "ft_ompl.plan",
+    "plan": "ft_ompl.methods",
     "verify_plan": "ft_ompl.verify",
     "save_plan": "ft_ompl.planfile",
     "load_plan": "ft_ompl.planfile",
@@ -39,7 +39,7 @@ _API = {
 __all__ = ["__version__", *_API]
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
-    from ft_ompl.plan import plan  # noqa: F401
+    from ft_ompl.methods import plan  # noqa: F401
     from ft_ompl.planfile import load_plan, save_plan  # noqa: F401
     from ft_ompl.result import PlanResult, PlanStatus  # noqa: F401
     from ft_ompl.scenario import load_scenario  # noqa: F401

@@ -124,7 +124,7 @@ def bench_planner(*, seed: int = 0, scenarios: int = 100, obstacles: int = 20, t
     planner's time relative to a plain RRTConnect plan of the same problem (same OMPL setup,
     same run; planner time only, manifolds traced once for both)."""
     from ft_ompl.ompl_bridge.setup import scenario_setup
-    from ft_ompl.plan import METHODS
+    from ft_ompl.methods import METHODS
     from ft_ompl.scenario import random_planar_scenario
 
     rng = np.random.default_rng(seed)
@@ -179,7 +179,7 @@ def bench_spatial(*, seed: int = 0, repeats: int = 3, directory: str = "scenario
     compiled kernels are warmed up first (a one-off per machine and process)."""
     from pathlib import Path
 
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.scenario import load_scenario
 
     out = {}

@@ -23,7 +23,7 @@ log = logging.getLogger(__name__)
 
 
 def _plan_both(sc) -> dict:
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
 
     row = {"name": sc.name}
     for key, conservative in (("sampled", False), ("continuum", True)):
@@ -82,7 +82,7 @@ def bench_continuum(*, seed: int = 0, per: int = 10, counts: tuple[int, ...] = (
                     log_path: str | None = None) -> dict:
     """The planar study protocol (`per` scenarios for each obstacle count, time limit
     `time_limit` s for both modes) and the bundled spatial scenarios of `spatial_directory`."""
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.scenario import load_scenario
     from ft_ompl.study.scenarios import study_scenario
 

@@ -338,7 +338,7 @@ def bench_recovery(*, seed: int = 0, directory: str = "scenarios", locks: int = 
     a plan (`context_for`) is reported apart."""
     from pathlib import Path
 
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.result import PlanStatus
     from ft_ompl.scenario import load_scenario
     from ft_ompl.validation import point_at_fraction

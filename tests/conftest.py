@@ -36,7 +36,7 @@ def viz_plans(tmp_path_factory):
     import json
     from pathlib import Path
 
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.planfile import plan_to_json
     from ft_ompl.result import PlanResult, PlanStatus
     from ft_ompl.scenario import load_scenario

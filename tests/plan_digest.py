@@ -89,7 +89,7 @@ def cases() -> list[tuple[str, str]]:
 
 
 def plan_digest(scenario_file: str, method: str) -> dict:
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.planfile import plan_to_json
     from ft_ompl.scenario import load_scenario
 

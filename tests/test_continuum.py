@@ -13,7 +13,7 @@ from ft_ompl.collision import Box, CollisionChecker, Sphere
 from ft_ompl.continuum import LinkBounds, link_levers, recheck_continuum
 from ft_ompl.kinematics import chain_points_batch
 from ft_ompl.monotonic import Shapes
-from ft_ompl.plan import plan
+from ft_ompl.methods import plan
 from ft_ompl.planfile import plan_from_json, plan_to_json
 from ft_ompl.robots.catalog import panda, planar3r
 from ft_ompl.scenario import load_scenario

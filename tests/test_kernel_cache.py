@@ -71,7 +71,7 @@ def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
     cache_home = tmp_path / "cache"
     env = _clean_env(PYTHONPATH=str(site), XDG_CACHE_HOME=str(cache_home), HOME=str(tmp_path / "home"),
                      PYTHONDONTWRITEBYTECODE="1")
-    code = ("import sys, ft_ompl; from ft_ompl.scenario import load_scenario; from ft_ompl.plan import plan; "
+    code = ("import sys, ft_ompl; from ft_ompl.scenario import load_scenario; from ft_ompl.methods import plan; "
             f"assert ft_ompl.__file__.startswith({str(site)!r}), ft_ompl.__file__; "
             f"r = plan(load_scenario({str(ROOT / 'scenarios' / 'planar3r_scattered.toml')!r})); "
             "print(r.status.value)")

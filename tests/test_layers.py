@@ -19,7 +19,7 @@ FORBIDDEN_IN_CORE = ("ompl", "meshcat", "matplotlib")
 # the modules that run OMPL planners or draw figures on behalf of a command.
 NON_CORE_PACKAGES = ("ft_ompl.ompl_bridge", "ft_ompl.viz", "ft_ompl.cli")
 NON_CORE_MODULES = {
-    "ft_ompl.plan",  # runs the methods as OMPL planners
+    "ft_ompl.methods",  # runs the methods as OMPL planners
     "ft_ompl.verify",  # fault injection replans with OMPL's RRTConnect
     "ft_ompl.runtime_recovery",  # off the certificate it replans with OMPL's RRTConnect
     "ft_ompl.bench",  # times the OMPL planners
@@ -122,7 +122,7 @@ def _is_core(module: str) -> bool:
 
 
 def test_the_graph_sees_the_package():
-    assert {"ft_ompl", "ft_ompl.plan", "ft_ompl.planfile", "ft_ompl.cli", "ft_ompl.study.store"} <= set(MODULES)
+    assert {"ft_ompl", "ft_ompl.methods", "ft_ompl.planfile", "ft_ompl.cli", "ft_ompl.study.store"} <= set(MODULES)
     assert "ft_ompl.scenario" in {_internal(n) for n in IMPORTS["ft_ompl.planfile"]["top"]}
     assert "ompl" in _external_roots("ft_ompl.study.runners", "function")  # function-level imports are seen
 
@@ -197,8 +197,8 @@ def test_import_ft_ompl_is_cheap():
 
 
 def test_root_api_names():
-    out = _run("import ft_ompl, ft_ompl.plan; from ft_ompl import load_scenario, plan, verify_plan, save_plan, "
-               "load_plan, PlanStatus, PlanResult; print(callable(ft_ompl.plan), ft_ompl.PlanStatus.CERTIFIED.value, "
+    out = _run("import ft_ompl, ft_ompl.methods; from ft_ompl import load_scenario, plan, verify_plan, save_plan, "
+               "load_plan, PlanStatus, PlanResult; print(ft_ompl.plan is ft_ompl.methods.plan, ft_ompl.PlanStatus.CERTIFIED.value, "
                "ft_ompl.__version__)")
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True", "certified", "0.1.0"]

@@ -8,7 +8,7 @@ from ft_ompl.baselines import PKPlan, cartesian_path, plan_pk, track_locked
 from ft_ompl.cli import main
 from ft_ompl.kinematics import TaskPoint, task_errors_batch, task_points_batch
 from ft_ompl.pipeline import plan_surface
-from ft_ompl.plan import plan
+from ft_ompl.methods import plan
 from ft_ompl.planfile import plan_from_json, plan_to_json
 from ft_ompl.result import PlanStatus
 from ft_ompl.robot import planar_robot

@@ -70,7 +70,7 @@ def test_old_dense_files_still_load(viz_plans, tmp_path):
 
 
 def test_every_bundled_scenario_compact_and_full(tmp_path):
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.scenario import load_scenario
 
     rows = []

@@ -38,7 +38,7 @@ WORK = Path(tempfile.mkdtemp(prefix="ft_ompl_mutations_"))
 
 @pytest.fixture(scope="module")
 def plan_files(viz_plans):
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.planfile import plan_to_json
     from ft_ompl.scenario import load_scenario
 

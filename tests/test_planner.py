@@ -10,7 +10,7 @@ import pytest
 
 from ft_ompl.collision import FclCollisionChecker, Sphere
 from ft_ompl.kinematics import TaskPoint, task_errors_batch
-from ft_ompl.plan import plan
+from ft_ompl.methods import plan
 from ft_ompl.planfile import plan_from_json, plan_to_json
 from ft_ompl.result import PlanStatus
 from ft_ompl.scenario import load_scenario, scenario_from_dict

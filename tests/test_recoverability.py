@@ -355,7 +355,7 @@ def test_random_certified_grid_plans_survive_fault_injection(count):
 def test_failure_surface_paths_lie_in_optimistic_ft_boxes(where):
     # An independent method's certified path is failure tolerant, so no state of it may lie
     # outside the optimistic FT boxes (which would make grid "infeasible" proofs unsound).
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.recoverability.bench import study_scenario
 
     sc = load_scenario(SCENARIOS / "planar3r_scattered.toml") if where == "scattered" else study_scenario(0, 6, 0)

@@ -11,7 +11,7 @@ import pytest
 
 from ft_ompl.cli import main
 from ft_ompl.kinematics import task_errors_batch
-from ft_ompl.plan import plan
+from ft_ompl.methods import plan
 from ft_ompl.planfile import load_plan, plan_to_json, save_plan
 from ft_ompl.result import PlanStatus
 from ft_ompl.runtime_recovery import RecoveryInputError, context_for, recover_from

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ft_ompl.kinematics import orientation_error, tip_batch
-from ft_ompl.plan import plan
+from ft_ompl.methods import plan
 from ft_ompl.result import PlanStatus
 from ft_ompl.scenario import load_scenario
 from ft_ompl.validation import densify

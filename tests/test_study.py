@@ -245,7 +245,7 @@ def test_cpu_time_termination_condition():
 def test_one_setup_serves_every_study_method_in_turn():
     from ft_ompl.kinematics import task_errors_batch
     from ft_ompl.ompl_bridge.setup import scenario_setup
-    from ft_ompl.plan import run_method
+    from ft_ompl.methods import run_method
 
     sc = study_scenario(11, 4, 1)
     ctx = scenario_setup(sc)

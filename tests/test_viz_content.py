@@ -199,7 +199,7 @@ def test_fixed_path_certificate_shows_its_own_recovery(tmp_path):
     """A real Paredis–Khosla plan file: the viewer recovers through the pk certificate."""
     from pathlib import Path
 
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.planfile import save_plan
     from ft_ompl.scenario import load_scenario
 

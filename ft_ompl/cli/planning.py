@@ -15,7 +15,7 @@ __all__ = ["cmd_plan", "add_plan", "cmd_verify", "add_verify"]
 
 
 def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
-    from ft_ompl.plan import plan
+    from ft_ompl.methods import plan
     from ft_ompl.planfile import plan_to_json, save_plan
 
     if args.time_limit is not None and args.time_limit <= 0:
@@ -85,7 +85,7 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
 
 
 def add_plan(p: argparse.ArgumentParser) -> None:
-    from ft_ompl.plan import METHODS
+    from ft_ompl.methods import METHODS
 
     add_scenario(p)
     p.add_argument("--method", choices=list(METHODS), default="surface", help="planner (default surface)")

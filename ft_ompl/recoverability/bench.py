@@ -4,7 +4,7 @@
 (links 100, disks of radius 20: `ft_ompl.study.study_scenario`, the study's own scenarios) at h = 1° and reports, per count: build
 and search times (median, max), total plan time (wall clock, and CPU time of this process: on a
 shared machine the wall clock also measures the neighbours), the peak of traced memory, and how many were
-certified / infeasible / undecided; with `compare=True` also whether `ft_ompl.plan.plan(sc,
+certified / infeasible / undecided; with `compare=True` also whether `ft_ompl.methods.plan(sc,
 "surface")` and `plan(sc, "pk")` certify the same scenarios, and the completeness checks of
 issue 13 (grid certifies what they certify; no grid `infeasible` is certified by them).
 
@@ -46,7 +46,7 @@ def bench_grid(per_count: int = 20, seed: int = 0, *, counts: tuple[int, ...] = 
     _warm_up()
     out: dict = {"h_deg": math.degrees(h), "per_count": {}, "scenarios": []}
     if compare:
-        from ft_ompl.plan import plan as plan_method
+        from ft_ompl.methods import plan as plan_method
     for count in counts:
         rows = []
         for k in range(per_count):

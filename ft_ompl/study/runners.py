@@ -57,7 +57,7 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
     results under "steps". Pure function of its inputs except for the timings."""
     import ft_ompl.ompl_bridge  # noqa: F401  (sets OMPL's log level)
     from ft_ompl.ompl_bridge.setup import scenario_setup
-    from ft_ompl.plan import run_method
+    from ft_ompl.methods import run_method
     from ft_ompl.verify import verify_plan
 
     t_start, cpu_start = time.perf_counter(), time.process_time()

@@ -1,4 +1,5 @@
-"""The planning entry point (`plan`) and its method table.
+"""The planning methods: the method table (`METHODS`) and the entry point `plan` (also
+`ft_ompl.plan` at the package root).
 
 `plan(scenario, method)` picks the method from `METHODS`:
 - "surface": the failure-surface planner (certificate + nominal path),
@@ -18,9 +19,7 @@ setup serves several methods. Plan files are written and read by `ft_ompl.planfi
 
 from __future__ import annotations
 
-import sys
 import time
-import types
 from typing import Callable
 
 import numpy as np
@@ -129,16 +128,3 @@ def plan(scenario: Scenario, method: str = "surface", *, time_limit: float | Non
     result.timings_ms["trace"] = 1e3 * (ctx.start_manifolds.trace_time + ctx.goal_manifolds.trace_time)
     result.timings_ms["plan_total"] = 1e3 * (time.perf_counter() - t0)
     return result
-
-
-class _CallableModule(types.ModuleType):
-    """`ft_ompl.plan` names both this module and the root API's function: the first import of
-    the module makes the import system set the package attribute `plan` to the module, which
-    would then shadow the function. Calling the module calls `plan`, so `ft_ompl.plan(...)`
-    works whichever of the two the attribute holds."""
-
-    def __call__(self, scenario: Scenario, method: str = "surface", *, time_limit: float | None = None) -> PlanResult:
-        return plan(scenario, method, time_limit=time_limit)
-
-
-sys.modules[__name__].__class__ = _CallableModule
