@@ -127,7 +127,8 @@ def test_pk_alternates_as_a_table_per_joint(viz_plans, tmp_path):
 
 
 def test_plain_plan_failure_has_no_recovery_but_locked_joint_goals(viz_plans):
-    c = load_view(viz_plans["files"]["rrtconnect"], failure=(0.0, 2))
+    """Without replanning (replan_budget=None) a plan without a certificate shows no recovery path."""
+    c = load_view(viz_plans["files"]["rrtconnect"], failure=(0.0, 2), replan_budget=None)
     fv = c.failure
     assert fv.source == "none" and fv.after is None
     assert fv.configuration == pytest.approx(c.path[0])
@@ -135,7 +136,7 @@ def test_plain_plan_failure_has_no_recovery_but_locked_joint_goals(viz_plans):
     # A lock of joint 3 at the path's end: the end is a free goal configuration with q3 at the
     # locked value, so it is itself a target. With q3 locked the arm is a 2R (l1, |l2 + l3 e^{iq3}|),
     # which has at most two (mirror) solutions for the goal: one or two targets, all locked, on the goal.
-    end = load_view(viz_plans["files"]["rrtconnect"], failure=(1.0, 2)).failure
+    end = load_view(viz_plans["files"]["rrtconnect"], failure=(1.0, 2), replan_budget=None).failure
     assert end.source == "none" and end.after is None
     assert end.configuration == pytest.approx(c.path[-1]) and end.value == pytest.approx(c.path[-1][2], abs=1e-12)
     # (Counted as distinct configurations: post_failure_configurations can return one twice when the

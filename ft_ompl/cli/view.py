@@ -29,16 +29,19 @@ def cmd_view(args: argparse.Namespace) -> tuple[dict | None, str]:
             raise InputError("--failure needs a time T in [0, 1] and a joint number J")
         failure = (t, int(joint) - 1)
     joints = None if args.joints is None else [j - 1 for j in args.joints]
+    budget = args.replan_budget
+    if not (math.isfinite(budget) and budget >= 0):
+        raise InputError(f"--replan-budget needs a number of seconds >= 0, got {budget:g}")
     try:
         content = load_view(args.source, failure=failure, show_failure=not args.no_failure, joints=joints,
-                            manifolds=args.manifolds)
+                            manifolds=args.manifolds, replan_budget=budget if budget > 0 else None)
     except ViewError as exc:
         raise InputError(str(exc)) from None
     out: dict = {"source": args.source, "title": content.title, "method": content.method, "status": content.status,
                  "failure": None, "notes": list(content.notes)}
     fv = content.failure
     if fv is not None:
-        out["failure"] = {"time": fv.t, "joint": fv.joint + 1, "value": fv.value, "recovery": fv.source,
+        out["failure"] = {"time": fv.t, "joint": fv.joint + 1, "value": fv.value, "recovery": fv.source, "certified": fv.source == "certificate",
                           "recovery_states": 0 if fv.after is None else len(fv.after), "valid": fv.valid}
     lines = [content.title + (f" ({content.reason})" if content.reason else "")]
     if args.plot:
@@ -102,6 +105,9 @@ def add_view(p: argparse.ArgumentParser) -> None:
                    help="show joint J (1-based) locking at fraction T in [0, 1] of the nominal path "
                         "(default for plans with recovery paths: T 0.5, the failure-prone joint moving most)")
     p.add_argument("--no-failure", action="store_true", help="show no failure")
+    p.add_argument("--replan-budget", type=float, default=1.0, metavar="S",
+                   help="plans without a certificate: replan the recovery of the --failure in the reduced space "
+                        "within S seconds, drawn as not certified (default 1; 0: no replanning)")
     p.add_argument("--joints", type=int, nargs=3, metavar="J", help="joints of the joint-space projection (1-based, default 1 2 3)")
     p.add_argument("--manifolds", action=argparse.BooleanOptionalAction, default=None,
                    help="trace the start and goal manifolds (default: for planar 3R arms, whose closed form is fast)")

@@ -11,7 +11,9 @@ files of any method are accepted as long as they carry `scenario`; everything el
 from `FailurePlan.recover`) and, for fixed-path methods such as Paredis–Khosla, per-failure
 alternate trajectories under `alternates` (or `alternate_trajectories`): a list of objects with
 `joint` (1-based), the failure moment as `t` (fraction of the nominal path's joint-space length)
-or `index` (into `nominal_path`), and the trajectory as `path` (or `configurations`), radians.
+or `index` (into `nominal_path`), and the trajectory as `path` (or `configurations`), radians
+(read by `ft_ompl.viz.plan_alternates`). A failure of a plan with neither gets a recovery by
+reduced-space replanning (`ft_ompl.viz.replanned`), marked as not certified.
 
 Units: radians for configurations, the scenario's length unit for positions. Joint indices are
 0-based in code, 1-based in files and printed text.
@@ -224,7 +226,8 @@ def default_failure(robot, path: np.ndarray, alternates: Sequence[AlternatePath]
 
 
 def _failure_view(scenario: Scenario, path: np.ndarray, plan, alternates: Sequence[AlternatePath], t: float,
-                  joint: int, goal_manifolds: TaskManifolds | None) -> FailureView:
+                  joint: int, goal_manifolds: TaskManifolds | None, plan_result=None,
+                  replan_budget: float | None = None) -> FailureView:
     robot = scenario.robot
     if not 0.0 <= t <= 1.0:
         raise ViewError(f"the failure time must be a fraction of the path in [0, 1], got {t:g}")
@@ -264,6 +267,16 @@ def _failure_view(scenario: Scenario, path: np.ndarray, plan, alternates: Sequen
     if alternates:
         why = f"the plan file has no alternate trajectory for joint {joint + 1}"
     why += f"; {len(targets)} free goal configuration(s) with the joint locked" if goal_manifolds is not None else ""
+    if replan_budget is not None and plan_result is not None and getattr(plan_result, "certificate", None) is None:
+        from ft_ompl.viz.replanned import REPLANNED_SOURCE, replan_recovery  # OMPL only for such plans
+
+        found = replan_recovery(plan_result, q_fail, joint, replan_budget)
+        if found.path is not None:
+            valid, bad = _check_alternate(scenario, found.path, joint)
+            return FailureView(t=t, joint=joint, value=float(q_fail[joint]), configuration=q_fail, before=before,
+                               after=found.path, valid=valid, source=REPLANNED_SOURCE, targets=targets,
+                               note="; ".join(x for x in (note, "recovery " + found.reason, bad) if x))
+        why = f"this plan has no certificate and {found.reason}"
     return FailureView(t=t, joint=joint, value=float(q_fail[joint]), configuration=q_fail, before=before, after=None,
                        valid=None, source="none", note="; ".join(x for x in (note, why) if x), targets=targets)
 
@@ -286,13 +299,16 @@ def _check_alternate(scenario: Scenario, q: np.ndarray, joint: int) -> tuple[boo
 def view_content(scenario: Scenario, result=None, *, source: str = "<result>", failure: tuple[float, int] | None = None,
                  show_failure: bool = True, joints: Sequence[int] | None = None, manifolds: bool | None = None,
                  alternates: Sequence[AlternatePath] = (), method: str | None = None, status: str | None = None,
-                 reason: str = "", path: np.ndarray | None = None, plan=None, trajectory=None) -> ViewContent:
+                 reason: str = "", path: np.ndarray | None = None, plan=None, trajectory=None, plan_result=None,
+                 replan_budget: float | None = 1.0) -> ViewContent:
     """Content of a scenario and, optionally, a plan (`result`: a `PlanResult`, or give `method`,
     `status`, `path`, `plan` (its certificate) and `alternates` for plan files).
 
     `failure` = (t, joint 0-based); default (with `show_failure`): see `default_failure`, for
     plans with a recovery (certified surface plans, files with alternates). `manifolds`: trace the
-    start and goal manifolds (None: when the plan carries them or they are cheap to trace)."""
+    start and goal manifolds (None: when the plan carries them or they are cheap to trace).
+    A failure of a plan without a certificate (`plan_result` or `result`, a `PlanResult`) gets a
+    recovery by reduced-space replanning within `replan_budget` s (None: none), not certified."""
     robot = scenario.robot
     joints3 = _joints(joints, robot.n)
     ms = mg = None
@@ -302,6 +318,7 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
         path, plan = result.path, result.certificate
         ms, mg = result.start_manifolds, result.goal_manifolds
         trajectory = getattr(result, "trajectory", None)
+        plan_result = result
     # Any certificate recovers (surface level sets, fixed-path alternate trajectories); only a
     # failure-surface certificate has a surface to draw.
     certificate = plan if hasattr(plan, "recover") else None
@@ -330,7 +347,8 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
         if failure is None and show_failure and (certificate is not None or alternates):
             failure = default_failure(robot, path, alternates)
         if failure is not None:
-            fv = _failure_view(scenario, path, certificate, alternates, float(failure[0]), int(failure[1]), mg)
+            fv = _failure_view(scenario, path, certificate, alternates, float(failure[0]), int(failure[1]), mg,
+                               plan_result, replan_budget)
             if fv.note:
                 notes.append(fv.note)
     elif failure is not None:
@@ -342,62 +360,6 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
 
 
 # --- reading files ------------------------------------------------------------------------------
-
-
-def _array(value, key: str, origin: str, n: int) -> np.ndarray:
-    try:
-        q = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ViewError(f"{origin}: {key}: expected a list of configurations") from None
-    if q.ndim != 2 or q.shape[1] != n or not np.isfinite(q).all():
-        raise ViewError(f"{origin}: {key}: expected a list of {n}-joint configurations (radians)")
-    return q
-
-
-def _alternates(data: dict, path: np.ndarray | None, n: int, origin: str) -> list[AlternatePath]:
-    raw = data.get("alternates", data.get("alternate_trajectories"))
-    if raw is None:
-        return []
-    if isinstance(raw, dict):  # {"1": [entry or path, ...], ...}
-        items = []
-        for j, entries in raw.items():
-            if not j.isdigit():
-                raise ViewError(f"{origin}: alternates.{j}: expected a joint number as the key")
-            for e in entries if isinstance(entries, list) else [entries]:
-                items.append({"joint": int(j), **e} if isinstance(e, dict) else {"joint": int(j), "path": e})
-        raw = items
-    if not isinstance(raw, list):
-        raise ViewError(f"{origin}: alternates: expected a list")
-    seg = None
-    if path is not None and len(path) > 1:
-        seg = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    out = []
-    for k, e in enumerate(raw):
-        key = f"alternates[{k}]"
-        if not isinstance(e, dict) or "joint" not in e:
-            raise ViewError(f"{origin}: {key}: expected an object with 'joint' and 'path'")
-        q = _array(e.get("path", e.get("configurations", e.get("trajectory"))), f"{key}.path", origin, n)
-        if not len(q):
-            raise ViewError(f"{origin}: {key}.path: expected at least one configuration")
-        joint = _number(e["joint"], f"{key}.joint", origin, integer=True) - 1
-        if not 0 <= joint < n:
-            raise ViewError(f"{origin}: {key}.joint: expected a joint number between 1 and {n}")
-        if "t" in e or "time" in e:
-            t = _number(e.get("t", e.get("time")), f"{key}.t", origin)
-        elif "index" in e and seg is not None:
-            i = int(np.clip(_number(e["index"], f"{key}.index", origin, integer=True), 0, len(seg) - 1))
-            t = float(seg[i] / seg[-1]) if seg[-1] > 0 else 0.0
-        else:
-            t = 0.0
-        out.append(AlternatePath(joint=joint, t=float(np.clip(t, 0.0, 1.0)), configurations=q))
-    return out
-
-
-def _number(x, key: str, origin: str, *, integer: bool = False):
-    """A finite JSON number (an integer with `integer`), else ViewError naming the key."""
-    if isinstance(x, bool) or not isinstance(x, int if integer else (int, float)) or not math.isfinite(x):
-        raise ViewError(f"{origin}: {key}: expected {'an integer' if integer else 'a finite number'}")
-    return int(x) if integer else float(x)
 
 
 def view_from_plan_data(data: dict, *, origin: str = "<plan>", **kw) -> ViewContent:
@@ -414,10 +376,12 @@ def view_from_plan_data(data: dict, *, origin: str = "<plan>", **kw) -> ViewCont
         raise ViewError(str(exc)) from None
     result = plan_file.result
     path = result.path
-    alternates = _alternates(data, path, result.scenario.robot.n, origin)
+    from ft_ompl.viz.plan_alternates import read_alternates
+
+    alternates = read_alternates(data, path, result.scenario.robot.n, origin)
     content = view_content(result.scenario, None, source=origin, method=result.method, status=result.status.value,
                            reason=result.reason, path=path, plan=result.certificate, alternates=alternates,
-                           trajectory=result.trajectory, **kw)
+                           trajectory=result.trajectory, plan_result=result, **kw)
     if plan_file.inconsistencies:
         first = plan_file.inconsistencies[0]
         more = len(plan_file.inconsistencies) - 1
