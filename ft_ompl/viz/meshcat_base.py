@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 
-__all__ = ["polyline", "segments", "ViewerUnavailable", "ROBOT", "JOINT", "START", "GOAL", "OBSTACLE", "NOMINAL", "RECOVERY", "LOCKED", "WINDOW", "SURFACE", "BLOCKED", "ALTERNATE", "AXES", "import_meshcat", "hex_color", "rgb_of", "translation", "rotation_from_to", "segment_frame", "pad3", "resample", "path_length"]
+__all__ = ["polyline", "segments", "ViewerUnavailable", "ROBOT", "JOINT", "START", "GOAL", "OBSTACLE", "NOMINAL", "RECOVERY", "LOCKED", "WINDOW", "SURFACE", "BLOCKED", "ALTERNATE", "REPLANNED", "GRID", "FRAME", "MESH", "AXES", "recovery_color", "triad", "import_meshcat", "hex_color", "rgb_of", "translation", "rotation_from_to", "segment_frame", "pad3", "resample", "path_length"]
 
 # Colours (0xRRGGBB).
 ROBOT = 0x4a78b5
@@ -24,7 +24,11 @@ WINDOW = 0xff9900
 SURFACE = 0x9467bd
 BLOCKED = 0x111111
 ALTERNATE = 0xbcbd22
-AXES = (0xd62728, 0x2ca02c, 0x1f5fbf)  # joint-space x, y, z axes
+REPLANNED = 0xe377c2  # a recovery replanned for a plan without a certificate: not certified
+GRID = 0xaaaaaa
+FRAME = 0x999999  # the joint-space panel's bounding box
+MESH = 0xd0d0d0  # URDF meshes
+AXES = (0xd62728, 0x2ca02c, 0x1f5fbf)  # x, y, z axes (joint space, orientation triads)
 
 
 class ViewerUnavailable(RuntimeError):
@@ -40,6 +44,20 @@ def import_meshcat():
     except ImportError as exc:  # an optional layer: say what is missing, in one line
         raise ViewerUnavailable(f"the meshcat viewer needs the meshcat package (pip install meshcat): {exc}") from None
     return meshcat, g, Animation
+
+
+def recovery_color(source: str) -> int:
+    """The colour of a recovery path from `FailureView.source`: replanned ones stand apart."""
+    return RECOVERY if source in ("certificate", "plan file") else REPLANNED
+
+
+def triad(g, node, length: float) -> None:
+    """x, y, z axes of length `length` from the node's origin, in the AXES colours."""
+    pts = np.zeros((6, 3), dtype=np.float32)
+    for i in range(3):
+        pts[2 * i + 1, i] = length
+    rgb = np.repeat(np.array([rgb_of(c) for c in AXES], dtype=np.float32), 2, axis=0)
+    node.set_object(g.LineSegments(g.PointsGeometry(pts.T, color=rgb.T), g.LineBasicMaterial(vertexColors=True)))
 
 
 def hex_color(color: int) -> str:

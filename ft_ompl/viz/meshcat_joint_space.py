@@ -10,8 +10,9 @@ import math
 import numpy as np
 
 from ft_ompl.viz.content import ViewContent
-from ft_ompl.viz.meshcat_base import (ALTERNATE, AXES, BLOCKED, GOAL, JOINT, LOCKED, NOMINAL, RECOVERY, START,
-                                      SURFACE, WINDOW, polyline, rgb_of, segments, translation)
+from ft_ompl.viz.meshcat_base import (ALTERNATE, AXES, BLOCKED, FRAME, GOAL, JOINT, LOCKED, NOMINAL, RECOVERY,
+                                      START, SURFACE, WINDOW, polyline, recovery_color, rgb_of, segments,
+                                      translation)
 from ft_ompl.viz.meshcat_robot import material_of
 
 __all__ = ["JointSpace", "draw_joint_space"]
@@ -62,7 +63,9 @@ def draw_joint_space(g, node, content: ViewContent, js: JointSpace, start_curves
     node["frame"]["axes"].set_object(g.LineSegments(
         g.PointsGeometry(np.array(axes, dtype=np.float32).T, color=np.array(colors, dtype=np.float32).T),
         g.LineBasicMaterial(vertexColors=True)))
-    _box_edges(g, node["frame"]["box"], lo, hi, 0x999999, 0.5)
+    _box_edges(g, node["frame"]["box"], lo, hi, FRAME, 0.5)
+    info.legend += [(c, f"joint-space {a} axis ({name})") for c, a, name in zip(AXES, "xyz", names)]
+    info.legend.append((FRAME, "joint-space bounding box"))
 
     for k, (pts, free) in enumerate(start_curves):
         polyline(g, node["manifolds"]["start"][f"m{k}"], js.p(pts), START)
@@ -87,8 +90,10 @@ def draw_joint_space(g, node, content: ViewContent, js: JointSpace, start_curves
         for i, j in enumerate(js.cols):
             if j in robot.failure_prone:
                 _plane(g, node["hyperplanes"][f"q{j + 1}"], js, i, float(s.theta_s[j]), AXES[i], 0.09)
-        info.legend += [(SURFACE, "failure surface (web of paths), θs, box V"), (WINDOW, "window"),
-                        (0x888888, "failure hyperplanes q_i = θs_i (axis colours)")]
+        info.legend += [(SURFACE, "failure surface (web of paths), θs, box V"), (WINDOW, "window")]
+        prone = [j for j in js.cols if j in robot.failure_prone]
+        info.lines.append("failure hyperplanes q_i = θs_i: translucent planes in their axis's colour"
+                          + (f" ({', '.join(f'q{j + 1}' for j in prone)})" if prone else " (none projected)"))
     elif content.start_config is not None:
         node["start"].set_object(g.Sphere(1.2 * r), material_of(g, START))
         node["start"].set_transform(translation(js.p(content.start_config)[0]))
@@ -100,7 +105,7 @@ def draw_joint_space(g, node, content: ViewContent, js: JointSpace, start_curves
     fv = content.failure
     if fv is not None:
         if fv.after is not None:
-            polyline(g, node["recovery"], js.p(fv.after), RECOVERY, points=0.7 * pt)
+            polyline(g, node["recovery"], js.p(fv.after), recovery_color(fv.source), points=0.7 * pt)
         if len(fv.targets):
             polyline(g, node["targets"], js.p(fv.targets), RECOVERY, points=1.5 * pt)
         node["failure"].set_object(g.Sphere(1.3 * r), material_of(g, LOCKED))

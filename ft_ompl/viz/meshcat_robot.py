@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ft_ompl.viz.meshcat_base import (JOINT, ViewerUnavailable, import_meshcat, rotation_from_to, segment_frame,
+from ft_ompl.viz.meshcat_base import (JOINT, MESH, ViewerUnavailable, import_meshcat, rotation_from_to, segment_frame,
                                       translation)
 
 __all__ = ["RobotGeometry", "joint_frames", "material_of", "capsule", "mesh_objects", "mesh_size", "choose_meshes", "draw_robot", "pose_robot"]
@@ -133,7 +133,7 @@ def choose_meshes(robot, meshes: str) -> str | None:
 
 
 def draw_robot(g, node, geo: RobotGeometry, color: int, opacity: float, *, joints: bool = True,
-                meshes: list | None = None, mesh_color: int = 0xd0d0d0) -> None:
+                meshes: list | None = None, mesh_color: int = MESH) -> None:
     link_mat = material_of(g, color, opacity)
     joint_mat = material_of(g, JOINT if opacity >= 1.0 else color, opacity)
     for a, T, length, radius in geo.links:

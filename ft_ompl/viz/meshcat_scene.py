@@ -22,8 +22,9 @@ are optional layers).
 
 Modules: this one builds the scene and its animation; `meshcat_robot` draws and poses the robot;
 `meshcat_page` records the commands and writes the page or serves it (its names are re-exported
-here); `meshcat_joint_space` draws the joint-space half; `meshcat_base` holds the palette, lines and
-small transforms.
+here); `meshcat_joint_space` draws the joint-space half; `meshcat_camera` frames the camera on the
+scene's bounding box; `meshcat_base` holds the palette, lines and small transforms. Every colour
+drawn has a legend entry (`SceneInfo.legend`, shown on the page).
 """
 
 from __future__ import annotations
@@ -34,11 +35,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ft_ompl.viz.content import ViewContent, surface_web
-from ft_ompl.viz.meshcat_base import (ALTERNATE, GOAL, LOCKED, NOMINAL, OBSTACLE, RECOVERY, ROBOT, START,
-                                      import_meshcat, pad3, path_length, polyline, resample, rotation_from_to,
+from ft_ompl.viz.meshcat_base import (ALTERNATE, AXES, GOAL, GRID, JOINT, LOCKED, MESH, NOMINAL, OBSTACLE,
+                                      RECOVERY, ROBOT, START, import_meshcat, recovery_color, triad, pad3, path_length, polyline, resample, rotation_from_to,
                                       segment_frame, segments, translation)
 from ft_ompl.viz.meshcat_robot import (RobotGeometry, capsule, choose_meshes, draw_robot, joint_frames, material_of,
                                        mesh_objects, pose_robot)
+from ft_ompl.viz.meshcat_camera import fit_distance, set_camera, view_direction, workspace_box
 from ft_ompl.viz.meshcat_joint_space import JointSpace, draw_joint_space
 # The page export lives in meshcat_page; its names stay importable from here.
 from ft_ompl.viz.meshcat_page import _PAGE, RecordingWindow, _viewer_js, scene_html, serve, write_html  # noqa: F401
@@ -60,6 +62,7 @@ class SceneInfo:
     fps: int = 30
     workspace_scale: float = 1.0
     meshes: str | None = None
+    camera: tuple | None = None  # (eye, target, (box lo, box hi)), world frame, scene units
 
 
 def _workspace_scale(reach: float) -> float:
@@ -73,14 +76,20 @@ def _nice_step(x: float) -> float:
     return max(m * e for m in (1.0, 2.0, 5.0) if m * e <= x)
 
 
-def _grid(g, node, reach: float, z: float, info: SceneInfo) -> None:
+def _grid_size(reach: float) -> tuple[float, float]:
+    """(step, half width) of the workspace grid, model units: a little wider than the reach."""
     step = _nice_step(reach / 3.0)
-    half = math.ceil(1.1 * reach / step) * step
+    return step, math.ceil(1.1 * reach / step) * step
+
+
+def _grid(g, node, reach: float, z: float, info: SceneInfo) -> None:
+    step, half = _grid_size(reach)
     ticks = np.arange(-half, half + 0.5 * step, step)
     lines = [np.array([[t, -half, z], [t, half, z]]) for t in ticks]
     lines += [np.array([[-half, t, z], [half, t, z]]) for t in ticks]
-    segments(g, node, lines, 0xaaaaaa, 0.8)
+    segments(g, node, lines, GRID, 0.8)
     info.lines.append(f"workspace (left): grid step {step:g} (model units), base at the centre")
+    info.legend.append((GRID, f"grid (step {step:g} model units)"))
 
 
 def _obstacles(g, node, content: ViewContent, rv: float) -> None:
@@ -122,7 +131,7 @@ def _markers(g, node, content: ViewContent, rv: float) -> None:
         T = translation(pad3(tp.position))
         if tp.rotation is not None:
             T[:3, :3] = tp.rotation
-            m["triad"].set_object(g.triad(0.15 * reach))
+            triad(g, m["triad"], 0.15 * reach)
         m.set_transform(T)
 
 
@@ -149,19 +158,40 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     if content.reason:
         info.lines.append(f"status: {content.status} ({content.reason})")
 
-    # Layout (scene units): the workspace around the robot's base, the joint space to its right.
-    # Everything is shifted so the middle of both is the world origin, which is where meshcat's
-    # orbit controls look.
-    ws_hi = np.full(3, reach * ws_scale)
-    ws_lo = -ws_hi
-    ws_lo[2] = 0.0 if robot.is_planar else -0.25 * ws_hi[2]
-    side = 1.5 * reach * ws_scale
-    js_offset = np.array([ws_hi[0] + 0.8 * side, 0.0, 0.5 * side])
+    # Layout (scene units): the box of everything the workspace draws, the joint-space panel to
+    # its right; the scene is shifted so the middle of both is the world origin, which is where
+    # meshcat's orbit controls look (meshcat_camera).
+    path, fv = content.path, content.failure
+    shown = [path, content.start_config, content.goal_config]
+    if fv is not None:
+        shown += [fv.after, fv.targets[:3] if len(fv.targets) else None]
+    shown += [a.configurations for a in content.alternates[:50]]
+    grid_z = -1.6 * rv if robot.is_planar else 0.0
+    ws_lo, ws_hi = workspace_box(content, shown, radius=1.35 * rv, grid_half=_grid_size(reach)[1], grid_z=grid_z,
+                                 slab=3.0 * rv)
+    ws_lo, ws_hi = ws_lo * ws_scale, ws_hi * ws_scale
     lo, hi = ws_lo.copy(), ws_hi.copy()
+    js = None
     if joint_space:
-        lo = np.minimum(lo, js_offset - 0.5 * side)
-        hi = np.maximum(hi, js_offset + 0.5 * side)
+        start_curves = content.manifold_curves("start")
+        goal_curves = content.manifold_curves("goal")
+        web = surface_web(content.plan) if content.plan is not None else []
+        arrays = [path, content.start_config[None] if content.start_config is not None else None,
+                  content.goal_config[None] if content.goal_config is not None else None]
+        arrays += [c for c, _ in start_curves + goal_curves] + web
+        if content.plan is not None:
+            arrays.append(content.plan.surface.samples)
+        if fv is not None:
+            arrays += [fv.after, fv.targets if len(fv.targets) else None]
+        arrays += [a.configurations for a in content.alternates[:50]]
+        side = 1.5 * reach * ws_scale  # the panel's longest edge
+        js = JointSpace(content, arrays, side, np.zeros(3))
+        half = 0.5 * js.scale * (js.hi - js.lo)
+        offset = np.array([ws_hi[0] + 0.3 * side + half[0], 0.5 * (ws_lo[1] + ws_hi[1]), ws_lo[2] + half[2]])
+        lo, hi = np.minimum(lo, offset - half), np.maximum(hi, offset + half)
     center = 0.5 * (lo + hi)
+    if js is not None:
+        js.offset = offset - center
 
     vis["/Background"].set_property("top_color", [0.97, 0.97, 0.98])
     vis["/Background"].set_property("bottom_color", [0.80, 0.83, 0.88])
@@ -172,17 +202,20 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     ws = vis["workspace"]
     ws.set_transform(translation(-center) @ np.diag([ws_scale] * 3 + [1.0]))
 
-    _grid(g, ws["grid"], reach, -1.6 * rv if robot.is_planar else 0.0, info)
+    _grid(g, ws["grid"], reach, grid_z, info)
     _obstacles(g, ws["obstacles"], content, rv)
     _markers(g, ws["markers"], content, rv)
-    info.legend += [(OBSTACLE, "obstacles"), (START, "start (task point, configuration)"),
-                    (GOAL, "goal (task point, configuration)")]
+    info.legend += [(OBSTACLE, "obstacles"), (START, "start (task point, configuration, manifolds)"),
+                    (GOAL, "goal (task point, configuration, manifolds)")]
+    if any(tp.rotation is not None for tp in (content.scenario.start, content.scenario.goal)):
+        info.legend += [(c, f"{a} axis of the task orientation triads") for c, a in zip(AXES, "xyz")]
 
     mesh_kind = choose_meshes(robot, meshes)
     mesh_objs = mesh_objects(robot, mesh_kind) if mesh_kind else None
     info.meshes = mesh_kind
     if mesh_kind:
         info.lines.append(f"URDF {mesh_kind} meshes shown; the capsules (what is collision checked) are translucent")
+        info.legend.append((MESH, f"URDF {mesh_kind} meshes"))
 
     for name, q, color in (("start", content.start_config, START), ("goal", content.goal_config, GOAL)):
         if q is not None:
@@ -192,30 +225,29 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
 
     main = ws["robot"]
     draw_robot(g, main, geo, ROBOT, 0.35 if mesh_objs else 1.0, meshes=mesh_objs)
-    info.legend.append((ROBOT, "robot (capsules), animated"))
+    info.legend += [(ROBOT, "robot (capsules), animated"), (JOINT, "robot joints; joint-space cursor")]
     rest = content.start_config if content.start_config is not None else np.zeros(robot.n)
     pose_robot(main, joint_frames(robot, rest[None])[0])
 
-    path, fv = content.path, content.failure
     if path is not None:
         polyline(g, ws["traces"]["nominal"], _tips(robot, path), NOMINAL)
         info.legend.append((NOMINAL, "nominal path (tip trace; joint space)"))
     if fv is not None:
         if fv.after is not None:
-            polyline(g, ws["traces"]["recovery"], _tips(robot, fv.after), RECOVERY)
+            polyline(g, ws["traces"]["recovery"], _tips(robot, fv.after), recovery_color(fv.source))
         for i, q in enumerate(fv.targets[:3]):
             node = ws["ghosts"][f"target{i}"]
             draw_robot(g, node, geo, RECOVERY, 0.22, joints=False)
             pose_robot(node, joint_frames(robot, q[None])[0])
-        info.legend.append((LOCKED, f"locked joint {fv.joint + 1}"))
+        info.legend.append((LOCKED, f"locked joint {fv.joint + 1} (its hyperplane in joint space)"))
         if fv.after is not None:
-            info.legend.append((RECOVERY, f"recovery path ({fv.source})"))
-        elif len(fv.targets):
+            info.legend.append((recovery_color(fv.source), f"recovery path ({fv.source})"))
+        if len(fv.targets):
             info.legend.append((RECOVERY, "free goal configurations with the joint locked"))
         valid = {True: "valid", False: "INVALID", None: "not checked"}[fv.valid]
         info.lines.append(f"failure: joint {fv.joint + 1} locks at {math.degrees(fv.value):.2f} deg, "
                           f"t = {fv.t:.3f} of the nominal path; recovery: "
-                          + (f"{len(fv.after)} states, {valid}" if fv.after is not None else "none"))
+                          + (f"{len(fv.after)} states from the {fv.source}, {valid}" if fv.after is not None else "none"))
     for k, alt in enumerate(content.alternates[:50]):
         polyline(g, ws["traces"]["alternates"][f"a{k}"], _tips(robot, alt.configurations), ALTERNATE, opacity=0.6)
     if content.alternates:
@@ -238,22 +270,7 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
                 capsule(g, locked[f"link{a}"], length, 1.15 * radius, red)
         locked.set_transform(np.diag([1e-4] * 3 + [1.0]))
 
-    # Joint space.
-    js = None
-    if joint_space:
-        arrays = [path, content.start_config[None] if content.start_config is not None else None,
-                  content.goal_config[None] if content.goal_config is not None else None]
-        start_curves = content.manifold_curves("start")
-        goal_curves = content.manifold_curves("goal")
-        arrays += [c for c, _ in start_curves + goal_curves]
-        web = surface_web(content.plan) if content.plan is not None else []
-        arrays += web
-        if content.plan is not None:
-            arrays.append(content.plan.surface.samples)
-        if fv is not None:
-            arrays += [fv.after, fv.targets if len(fv.targets) else None]
-        arrays += [a.configurations for a in content.alternates[:50]]
-        js = JointSpace(content, arrays, side, js_offset - center)
+    if js is not None:
         draw_joint_space(g, vis["joint_space"], content, js, start_curves, goal_curves, web, info)
 
     # Animation (with a failure, a ghost goes on along the nominal path).
@@ -267,13 +284,14 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     if frames is not None:
         vis.set_animation(frames, play=play, repetitions=1_000_000)
 
-    # Camera: from the front, above, far enough to see both subtrees (meshcat's camera is
-    # 75° vertical field of view, in a Y-up frame under /Cameras/default/rotated).
-    width = float(np.max(hi - lo))
-    distance = 0.36 * width / math.tan(math.radians(30.0)) + 0.25 * float((hi - lo)[1])
-    direction = np.array([0.0, -0.45, 0.89]) if robot.is_planar else np.array([0.2, -0.9, 0.4])
-    eye = distance * direction / np.linalg.norm(direction)
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [float(eye[0]), float(eye[2]), float(-eye[1])])
+    # Camera: the whole scene box in view, looking at its centre (the origin).
+    w = view_direction(robot.is_planar)
+    distance = fit_distance(lo - center, hi - center, np.zeros(3), w)
+    set_camera(vis, distance * w)
+    info.camera = (distance * w, np.zeros(3), (lo - center, hi - center))
+    size = hi - lo
+    info.lines.append(f"camera: framed on the scene box {size[0]:.3g} x {size[1]:.3g} x {size[2]:.3g} (scene units), "
+                      f"at distance {distance:.3g}")
     for note in content.notes:
         info.lines.append(f"note: {note}")
     return info
