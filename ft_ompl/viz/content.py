@@ -272,7 +272,7 @@ def _failure_view(scenario: Scenario, path: np.ndarray, plan, alternates: Sequen
 
         found = replan_recovery(plan_result, q_fail, joint, replan_budget)
         if found.path is not None:
-            valid, bad = _check_alternate(scenario, found.path, joint)
+            valid, bad = _check_alternate(scenario, found.path, joint, "the replanned recovery")
             return FailureView(t=t, joint=joint, value=float(q_fail[joint]), configuration=q_fail, before=before,
                                after=found.path, valid=valid, source=REPLANNED_SOURCE, targets=targets,
                                note="; ".join(x for x in (note, "recovery " + found.reason, bad) if x))
@@ -281,18 +281,19 @@ def _failure_view(scenario: Scenario, path: np.ndarray, plan, alternates: Sequen
                        valid=None, source="none", note="; ".join(x for x in (note, why) if x), targets=targets)
 
 
-def _check_alternate(scenario: Scenario, q: np.ndarray, joint: int) -> tuple[bool, str]:
+def _check_alternate(scenario: Scenario, q: np.ndarray, joint: int,
+                     what: str = "the alternate trajectory") -> tuple[bool, str]:
     """The viewer's own check of a stored alternate trajectory: the joint stays locked, the
     polyline is collision free and within limits (at the scenario's resolution), it ends on the goal."""
     from ft_ompl.kinematics import task_errors_batch
     from ft_ompl.pipeline import make_validator
 
     if np.ptp(q[:, joint]) > 1e-9:
-        return False, f"the alternate trajectory moves the locked joint {joint + 1}"
+        return False, f"{what} moves the locked joint {joint + 1}"
     if not make_validator(scenario, conservative=False).check_polyline(q):
-        return False, "the alternate trajectory collides or leaves the limits"
+        return False, f"{what} collides or leaves the limits"
     if float(task_errors_batch(scenario.robot, q[-1:], scenario.goal)[0]) > 1e-6:
-        return False, "the alternate trajectory does not end on the goal"
+        return False, f"{what} does not end on the goal"
     return True, ""
 
 

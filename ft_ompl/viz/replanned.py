@@ -40,6 +40,8 @@ def replan_recovery(plan_result, configuration: np.ndarray, joint: int, budget: 
         rec = recover_from(plan_result, int(joint), q=np.asarray(configuration, dtype=float), budget=float(budget))
     except RecoveryInputError as exc:
         return ReplannedRecovery(path=None, reason=f"no replanned recovery: {exc}")
+    except ImportError as exc:  # OMPL is an optional layer for the viewer: say so, show the rest
+        return ReplannedRecovery(path=None, reason=f"no replanned recovery: replanning needs OMPL ({exc})")
     if rec.path is None:
         return ReplannedRecovery(path=None, reason=rec.reason)
     return ReplannedRecovery(path=np.asarray(rec.path, dtype=float), reason=rec.reason)
