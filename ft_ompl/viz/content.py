@@ -61,7 +61,8 @@ class FailureView:
     with the joint locked (from the failure configuration), or None when the plan has none.
     `source` says where `after` comes from: "certificate" (FailurePlan.recover), "plan file"
     (an alternate trajectory stored in the file; `valid` is then the viewer's own check: locked
-    joint constant, collision free, ending on the goal) or "none". `targets` are free goal
+    joint constant, collision free, ending on the goal), `replanned.REPLANNED_SOURCE` (plans
+    without a certificate: reduced-space replanning, not certified; `valid` the same check) or "none". `targets` are free goal
     configurations with the joint locked (for plans without a recovery path), possibly empty."""
 
     t: float

@@ -36,8 +36,9 @@ import numpy as np
 
 from ft_ompl.viz.content import ViewContent, surface_web
 from ft_ompl.viz.meshcat_base import (ALTERNATE, AXES, GOAL, GRID, JOINT, LOCKED, MESH, NOMINAL, OBSTACLE,
-                                      RECOVERY, ROBOT, START, import_meshcat, recovery_color, triad, pad3, path_length, polyline, resample, rotation_from_to,
-                                      segment_frame, segments, translation)
+                                      RECOVERY, ROBOT, START, import_meshcat, pad3, path_length, polyline,
+                                      recovery_color, resample, rotation_from_to, segment_frame, segments,
+                                      translation, triad)
 from ft_ompl.viz.meshcat_robot import (RobotGeometry, capsule, choose_meshes, draw_robot, joint_frames, material_of,
                                        mesh_objects, pose_robot)
 from ft_ompl.viz.meshcat_camera import fit_distance, set_camera, view_direction, workspace_box
