@@ -104,6 +104,16 @@ def _box_arrays(boxes: list, d: int) -> tuple[np.ndarray, ...]:
             np.ascontiguousarray(np.linalg.norm(half, axis=1)))
 
 
+def _kernel_states(q: np.ndarray) -> np.ndarray:
+    """q as the kernels take configurations: (N, n) float64, C-contiguous and writable. numba
+    compiles a kernel once per argument type, and writable and read-only arrays are different
+    types: the (few) read-only batches, the manifold samples, are copied so that these kernels
+    and the `chain_points` inside them (also called on the kernels' own writable scratch
+    configurations) compile once."""
+    q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+    return q if q.flags.writeable else q.copy()
+
+
 @lru_cache(maxsize=4096)
 def _coarse_first(length: int) -> np.ndarray:
     """0..length-1 with every 4th index first: colliding paths are usually caught early."""
@@ -230,7 +240,7 @@ class CollisionChecker:
     # --- batches -----------------------------------------------------------------------------
     def is_free_batch(self, q: np.ndarray) -> np.ndarray:
         """(N,) bool for configurations (N, n)."""
-        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        q = _kernel_states(q)
         if self.backend == "numpy":
             return self.clearance_batch(q) > 0.0
         self.checks += q.shape[0]
@@ -238,7 +248,7 @@ class CollisionChecker:
 
     def clearance_batch(self, q: np.ndarray) -> np.ndarray:
         """(N,) smallest signed distance for configurations (N, n), in the robot's length unit."""
-        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        q = _kernel_states(q)
         self.checks += q.shape[0]
         if self.backend == "kernel":
             return collision_kernels.states_clearance(q, False, *self._kernel)
@@ -254,7 +264,7 @@ class CollisionChecker:
         value), then the distance from each joint's axis to each capsule (the continuum
         bounds' levers); see `collision_kernels.states_link_clearance` (kernel backend for every
         obstacle kind)."""
-        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        q = _kernel_states(q)
         self.checks += q.shape[0]
         return collision_kernels.states_link_clearance(q, *self._kernel)
 

@@ -118,7 +118,15 @@ def _seg_box_d2(a, b, center, rot, half, d):
                 if 0.0 < t < 1.0:
                     ts[count] = t
                     count += 1
-    ts = np.sort(ts[:count])
+    # Insertion sort of the <= 2d + 2 break points: the same order as np.sort, without
+    # compiling numba's quicksort (about 2 s on a cold cache) for a handful of values.
+    for k in range(1, count):
+        t = ts[k]
+        m = k - 1
+        while m >= 0 and ts[m] > t:
+            ts[m + 1] = ts[m]
+            m -= 1
+        ts[m + 1] = t
     best = np.inf
     for k in range(count - 1):
         t0, t1 = ts[k], ts[k + 1]

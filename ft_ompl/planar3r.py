@@ -162,7 +162,8 @@ def resample(l1, l2, l3, x, y, phi, elbow, step, closed):
         for k in range(n):
             phi2[j] = phi[k]
             el2[j] = elbow[k]
-            q2[j] = q[k]
+            for i in range(3):  # element-wise: an array-slice copy costs seconds of compiling
+                q2[j, i] = q[k, i]
             j += 1
             if k < n - 1:
                 d2 = 0.0
