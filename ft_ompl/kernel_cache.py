@@ -17,6 +17,11 @@ installs (or versions) share the folder safely, and an upgrade recompiles what c
 
 `configure()` runs when `ft_ompl` is imported, before any kernel module is, and costs a few
 file-system calls: it imports nothing heavy.
+
+`CompileClock` measures what numba spends compiling (not loading from this cache) while it is
+active, per kernel: `plan` uses it to report the compile time that was left inside the planning
+(none once the warm-up, `ft_ompl.kernel_warmup`, covered the method), and `ft-ompl bench
+coldstart` to name what a first run compiles.
 """
 
 from __future__ import annotations
@@ -24,9 +29,10 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
-__all__ = ["cache_dir", "configure"]
+__all__ = ["cache_dir", "configure", "CompileClock"]
 
 
 def _user_cache_root() -> Path:
@@ -70,3 +76,45 @@ def configure() -> Path:
     if numba is not None:  # numba read its configuration at import: set it there too
         numba.config.CACHE_DIR = str(path)
     return path
+
+
+class CompileClock:
+    """A context manager: the wall-clock seconds numba spends compiling kernels while it is
+    active (`seconds`, outermost compilations only: a kernel compiled inside another one's
+    compilation is counted once, in its caller) and, per kernel, how many specialisations
+    (signatures) were compiled and their seconds (`kernels`: "module.name" -> [count, seconds],
+    inner kernels included). Loading a kernel from the cache is not compiling and is not counted."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self.kernels: dict[str, list] = {}
+        self._starts: list[float] = []
+        self._listener = None
+
+    def __enter__(self) -> "CompileClock":
+        from numba.core import event
+
+        clock = self
+
+        class _Listener(event.Listener):
+            def on_start(self, ev: event.Event) -> None:
+                clock._starts.append(time.perf_counter())
+
+            def on_end(self, ev: event.Event) -> None:
+                dt = time.perf_counter() - clock._starts.pop()
+                func = getattr(ev.data.get("dispatcher"), "py_func", None)
+                name = f"{func.__module__}.{func.__qualname__}" if func is not None else "?"
+                entry = clock.kernels.setdefault(name, [0, 0.0])
+                entry[0] += 1
+                entry[1] += dt
+                if not clock._starts:
+                    clock.seconds += dt
+
+        self._listener = _Listener()
+        event.register("numba:compile", self._listener)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        from numba.core import event
+
+        event.unregister("numba:compile", self._listener)

@@ -19,12 +19,15 @@ setup serves several methods. Plan files are written and read by `ft_ompl.planfi
 
 from __future__ import annotations
 
+import logging
 import time
 from typing import Callable
 
 import numpy as np
 from ompl import geometric as og
 
+from ft_ompl.kernel_cache import CompileClock
+from ft_ompl.kernel_warmup import warm_up
 from ft_ompl.ompl_bridge import FailureSurfacePlanner, GridPlanner, ParedisKhoslaPlanner
 from ft_ompl.ompl_bridge.planners import termination_condition
 from ft_ompl.ompl_bridge.setup import ScenarioSetup, scenario_setup
@@ -34,6 +37,8 @@ from ft_ompl.scenario import Scenario
 from ft_ompl.validation import densify
 
 __all__ = ["METHODS", "plan", "run_method"]
+
+log = logging.getLogger(__name__)
 
 
 def _unreachable(scenario: Scenario, method: str, ctx: ScenarioSetup) -> PlanResult | None:
@@ -116,15 +121,29 @@ def run_method(scenario: Scenario, ctx: ScenarioSetup, method: str, time_limit: 
 
 
 def plan(scenario: Scenario, method: str = "surface", *, time_limit: float | None = None) -> PlanResult:
-    """Plan a scenario with one of `METHODS`; `time_limit` (s) defaults to the scenario's."""
+    """Plan a scenario with one of `METHODS`; `time_limit` (s) defaults to the scenario's.
+
+    The kernels are warmed up first (`ft_ompl.kernel_warmup`: loaded, or compiled on a cold
+    cache), before the setup and the planner's clock: timings_ms["warm_up"] is that step
+    ("warm_up_compile" the part of it numba spent compiling), "compile" what numba still compiled
+    after it, and "plan_total" the setup and the
+    planning without the warm-up, comparable between a first and a later run (all ms)."""
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+    warm = warm_up(scenario, method)
     t0 = time.perf_counter()
-    ctx = scenario_setup(scenario)
-    t_setup = time.perf_counter() - t0
-    result = _unreachable(scenario, method, ctx) or METHODS[method](scenario, ctx, time_limit or scenario.planner.time_limit)
+    with CompileClock() as late:
+        ctx = scenario_setup(scenario, validator=warm.validator)
+        t_setup = time.perf_counter() - t0
+        result = _unreachable(scenario, method, ctx) or METHODS[method](scenario, ctx,
+                                                                        time_limit or scenario.planner.time_limit)
     result.timings_ms = dict(result.timings_ms)
     result.timings_ms["setup"] = 1e3 * t_setup
     result.timings_ms["trace"] = 1e3 * (ctx.start_manifolds.trace_time + ctx.goal_manifolds.trace_time)
     result.timings_ms["plan_total"] = 1e3 * (time.perf_counter() - t0)
+    result.timings_ms["warm_up"] = 1e3 * warm.seconds
+    result.timings_ms["warm_up_compile"] = 1e3 * warm.compile_seconds
+    result.timings_ms["compile"] = 1e3 * late.seconds
+    if late.kernels:  # a kernel the warm-up does not reach: name it, so it can be added there
+        log.info("compiled inside the planning (not by the warm-up): %s", ", ".join(sorted(late.kernels)))
     return result

@@ -1,5 +1,6 @@
 """Compiled kernels are cached per user, never inside the installed package (issue 19)."""
 
+import json
 import os
 import shutil
 import stat
@@ -62,7 +63,11 @@ def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
     """A copy of the package in a read-only folder (as a system site-packages would be) plans a
     bundled scenario from a cold kernel cache; the install folder is left exactly as it was and the
     kernels land in the user's cache folder. (As root the permission bits do not stop writes, so
-    the check is on the folder's content, which is the property that matters.)"""
+    the check is on the folder's content, which is the property that matters.)
+
+    The same runs check the plan's timings (issue 16): on the cold cache, compiling happens in the
+    kernel warm-up, none inside the planning, whose time stays comparable to the second run's
+    (a fresh interpreter on the now warm cache, where the warm-up only loads)."""
     site = tmp_path / "site"
     shutil.copytree(ROOT / "ft_ompl", site / "ft_ompl", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     before = sorted(str(p.relative_to(site)) for p in site.rglob("*"))
@@ -71,19 +76,29 @@ def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
     cache_home = tmp_path / "cache"
     env = _clean_env(PYTHONPATH=str(site), XDG_CACHE_HOME=str(cache_home), HOME=str(tmp_path / "home"),
                      PYTHONDONTWRITEBYTECODE="1")
-    code = ("import sys, ft_ompl; from ft_ompl.scenario import load_scenario; from ft_ompl.methods import plan; "
+    code = ("import json, sys, ft_ompl; from ft_ompl.scenario import load_scenario; from ft_ompl.methods import plan; "
             f"assert ft_ompl.__file__.startswith({str(site)!r}), ft_ompl.__file__; "
-            f"r = plan(load_scenario({str(ROOT / 'scenarios' / 'planar3r_scattered.toml')!r})); "
-            "print(r.status.value)")
+            f"r = plan(load_scenario({str(ROOT / 'scenarios' / 'planar3r_corridor.toml')!r})); "
+            "print(json.dumps({'status': r.status.value, 'timings_ms': r.timings_ms}))")
+    runs = []
     try:
-        out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
-                             timeout=300)
+        for _ in ("cold", "warm"):
+            out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                                 timeout=300)
+            assert out.returncode == 0, out.stderr[-2000:]
+            runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
     finally:
         for p in [site, *site.rglob("*")]:
             p.chmod(p.stat().st_mode | stat.S_IWUSR)
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.strip() == "certified"
+    assert [r["status"] for r in runs] == ["certified", "certified"]
     after = sorted(str(p.relative_to(site)) for p in site.rglob("*"))
     assert after == before, f"written into the install folder: {sorted(set(after) - set(before))[:5]}"
     cached = list((cache_home / "ft_ompl" / "numba").rglob("*.nbi"))
     assert len(cached) >= 5, "the kernels were not cached in the user's cache folder"
+    cold, warm = (r["timings_ms"] for r in runs)
+    assert cold["warm_up_compile"] > 1000.0, cold  # the cache was cold: the warm-up compiled
+    assert cold["compile"] == 0.0 and warm["compile"] == 0.0, (cold, warm)  # nothing left to the planning
+    assert warm["warm_up_compile"] == 0.0, warm  # the second run loaded every kernel from the cache
+    assert cold["plan_total"] < cold["warm_up"], cold
+    # Comparable, on a shared machine: a kernel compiled inside the planning costs seconds.
+    assert cold["plan_total"] < 4.0 * warm["plan_total"] + 500.0, (cold, warm)

@@ -69,7 +69,7 @@ def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: 
     the continuous continuation of its IK solution (Newton steps once the error is small).
     Compiled (`chain_kernels.track_locked_batch`)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
-    locked = np.ascontiguousarray(np.broadcast_to(np.asarray(locked, dtype=np.int64), (len(q),)))
+    locked = np.array(np.broadcast_to(np.asarray(locked, dtype=np.int64), (len(q),)))  # writable: one kernel type
     data = robot.kernel_data
     if data.planar:
         tp = np.ascontiguousarray(target.position, dtype=float)

@@ -69,8 +69,12 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
                                         if g["kind"] == "continuum" else f"samples (checked every {g['resolution_deg']:g} deg)"))
     elif sc.planner.conservative and st.get("continuum_last_failure"):
         lines.append(f"  continuum: last failure: {st['continuum_last_failure']}")
-    t = result.timings_ms
+    t = dict(result.timings_ms)
+    warm, compiling, late = (t.pop(k, None) for k in ("warm_up", "warm_up_compile", "compile"))
     lines.append("  time (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()))
+    if warm is not None:  # kept apart: on a cold kernel cache it is mostly numba compiling
+        lines.append(f"  kernel warm-up (ms, before the planner's clock): {warm:.1f}, of which compiling "
+                     f"{compiling or 0.0:.1f}" + (f"; compiled inside the planning: {late:.1f}" if late else ""))
     if args.out:
         lines.append(f"  plan written to {args.out} ({'full' if args.full else 'compact'} layout)")
     if args.plot:
