@@ -289,6 +289,13 @@ def bench_continuum(**kw: object) -> dict:
     return run(**kw)
 
 
+def bench_coldstart(**kw: object) -> dict:
+    """First run against a later one on an empty kernel cache: see `ft_ompl.coldstart_bench`."""
+    from ft_ompl.coldstart_bench import bench_coldstart as run
+
+    return run(**kw)
+
+
 BENCHMARKS: dict[str, Callable[..., dict]] = {
     "recovery": bench_recovery,
     "spatial": bench_spatial,
@@ -298,6 +305,8 @@ BENCHMARKS: dict[str, Callable[..., dict]] = {
     "collision": bench_collision,
     "kinematics": bench_kinematics,
     "workspace": bench_workspace,
+    # A minute: fresh interpreters on an empty kernel cache (--install: and a pip install).
+    "coldstart": bench_coldstart,
     # Minutes: 110 scenarios, each planned by grid, surface and pk.
     "grid": bench_grid,
     # Minutes: a whole optimisation, kept apart from the quick benchmarks.

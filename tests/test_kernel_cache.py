@@ -9,6 +9,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import ft_ompl
@@ -102,3 +103,28 @@ def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
     assert cold["plan_total"] < cold["warm_up"], cold
     # Comparable, on a shared machine: a kernel compiled inside the planning costs seconds.
     assert cold["plan_total"] < 4.0 * warm["plan_total"] + 500.0, (cold, warm)
+
+
+def test_compile_clock_counts_compiling_once_per_specialisation():
+    from numba import njit
+
+    @njit  # not cached: defined here, so it compiles now whatever the cache holds
+    def twice(x):
+        return 2 * x
+
+    with kernel_cache.CompileClock() as clock:
+        twice(1.0)
+        twice(2.0)  # the same specialisation: nothing more to compile
+    name = f"{__name__}.test_compile_clock_counts_compiling_once_per_specialisation.<locals>.twice"
+    assert clock.kernels[name][0] == 1 and clock.seconds > 0.0
+    seconds = clock.seconds
+    with kernel_cache.CompileClock() as again:
+        twice(3.0)
+        twice(np.arange(3))  # a second specialisation (an int64 array)
+    assert again.kernels[name][0] == 1 and clock.seconds == seconds  # the first clock stopped at its exit
+
+
+def test_bench_install_flag_is_for_coldstart_only():
+    from ft_ompl.cli import main
+
+    assert main(["bench", "collision", "--install"]) == 2

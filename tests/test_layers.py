@@ -24,6 +24,7 @@ NON_CORE_MODULES = {
     "ft_ompl.runtime_recovery",  # off the certificate it replans with OMPL's RRTConnect
     "ft_ompl.bench",  # times the OMPL planners
     "ft_ompl.recoverability.bench",  # compares the grid with the OMPL-run methods on the study protocol
+    "ft_ompl.coldstart_bench",  # times plan and verify (OMPL) on a cold and a warm kernel cache
     "ft_ompl.continuum_bench",  # times the continuum mode against the sampled one through plan()
     "ft_ompl.study.runners",  # plans every study scenario with the OMPL methods
     "ft_ompl.study.report",  # draws the report's figures (matplotlib)

@@ -39,7 +39,9 @@ def add_benchmark(p: argparse.ArgumentParser) -> None:
 def cmd_bench(args: argparse.Namespace) -> tuple[dict, str]:
     from ft_ompl.bench import measure_ratios
 
-    out = measure_ratios(args.name, seed=args.seed)
+    if args.install and args.name != "coldstart":
+        raise InputError("--install goes with the coldstart benchmark")
+    out = measure_ratios(args.name, seed=args.seed, **({"install": True} if args.install else {}))
     width = max((len(k) for k in out), default=0)
     text = "\n".join(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}" for k, v in out.items())
     return out, text
@@ -50,3 +52,5 @@ def add_bench(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("name", choices=sorted(BENCHMARKS), help="which benchmark")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--install", action="store_true",
+                   help="coldstart: also time `pip install .` into a fresh virtual environment (slow)")
