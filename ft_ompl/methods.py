@@ -9,6 +9,10 @@
 - "grid": the resolution-complete recoverability grid (`ft_ompl.recoverability`, planar 3R arms):
   `certified` (a continuum certificate), `infeasible` (a proof that no failure-tolerant path
   exists) or `undecided` at the box size,
+- "lazy": lazy recoverability (`ft_ompl.ompl_bridge.lazy_planner`, 7-DOF arms as well as planar):
+  candidate paths under the necessary-condition checker, every state's recovery after each
+  failure-prone lock planned in the reduced space; `certified` (at the checked states),
+  `no_tolerant_path` or `no_feasible_start`,
 - "rrtconnect": OMPL's RRTConnect from the free start manifold to the goal manifold (a plain,
   unprotected path: the comparison that fault injection is run on).
 
@@ -25,7 +29,7 @@ from typing import Callable
 import numpy as np
 from ompl import geometric as og
 
-from ft_ompl.ompl_bridge import FailureSurfacePlanner, GridPlanner, ParedisKhoslaPlanner
+from ft_ompl.ompl_bridge import FailureSurfacePlanner, GridPlanner, LazyRecoverabilityPlanner, ParedisKhoslaPlanner
 from ft_ompl.ompl_bridge.planners import termination_condition
 from ft_ompl.ompl_bridge.setup import ScenarioSetup, scenario_setup
 from ft_ompl.pipeline import ScenarioManifolds
@@ -68,6 +72,11 @@ def _plan_grid(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock:
     return _solve_certifying(GridPlanner(ctx.si, scenario, budget=time_limit), ctx, time_limit, clock)
 
 
+def _plan_lazy(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock: str = "wall") -> PlanResult:
+    planner = LazyRecoverabilityPlanner(ctx.si, scenario, starts=ctx.starts, start_manifolds=ctx.start_manifolds)
+    return _solve_certifying(planner, ctx, time_limit, clock)
+
+
 def _plan_rrtconnect(scenario: Scenario, ctx: ScenarioSetup, time_limit: float, clock: str = "wall") -> PlanResult:
     t0 = time.perf_counter()
     result = PlanResult(status=PlanStatus.NO_PATH, method="rrtconnect", scenario=scenario,
@@ -97,6 +106,7 @@ METHODS: dict[str, Callable[..., PlanResult]] = {  # (scenario, setup, time_limi
     "surface": _plan_surface,
     "pk": _plan_pk,
     "grid": _plan_grid,
+    "lazy": _plan_lazy,
     "rrtconnect": _plan_rrtconnect,
 }
 
