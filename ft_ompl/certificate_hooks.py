@@ -19,6 +19,7 @@ import numpy as np
 
 from ft_ompl.angles import nearest_representative, torus_difference
 from ft_ompl.baselines import PKPlan
+from ft_ompl.lazy import LazyPlan
 from ft_ompl.pipeline import FailurePlan
 from ft_ompl.recoverability.planner import GridPlan, recovery_path
 from ft_ompl.surface import recover as surface_recover
@@ -157,6 +158,32 @@ def _grid_hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float
                          reason="" if valid else "the recovery path collides or leaves the limits")
 
 
+def _lazy_hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
+    """Lazy recoverability: certified at its checked states only, so a measured q is on the
+    certificate only when q[joint] is exactly the locked value of a checked state (modulo 2π
+    for a wrapping joint) within `tolerance` of it; its stored recovery then applies (the
+    connection q -> state keeps the joint there). Anywhere else None: a stored recovery of
+    another lock value is no recovery, and the run-time layer replans (uncertified)."""
+    plan: LazyPlan = ctx.certificate
+    if joint not in plan.joints:
+        return None
+    wraps = ctx.robot.wraps
+    same = np.nonzero(torus_difference(plan.path[:, joint], q[joint], wraps[joint]) == 0.0)[0]
+    if same.size == 0:
+        return None
+    dist = np.abs(torus_difference(q, plan.path[same], wraps)).max(axis=1)
+    best = int(np.argmin(dist))
+    if dist[best] > tolerance:
+        return None
+    k = int(same[best])
+    rec = plan.recovery(k, joint)
+    valid = bool(ctx.validator.check_polyline(rec))
+    return _from_measured(ctx, q, joint, plan.path[k], rec, valid,
+                          "" if valid else "the stored recovery collides or leaves the limits",
+                          f"lazy: stored recovery of checked state {k}", float(dist[best]))
+
+
 register_certificate_hook(FailurePlan, _surface_hook)
 register_certificate_hook(GridPlan, _grid_hook)
 register_certificate_hook(PKPlan, _pk_hook)
+register_certificate_hook(LazyPlan, _lazy_hook)

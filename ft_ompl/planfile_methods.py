@@ -19,6 +19,7 @@ from ft_ompl.baselines import PKPlan
 from ft_ompl.kinematics import TaskPoint
 from ft_ompl.monotonic import Shapes, is_monotone_region
 from ft_ompl.pipeline import FailurePlan
+from ft_ompl.planfile_lazy import read_lazy, write_lazy
 from ft_ompl.planfile_check import (SAME_TOL, TASK_TOL, CommonPart, Inconsistency, PlanMethod, ReadOut, Reader,
                                     certificate_absent, compare_paths, stated_resolution)
 from ft_ompl.result import PlanResult
@@ -334,6 +335,8 @@ PLAN_METHODS: dict[str, PlanMethod] = {
                      keys=("pk",), write=_write_pk, read=_read_pk),
     "grid": PlanMethod(statuses=("certified", "infeasible", "undecided", "unreachable"), needs_path=("certified",),
                        keys=("grid",), write=_write_grid, read=_read_grid),
+    "lazy": PlanMethod(statuses=("certified", "no_tolerant_path", "no_feasible_start", "unreachable"),
+                       needs_path=("certified",), keys=("lazy",), write=write_lazy, read=read_lazy),
     "rrtconnect": PlanMethod(statuses=("unprotected", "no_path", "unreachable"), needs_path=("unprotected",),
                              keys=(), write=_write_plain, read=_read_plain),
 }

@@ -14,7 +14,12 @@ A plan file is untrusted input, so before injecting anything `verify_plan` also 
   the scenario's collision resolution;
 - the certificate as regenerated: surface — every window sample's path and the paths between
   neighbouring samples (the continuity rule, DESIGN.md section 6); pk — the alternate trajectory
-  of every node posture (locked joint constant, free, ending on the goal).
+  of every node posture (locked joint constant, free, ending on the goal); lazy — every stored
+  recovery of every checked state (locked joint exactly constant, free, ending on the goal).
+
+The lazy certificate holds at its checked states only, so each injection's certificate
+recovery is taken at the checked state nearest the injection time (the independent replan
+stays at the injection time itself).
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from ft_ompl.ompl_bridge.setup import reduced_setup
 from ft_ompl.pipeline import make_validator
 from ft_ompl.post_failure import post_failure_configurations
 from ft_ompl.baselines import PKPlan
+from ft_ompl.lazy import LazyPlan
 from ft_ompl.pipeline import FailurePlan
 from ft_ompl.planfile import PlanFile, read_plan_file
 from ft_ompl.planfile_check import Inconsistency, compare_paths
@@ -187,7 +193,33 @@ def _check_certificate(result: PlanResult, validator: PathValidator) -> tuple[bo
                         float(task_errors_batch(sc.robot, q[-1:], sc.goal)[0]) > 1e-6:
                     return False, f"the alternate trajectory of node {m} for joint {j + 1} fails"
         return True, ""
+    if isinstance(cert, LazyPlan):
+        return _check_lazy(cert, validator)
     return None, ""
+
+
+def _check_lazy(cert: LazyPlan, validator: PathValidator) -> tuple[bool, str]:
+    """Every stored recovery (each checked state, each failure-prone joint): starts exactly at
+    its state, the locked joint exactly constant, free and within the limits at the resolution
+    (one batched check), ends on the goal within 1e-6."""
+    sc = cert.scenario
+    dense = {(k, j): cert.recovery(k, j) for k in range(len(cert.path)) for j in cert.joints}
+    for (k, j), q in dense.items():
+        if not np.array_equal(q[0], cert.path[k]) or not np.all(q[:, j] == cert.path[k, j]):
+            return False, f"the recovery of checked state {k} for joint {j + 1} does not keep the joint locked there"
+    keys = list(dense)
+    ok = validator.states_valid(np.vstack([dense[key] for key in keys]))
+    sizes = np.array([len(dense[key]) for key in keys])
+    free = np.logical_and.reduceat(ok, np.concatenate([[0], np.cumsum(sizes)[:-1]]))
+    validator.stats.motions += len(keys)
+    if not free.all():
+        k, j = keys[int(np.argmin(free))]
+        return False, f"the recovery of checked state {k} for joint {j + 1} collides or leaves the limits"
+    err = task_errors_batch(sc.robot, np.array([dense[key][-1] for key in keys]), sc.goal)
+    if not (err < 1e-6).all():
+        k, j = keys[int(np.argmax(err))]
+        return False, f"the recovery of checked state {k} for joint {j + 1} does not end on the goal"
+    return True, ""
 
 
 def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 200, seed: int = 0, time_limit: float = 0.5,
@@ -248,8 +280,13 @@ def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 2
         ok, why = _replan(result, validator, goal_manifolds, q_fail, joint, time_limit, clock)
         cert_ok, cert_why = None, ""
         if certified and check_certificate:
+            # A certificate that holds at checked states only (lazy) is checked where it
+            # holds: at the checked state nearest t (the replan above stays at t).
+            t_cert = result.certificate.certified_time(t) if isinstance(result.certificate, LazyPlan) else t
+            if t_cert != t:
+                q_fail, _ = point_at_fraction(result.path, t_cert)
             try:
-                rec = result.certificate.recover(t, joint, validator=cert_validator)
+                rec = result.certificate.recover(t_cert, joint, validator=cert_validator)
             except (ValueError, IndexError, ArithmeticError) as exc:  # a certificate that cannot recover fails
                 cert_ok, cert_why = False, f"recover() failed ({exc.__class__.__name__}: {exc})"
             else:

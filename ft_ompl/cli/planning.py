@@ -54,6 +54,11 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
         lines.append(f"  fixed Cartesian path: {st.get('pk_path_points')} points, {st.get('pk_points_computed')} preimages "
                      f"({st.get('pk_preimage_samples')} postures), {st.get('pk_alternate_steps')} alternate-trajectory "
                      f"steps, {st.get('pk_validated_trajectories')} trajectories validated")
+    elif result.method == "lazy":
+        lines.append(f"  lazy recoverability: {st.get('lazy_candidates')} candidate(s), {st.get('lazy_states_checked')} states "
+                     f"checked; recoveries {st.get('lazy_recoveries_reused')} reused, {st.get('lazy_recoveries_straight')} "
+                     f"straight, {st.get('lazy_recoveries_planned')} planned, {st.get('lazy_recoveries_failed')} failed; "
+                     f"{st.get('lazy_forbidden_balls')} forbidden ball(s)")
     elif result.certificate is not None:
         lines.append(f"  failure surface: {st.get('window_samples')} window samples over {st.get('window_length_deg', 0):.1f} deg, "
                      f"shape joint {st.get('shape_joint') or 'none (all linear)'}; {st.get('windows_tried')} window(s) tried")
