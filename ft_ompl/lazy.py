@@ -65,14 +65,16 @@ class LazyOptions:
     ball around an unrecoverable state; ball_growth: factor a ball grows by when the next
     candidate fails inside 1.5 of its radii again; straight_pairs: how many of the nearest
     (start, goal) sample pairs a straight candidate is tried between before RRTConnect (each
-    candidate tries them again: the forbidden balls change); simplify_time: CPU seconds of OMPL's path
-    simplification of each candidate (fewer checked states) and of each replanned recovery."""
+    candidate tries them again: the forbidden balls change); simplify_time: seconds (wall clock, OMPL's) of its path
+    simplification of each RRTConnect candidate (fewer checked states); recovery_simplify_time:
+    the same for each replanned recovery (shorter recoveries are cheaper to reuse)."""
 
-    recovery_time: float = 0.05
+    recovery_time: float = 0.2
     straight_targets: int = 3
     ball_radius: float = 0.15
     ball_growth: float = 1.6
     simplify_time: float = 0.2
+    recovery_simplify_time: float = 0.02
     straight_pairs: int = 4096
 
 

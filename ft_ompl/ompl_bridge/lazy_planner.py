@@ -200,8 +200,8 @@ def _reduced_replanner(scenario: Scenario, validator: PathValidator, options: La
         solved = ss.solve(termination_condition(seconds, "cpu"))
         if not (bool(solved) and ss.haveExactSolutionPath()):
             return None
-        if options.simplify_time > 0:
-            ss.simplifySolution(options.simplify_time)
+        if options.recovery_simplify_time > 0:
+            ss.simplifySolution(options.recovery_simplify_time)
         x = _path_array(ss, robot.n - 1)
         full = np.empty((len(x), robot.n))
         full[:, [i for i in range(robot.n) if i != joint]] = x
@@ -250,10 +250,6 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
                          else "no free goal sample meets the necessary condition")
     else:
         ss = og.SimpleSetup(si)
-        for q in feasible:
-            st = si.allocState()
-            set_state(st, q)
-            ss.addStartState(st)
         goal = SelfMotionGoal(si, robot, scenario.goal, goal_ok, seed=scenario.planner.seed)
         ss.setGoal(goal)
         ptc = ob.PlannerTerminationCondition(lambda: bool(should_stop()))
@@ -265,6 +261,15 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
             tc = time.perf_counter()
             path = _straight_candidate(feasible, goal_ok, checker, validator, options.straight_pairs)
             if path is None:
+                allowed = feasible[checker.admissible(feasible)]  # the balls may hold some starts
+                if not len(allowed):
+                    result.reason = f"every feasible start lies in one of {len(balls)} forbidden ball(s)"
+                    break
+                ss.clearStartStates()
+                for q in allowed:
+                    st = si.allocState()
+                    set_state(st, q)
+                    ss.addStartState(st)
                 ss.setPlanner(og.RRTConnect(si))
                 solved = ss.solve(ptc)
                 if not (bool(solved) and ss.haveExactSolutionPath()):
