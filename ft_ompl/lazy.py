@@ -179,10 +179,10 @@ class LazyPlan:
 
     def recovery(self, k: int, joint: int) -> np.ndarray:
         """The stored recovery after `joint` locks at checked state k, at the resolution (rad)."""
-        w = self.waypoints[k][self.joints.index(joint)]
-        dense = densify(w, self.resolution)
-        dense[:, joint] = self.path[k, joint]
-        return dense
+        # No forcing of the locked joint here: the waypoints hold it exactly (linear
+        # interpolation keeps an equal coordinate exact), and what is returned must be what
+        # was checked.
+        return densify(self.waypoints[k][self.joints.index(joint)], self.resolution)
 
     def recover(self, t: float, joint: int, *, validator=None) -> RecoveryPath:
         """Recovery after `joint` (0-based) locks at fraction t ∈ [0, 1] of the nominal path: the
