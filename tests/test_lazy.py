@@ -249,3 +249,5 @@ def test_vectorised_necessary_condition_equals_the_checkers(plans, name):
     assert 0 < expect.sum() < len(q)
     assert np.array_equal(fast.tolerant(q), expect)
     assert np.array_equal(fast.margin(q) >= 0, expect)
+    none = _CandidateChecker(ctx.si, ctx.validator, [], sc.robot.failure_prone, ForbiddenBalls())
+    assert not none.tolerant(q).any()  # no free goal arc: no state meets the condition

@@ -90,7 +90,7 @@ class _CandidateChecker(FailureToleranceValidityChecker):
         super().__init__(si, validator, arcs, failure_prone)
         self.balls = balls
         joints = list(self.failure_prone)
-        ranges = np.array(self.ranges).reshape(len(self.ranges), -1, 2)[:, joints]  # (A, F, 2)
+        ranges = np.array(self.ranges, dtype=float).reshape(len(self.ranges), validator.robot.n, 2)[:, joints]  # (A, F, 2)
         self._joints = joints
         self._lo = ranges[..., 0]
         self._span = ranges[..., 1] - ranges[..., 0]
