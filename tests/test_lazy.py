@@ -251,3 +251,19 @@ def test_vectorised_necessary_condition_equals_the_checkers(plans, name):
     assert np.array_equal(fast.margin(q) >= 0, expect)
     none = _CandidateChecker(ctx.si, ctx.validator, [], sc.robot.failure_prone, ForbiddenBalls())
     assert not none.tolerant(q).any()  # no free goal arc: no state meets the condition
+
+
+def test_cli_plan_lazy_and_verify(capsys, tmp_path):
+    from ft_ompl.cli import main
+
+    out_file = tmp_path / "lazy.json"
+    assert main(["plan", str(SCENARIOS / "planar3r_scattered.toml"), "--method", "lazy", "--json",
+                 "--out", str(out_file)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "certified" and data["method"] == "lazy"
+    assert data["guarantee"]["kind"] == "samples" and "checked states" in data["guarantee"]["statement"]
+    assert len(data["lazy"]["recovery_paths"]) == len(data["nominal_path"])  # --json is the full layout
+    assert "recovery_paths" not in json.loads(out_file.read_text())["lazy"]  # --out is compact
+    assert main(["verify", str(out_file), "--injections", "10", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["survived"] and report["certificate_valid"] and report["certificate_recovered"] == 10
