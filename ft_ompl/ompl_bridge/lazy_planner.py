@@ -28,7 +28,7 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
-from ft_ompl.angles import TWO_PI
+from ft_ompl.angles import TWO_PI, torus_difference
 from ft_ompl.lazy import LazyOptions, LazyPlan
 from ft_ompl.lazy_check import LazyCounters, RecoverabilityCheck
 from ft_ompl.ompl_bridge.checkers import FailureToleranceValidityChecker
@@ -175,14 +175,18 @@ def _straight_candidate(starts: np.ndarray, goals: np.ndarray, checker: _Candida
     g = goals[np.linspace(0, len(goals) - 1, min(sample, len(goals))).astype(int)]
     # Nearest first, a start deep inside the necessary condition preferred (a shallow one is
     # near states whose locks barely meet the goal arcs: the recoveries are long or missing).
-    d = np.abs(s[:, None, :] - g[None, :, :]).max(axis=-1) - margin_weight * checker.margin(s)[:, None]
+    # Wrapping joints: toward the goal sample's representative nearest the start (the same
+    # configuration, reached the short way round).
+    delta = torus_difference(g[None, :, :], s[:, None, :], checker.wraps)  # (S, G, n)
+    d = np.abs(delta).max(axis=-1) - margin_weight * checker.margin(s)[:, None]
     order = np.argsort(d, axis=None, kind="stable")[:pairs]
     a, b = np.unravel_index(order, d.shape)
+    step = delta[a, b]  # (P, n)
     u = np.linspace(0.0, 1.0, 9)[None, :, None]
-    coarse = s[a][:, None, :] + u * (g[b] - s[a])[:, None, :]  # (P, 9, n)
+    coarse = s[a][:, None, :] + u * step[:, None, :]  # (P, 9, n)
     ok = checker.admissible(coarse.reshape(-1, coarse.shape[-1])).reshape(len(a), -1).all(axis=1)
     for m in np.nonzero(ok)[0][:full_checks]:
-        path = densify(np.vstack([s[a[m]], g[b[m]]]), validator.resolution)
+        path = densify(np.vstack([s[a[m]], s[a[m]] + step[m]]), validator.resolution)
         if checker.admissible(path).all() and validator.states_valid(path).all():
             return path
     return None
