@@ -160,7 +160,7 @@ def _path_array(ss: og.SimpleSetup, dim: int) -> np.ndarray:
 
 
 def _straight_candidate(starts: np.ndarray, goals: np.ndarray, checker: _CandidateChecker, validator: PathValidator,
-                        pairs: int, *, sample: int = 256, full_checks: int = 64,
+                        pairs: int, *, sample: int = 256, full_checks: int = 512,
                         margin_weight: float = 2.0) -> np.ndarray | None:
     """The shortest straight joint-space path, densified at the resolution, whose every state
     passes the candidate checks (necessary condition, balls, collision, limits), among the
