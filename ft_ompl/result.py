@@ -15,6 +15,7 @@ import numpy as np
 
 if TYPE_CHECKING:  # annotations only: a result does not need its producers at run time
     from ft_ompl.baselines.paredis_khosla import PKPlan
+    from ft_ompl.lazy import LazyPlan
     from ft_ompl.pipeline import FailurePlan
     from ft_ompl.recoverability.planner import GridPlan
     from ft_ompl.scenario import Scenario
@@ -23,7 +24,8 @@ if TYPE_CHECKING:  # annotations only: a result does not need its producers at r
 
 __all__ = ["PlanStatus", "PlanResult", "Certificate"]
 
-Certificate = Union["FailurePlan", "PKPlan", "GridPlan"]  # what a certified plan carries: it can `recover(t, joint)`
+# What a certified plan carries: it can `recover(t, joint)`.
+Certificate = Union["FailurePlan", "PKPlan", "GridPlan", "LazyPlan"]
 
 
 class PlanStatus(str, enum.Enum):
@@ -43,8 +45,8 @@ class PlanStatus(str, enum.Enum):
 @dataclass
 class PlanResult:
     """A plan of any method. `path` is the nominal (pre-failure) path, at the resolution;
-    `certificate` is the `FailurePlan` (surface), `PKPlan` (pk) or `GridPlan` (grid) of a certified
-    plan."""
+    `certificate` is the `FailurePlan` (surface), `PKPlan` (pk), `GridPlan` (grid) or `LazyPlan`
+    (lazy) of a certified plan."""
 
     status: PlanStatus
     method: str
