@@ -352,9 +352,7 @@ class PathValidator:
         if rest.size == 0:
             return ok
         if self.conservative:
-            for i in rest:
-                ok[i] = self.check_polyline(np.vstack([a[i], b[i]]))
-            self.stats.motions -= rest.size
+            ok[rest] = self.segments_certified(a[rest], b[rest])
             return ok
         states = np.maximum(2, np.ceil(np.abs(b[rest] - a[rest]).max(axis=1) / self.resolution - 1e-12).astype(int) + 1)
         ok[rest[states <= 2]] = True  # ends free and at most one resolution apart
@@ -363,6 +361,46 @@ class PathValidator:
             u = np.linspace(0.0, 1.0, int(length))[1:-1][None, :, None]  # the ends are known free
             pts = a[idx, None, :] + u * (b[idx] - a[idx])[:, None, :]  # (S', U - 2, n)
             ok[idx] = self._paths_free(pts)
+        return ok
+
+    def segments_certified(self, a: np.ndarray, b: np.ndarray, *, chunk: int = 20000) -> np.ndarray:
+        """(S,) bool: `polyline_certified` of each linear motion a[s] -> b[s] (S, n) densified at
+        the resolution, in batches of about `chunk` states (the same states, verdicts and
+        counters as one call per motion; only which failure `continuum_failure` names last may
+        differ)."""
+        a, b = np.atleast_2d(a), np.atleast_2d(b)
+        ok = np.zeros(len(a), dtype=bool)
+        if len(a) == 0:
+            return ok
+        # densify's arithmetic per motion: state i of m is a + (i/m)·(b − a), i = 0 … m.
+        steps = np.maximum(1, np.ceil(np.abs(b - a).max(axis=1) / self.resolution - 1e-12).astype(int))
+        ends = np.cumsum(steps + 1)
+        lo = 0
+        while lo < len(a):
+            hi = int(np.searchsorted(ends, ends[lo] - steps[lo] - 1 + chunk, side="right"))
+            hi = max(hi, lo + 1)
+            ok[lo:hi] = self._motions_certified(a[lo:hi], b[lo:hi], steps[lo:hi])
+            lo = hi
+        return ok
+
+    def _motions_certified(self, a: np.ndarray, b: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        seg = np.repeat(np.arange(len(a)), steps + 1)
+        i = np.arange(len(seg)) - np.repeat(np.cumsum(steps + 1) - steps - 1, steps + 1)
+        pts = a[seg] + (i / steps[seg])[:, None] * (b[seg] - a[seg])
+        if not self.checker.has_geometry:
+            return np.logical_and.reduceat(self.within_limits(pts), np.cumsum(steps + 1) - steps - 1)
+        clear = self.group_clearance(pts)
+        free = self.links.free(clear)
+        starts = np.cumsum(steps + 1) - steps - 1
+        ok = np.logical_and.reduceat(free, starts)
+        # Pieces (state i -> i + 1 of one motion) of the motions free at every state.
+        piece = np.nonzero((i < steps[seg]) & ok[seg])[0]
+        if piece.size:
+            qa, qb = pts[piece], pts[piece + 1]
+            good = self._certify(qa, qb, clear[piece], clear[piece + 1], np.zeros(piece.size), np.ones(piece.size),
+                                 lambda idx, um: qa[idx] + um[:, None] * (qb[idx] - qa[idx]), where="polyline")
+            bad = np.unique(seg[piece[~good]])
+            ok[bad] = False
         return ok
 
     def _given_clearance(self, q: np.ndarray, given: np.ndarray | None) -> np.ndarray:
