@@ -57,7 +57,8 @@ from ft_ompl.angles import nearest_representative
 from ft_ompl.kinematics import Kinematics, TaskPoint, task_errors_batch
 from ft_ompl.robot import Robot
 from ft_ompl.baselines.pk_stages import (Counters, Lookup, PathPreimage, alternate_trajectories, cartesian_path,
-                                         track_locked)
+                                         lock_meets, track_locked)
+from ft_ompl.baselines.pk_segments import data_rows, lower_groups, segments_valid
 from ft_ompl.pipeline import make_validator, trace_target
 from ft_ompl.result import PlanResult, PlanStatus
 from ft_ompl.selfmotion import TaskManifolds
@@ -191,11 +192,22 @@ class _Search:
     acceptable: list[np.ndarray | None]
     counters: Counters = field(default_factory=Counters)
     lookups: dict = field(default_factory=dict)
+    groups: dict = field(default_factory=dict)
 
     def lookup(self, k: int, robot: Robot) -> Lookup:
         if k not in self.lookups:
             self.lookups[k] = Lookup(self.pre[k].q, robot)
         return self.lookups[k]
+
+    def rows(self, k: int, validator: PathValidator) -> np.ndarray:
+        """(N, G + n·L) data rows of point k's samples (`pk_segments.data_rows`; clearances -inf
+        at the samples that are not free)."""
+        if k not in self.groups:
+            pre = self.pre[k]
+            rows = np.full((len(pre), validator.links.groups + validator.links.levers.size), -np.inf)
+            rows[pre.free] = data_rows(validator, pre.q[pre.free])
+            self.groups[k] = rows
+        return self.groups[k]
 
 
 def _preimage(scenario: Scenario, target: TaskPoint, validator: PathValidator, rng: np.random.Generator) -> PathPreimage:
@@ -226,8 +238,14 @@ def _backward_step(robot: Robot, points: Sequence[TaskPoint], k: int, search: _S
         return
     q0 = np.tile(pre.q[free], (len(joints), 1))
     locked = np.repeat(np.array(joints), free.size)
-    new, conv = track_locked(robot, q0, locked, points[k + 1])
-    search.counters.steps += len(q0)
+    # Only locks whose value can meet a tolerant posture of the next point are tracked.
+    meets = np.concatenate([lock_meets(nxt.q[search.tolerant[j][k + 1], j], pre.q[free, j], step, bool(robot.wraps[j]))
+                            for j in joints])
+    new, conv = q0.copy(), np.zeros(len(q0), dtype=bool)
+    tried = np.nonzero(meets)[0]
+    if tried.size:
+        new[tried], conv[tried] = track_locked(robot, q0[tried], locked[tried], points[k + 1])
+    search.counters.steps += tried.size
     ok = conv & (np.abs(new - q0).max(axis=1) <= options.max_joint_step)
     idx = np.nonzero(ok)[0]
     if idx.size:
@@ -240,9 +258,11 @@ def _backward_step(robot: Robot, points: Sequence[TaskPoint], k: int, search: _S
     ca = np.tile(pre.clearance[free], len(joints))
     ok[:] = False
     if idx.size:
-        # The landing point's clearance, bounded from below by its nearest sample's.
+        # The landing point's clearances, bounded from below by its nearest sample's.
         cb = validator.clearance_lower_bound(nxt.clearance[near[:, 0]][lands], near_rep[lands], new[idx])
-        ok[idx] = validator.segments_valid(q0[idx], new[idx], clear_a=ca[idx], clear_b=cb)
+        groups_b = lower_groups(validator, search.rows(k + 1, validator)[near[:, 0]][lands], near_rep[lands], new[idx])
+        data_a = np.tile(search.rows(k, validator)[free], (len(joints), 1))[idx]
+        ok[idx] = segments_valid(validator, q0[idx], new[idx], data_a, groups_b=groups_b, clear_a=ca[idx], clear_b=cb)
     ok = ok.reshape(len(joints), free.size)
     for r, j in enumerate(joints):
         search.tolerant[j][k][free] = ok[r]
@@ -263,8 +283,9 @@ def _graph(robot: Robot, search: _Search, validator: PathValidator, options: PKO
         i = np.nonzero(acc & (pre.succ >= 0))[0]
         i = i[acc[pre.succ[i]]]
         a, b = pre.q[i], pre.q[pre.succ[i]] + pre.succ_shift[i]
-        good = (validator.segments_valid(a, b, clear_a=pre.clearance[i], clear_b=pre.clearance[pre.succ[i]])
-                if i.size else np.zeros(0, bool))
+        rows = search.rows(k, validator)
+        good = (segments_valid(validator, a, b, rows[i], rows[pre.succ[i]], clear_a=pre.clearance[i],
+                               clear_b=pre.clearance[pre.succ[i]]) if i.size else np.zeros(0, bool))
         i = i[good]
         d = np.linalg.norm(b[good] - a[good], axis=1) + 1e-9
         src += [offsets[k] + i, offsets[k] + pre.succ[i]]
@@ -296,7 +317,8 @@ def _graph(robot: Robot, search: _Search, validator: PathValidator, options: PKO
         qb = nearest_representative(nxt.q[cols], qa, robot.wraps)
         close = np.abs(qb - qa).max(axis=1) <= options.max_joint_step
         rows, cols, qa, qb = rows[close], cols[close], qa[close], qb[close]
-        good = (validator.segments_valid(qa, qb, clear_a=pre.clearance[rows], clear_b=nxt.clearance[cols])
+        good = (segments_valid(validator, qa, qb, search.rows(k, validator)[rows], search.rows(k + 1, validator)[cols],
+                               clear_a=pre.clearance[rows], clear_b=nxt.clearance[cols])
                 if rows.size else np.zeros(0, bool))
         rows, cols = rows[good], cols[good]
         src.append(offsets[k] + rows)

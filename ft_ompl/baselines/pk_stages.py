@@ -18,13 +18,14 @@ import pinocchio as pin
 from scipy.spatial import cKDTree
 
 from ft_ompl import chain_kernels
+from ft_ompl.baselines import pk_kernels
 from ft_ompl.angles import TWO_PI
 from ft_ompl.kinematics import TaskPoint
 from ft_ompl.robot import Robot
 from ft_ompl.selfmotion import TaskManifolds
 from ft_ompl.validation import PathValidator
 
-__all__ = ["TRACK_TOL", "cartesian_path", "track_locked", "PathPreimage", "Lookup", "Counters",
+__all__ = ["TRACK_TOL", "cartesian_path", "track_locked", "PathPreimage", "Lookup", "Counters", "lock_meets",
            "alternate_trajectories"]
 
 TRACK_TOL = 1e-10  # unitless task error of a tracking step (positions relative to the reach)
@@ -61,13 +62,16 @@ def cartesian_path(points: Sequence[TaskPoint], step: float, *, angle_step: floa
 
 
 def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: TaskPoint, *, tol: float = TRACK_TOL,
-                 iterations: int = 12, max_step: float = 0.5, damping: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+                 iterations: int = 12, max_step: float = 0.5, damping: float = 1e-6,
+                 seed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Damped least-squares IK of many arms at once, each with joint `locked[b]` frozen
     (-1: none), from configurations q (B, n) to one target. Returns the configurations (B, n)
     and a converged flag (B,) (unitless task error below `tol`). The locked joints keep their
     values exactly. For r = 1 the locked arm is non-redundant, so from a nearby seed this is
     the continuous continuation of its IK solution (Newton steps once the error is small).
-    Compiled (`chain_kernels.track_locked_batch`)."""
+    seed (B, n): where a spatial arm's iteration starts instead of q (its locked joint is
+    reset to q's value); planar arms always start at q. Compiled
+    (`chain_kernels.track_locked_planar`; spatial arms `pk_kernels.track_locked_pose`)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
     locked = np.ascontiguousarray(np.broadcast_to(np.asarray(locked, dtype=np.int64), (len(q),)))
     data = robot.kernel_data
@@ -75,8 +79,9 @@ def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: 
         tp = np.ascontiguousarray(target.position, dtype=float)
         return chain_kernels.track_locked_planar(q, locked, data.links, tp, data.scale, tol, iterations, max_step,
                                                  damping)
-    return chain_kernels.track_locked_batch(q, locked, *data.chain, *target.kernel_target(), tol, iterations, max_step,
-                                            damping)
+    start = q if seed is None else np.ascontiguousarray(seed, dtype=float)
+    return pk_kernels.track_locked_pose(q, start, locked, *data.chain, *target.kernel_target(), tol, iterations,
+                                        max_step, damping)
 
 
 # --- preimages along the path -----------------------------------------------------------------------
@@ -154,6 +159,25 @@ class Lookup:
             return np.zeros((len(q), 0), int), np.zeros((len(q), 0))
         dist, idx = self._tree.query(self._map(np.atleast_2d(q)), k=c)
         return idx.reshape(len(q), c), dist.reshape(len(q), c)
+
+
+def lock_meets(values: np.ndarray, x: np.ndarray, step: float, wraps: bool) -> np.ndarray:
+    """(B,) bool: x[b] lies within `step` (rad) of some entry of `values` (V,) — modulo 2π for a
+    wrapping joint. The backward pass's necessary test before tracking a locked arm: its landing
+    keeps the locked joint's value and must lie within `step` (joint-space distance, so also in
+    that joint) of a sample tolerant to the lock at the next path point, so a lock value farther
+    than `step` from every such sample's value of that joint cannot be tolerant. The comparison
+    is widened by 1e-9 rad, so rounding never rejects a posture the full test would keep."""
+    x = np.asarray(x, dtype=float)
+    if values.size == 0:
+        return np.zeros(x.shape, dtype=bool)
+    v = np.sort(np.mod(values, TWO_PI) if wraps else np.asarray(values, dtype=float))
+    xx = np.mod(x, TWO_PI) if wraps else x
+    pos = np.searchsorted(v, xx)
+    d = np.minimum(np.abs(xx - v[np.maximum(pos - 1, 0)]), np.abs(xx - v[np.minimum(pos, len(v) - 1)]))
+    if wraps:  # across the seam
+        d = np.minimum(d, np.minimum(np.abs(xx - (v[0] + TWO_PI)), np.abs(xx - (v[-1] - TWO_PI))))
+    return d <= step + 1e-9
 
 
 # --- alternate trajectories ---------------------------------------------------------------------------

@@ -1,0 +1,155 @@
+"""Compiled locked-arm tracking for the fixed-path method on spatial arms (DESIGN.md section 8).
+
+`track_locked_pose` takes the steps of `chain_kernels.track_locked_batch` — damped least squares
+dq = Jᵀ (J Jᵀ + λ I)⁻¹ e with the locked joint's column of J zeroed, λ = damping · min(1, |e|),
+capped at max_step — without a temporary array per iteration: the task error and Jacobian are
+written into buffers allocated once per call, and the small symmetric positive definite system
+is solved by a Cholesky factorisation in place of a general LU solve. It also takes a seed per
+row (`seed`), where the iteration starts; the locked joint keeps the value of `q` exactly.
+
+Same contract as `track_locked_batch` (tested against it): configurations (B, n) and a
+converged flag (B,) (unitless task error below `tol`). Units: radians; errors unitless
+(positions over the reach).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ft_ompl.fk_kernels import chain_frames, mul33
+
+__all__ = ["track_locked_pose"]
+
+
+@njit(cache=True)
+def _error_jacobian(x, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, origins, zs, rot, tip, frame,
+                    lmat, err, jac):
+    """`chain_kernels.error_and_jacobian` into preallocated err (m,) and jac (m, n); returns |e|."""
+    n = x.shape[0]
+    chain_frames(x, rp, tp, axes, tip_p, origins, zs, rot, tip, True)
+    k_pos = 2 if kind == 0 else 3
+    for i in range(k_pos):
+        err[i] = (target_p[i] - tip[i]) / scale
+    for j in range(n):
+        lx, ly, lz = tip[0] - origins[j, 0], tip[1] - origins[j, 1], tip[2] - origins[j, 2]
+        zx, zy, zz = zs[j, 0], zs[j, 1], zs[j, 2]
+        jac[0, j] = (zy * lz - zz * ly) / scale
+        jac[1, j] = (zz * lx - zx * lz) / scale
+        if k_pos == 3:
+            jac[2, j] = (zx * ly - zy * lx) / scale
+    if kind == 2:
+        mul33(rot, tip_r, frame)
+        for i in range(3):
+            for j in range(3):
+                lmat[i, j] = 0.0
+        for a in range(3):
+            r0, r1, r2 = frame[0, a], frame[1, a], frame[2, a]
+            d0, d1, d2 = target_r[0, a], target_r[1, a], target_r[2, a]
+            err[3] = (err[3] if a else 0.0) + 0.5 * (r1 * d2 - r2 * d1)
+            err[4] = (err[4] if a else 0.0) + 0.5 * (r2 * d0 - r0 * d2)
+            err[5] = (err[5] if a else 0.0) + 0.5 * (r0 * d1 - r1 * d0)
+            dr = d0 * r0 + d1 * r1 + d2 * r2
+            for i in range(3):
+                ri = r0 if i == 0 else (r1 if i == 1 else r2)
+                for j in range(3):
+                    dj = d0 if j == 0 else (d1 if j == 1 else d2)
+                    lmat[i, j] -= 0.5 * (ri * dj - (dr if i == j else 0.0))
+        for j in range(n):
+            for i in range(3):
+                jac[3 + i, j] = lmat[i, 0] * zs[j, 0] + lmat[i, 1] * zs[j, 1] + lmat[i, 2] * zs[j, 2]
+    e = 0.0
+    for i in range(err.shape[0]):
+        e += err[i] * err[i]
+    return np.sqrt(e)
+
+
+@njit(cache=True)
+def _solve_spd(a, rhs, out):
+    """out = a⁻¹ rhs for a symmetric positive definite (m, m) `a` (overwritten by its Cholesky
+    factor). Returns False if the factorisation breaks down (a not numerically positive)."""
+    m = a.shape[0]
+    for j in range(m):
+        s = a[j, j]
+        for k in range(j):
+            s -= a[j, k] * a[j, k]
+        if not s > 0.0:
+            return False
+        d = np.sqrt(s)
+        a[j, j] = d
+        for i in range(j + 1, m):
+            t = a[i, j]
+            for k in range(j):
+                t -= a[i, k] * a[j, k]
+            a[i, j] = t / d
+    for i in range(m):
+        t = rhs[i]
+        for k in range(i):
+            t -= a[i, k] * out[k]
+        out[i] = t / a[i, i]
+    for i in range(m - 1, -1, -1):
+        t = out[i]
+        for k in range(i + 1, m):
+            t -= a[k, i] * out[k]
+        out[i] = t / a[i, i]
+    return True
+
+
+@njit(cache=True)
+def track_locked_pose(q, seed, locked, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, tol, iterations,
+                      max_step, damping):
+    """Locked-arm tracking of rows q (B, n) to one target, starting each from seed (B, n) with
+    joint locked[b] (-1: none) held at q[b, locked[b]]. Returns (configurations (B, n),
+    converged (B,)). See the module docstring."""
+    count, n = q.shape
+    m = 2 if kind == 0 else (3 if kind == 1 else 6)
+    out = seed.copy()
+    ok = np.zeros(count, dtype=np.bool_)
+    origins = np.empty((n, 3))
+    zs = np.empty((n, 3))
+    rot = np.empty((3, 3))
+    tip = np.empty(3)
+    frame = np.empty((3, 3))
+    lmat = np.zeros((3, 3))
+    err = np.zeros(m)
+    jac = np.zeros((m, n))
+    a = np.empty((m, m))
+    w = np.empty(m)
+    dq = np.empty(n)
+    for b in range(count):
+        x = out[b]
+        j_lock = locked[b]
+        if j_lock >= 0:
+            x[j_lock] = q[b, j_lock]
+        for _ in range(iterations + 1):
+            e = _error_jacobian(x, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, origins, zs, rot, tip,
+                                frame, lmat, err, jac)
+            if e < tol:
+                ok[b] = True
+                break
+            if j_lock >= 0:
+                for i in range(m):
+                    jac[i, j_lock] = 0.0
+            lam = damping * min(1.0, e)
+            for i in range(m):
+                for k in range(i + 1):
+                    s = 0.0
+                    for c in range(n):
+                        s += jac[i, c] * jac[k, c]
+                    a[i, k] = s
+                    a[k, i] = s
+                a[i, i] += lam
+            if not _solve_spd(a, err, w):
+                break
+            size = 0.0
+            for c in range(n):
+                s = 0.0
+                for i in range(m):
+                    s += jac[i, c] * w[i]
+                dq[c] = s
+                size += s * s
+            size = np.sqrt(size)
+            f = max_step / size if size > max_step else 1.0
+            for c in range(n):
+                x[c] += f * dq[c]
+    return out, ok
