@@ -176,7 +176,7 @@ def test_core_module_imports_no_ompl_nor_viewer(module):
 # Modules still a little over ~450 lines (issue 12): the pk baseline's certificate and search,
 # and the workspace's candidate boundaries (its crossing paths need CandidateCurve moved first,
 # or the split makes an import cycle). Nothing new may join them.
-NOT_YET_SPLIT = {"ft_ompl.baselines.paredis_khosla", "ft_ompl.workspace.candidates"}
+NOT_YET_SPLIT = {"ft_ompl.workspace.candidates"}
 
 
 def test_no_module_is_long():

@@ -35,6 +35,15 @@ preimage), each a few Newton iterations and a segment check, plus M · |F| valid
 trajectories for a nominal path of M states; the result's `stats` counts both
 (`pk_alternate_steps`, `pk_validated_trajectories`).
 
+Speed (DESIGN.md section 8's cost, issue 15): the backward pass tracks only locks whose value lies
+within one manifold step of a posture tolerant to that lock at the next point (`lock_meets`, a
+necessary condition of the landing test), tracks spatial arms with an allocation-free compiled
+kernel (`pk_kernels`), and decides most segments from per-link clearances at their ends
+(`pk_segments`) before the validator's batched check; none of it changes a verdict.
+
+Modules: the stages on one point or one lock (`pk_stages`), segment checks (`pk_segments`), the
+search graph (`pk_graph`), the certificate (`pk_certificate`); this module runs them.
+
 The certificate (`PKPlan`) carries the Cartesian path and the nominal path; `recover(t, joint)`
 is the alternate trajectory after `joint` locks at fraction t of the nominal path: the locked
 arm tracks the rest of the Cartesian path from there, joint `joint` exactly constant, ending on
@@ -46,30 +55,29 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from ft_ompl.angles import nearest_representative
-from ft_ompl.kinematics import Kinematics, TaskPoint, task_errors_batch
-from ft_ompl.robot import Robot
-from ft_ompl.baselines.pk_stages import (Counters, Lookup, PathPreimage, alternate_trajectories, cartesian_path,
-                                         lock_meets, track_locked)
-from ft_ompl.baselines.pk_segments import data_rows, lower_groups, segments_valid
+from ft_ompl.baselines.pk_certificate import PKPlan
+from ft_ompl.baselines.pk_graph import Search, realise, sample_graph, shortest
+from ft_ompl.baselines.pk_segments import lower_groups, segments_valid
+from ft_ompl.baselines.pk_stages import (PathPreimage, alternate_trajectories, cartesian_path, lock_meets,
+                                         track_locked)
+from ft_ompl.kinematics import TaskPoint
 from ft_ompl.pipeline import make_validator, trace_target
 from ft_ompl.result import PlanResult, PlanStatus
+from ft_ompl.robot import Robot
 from ft_ompl.selfmotion import TaskManifolds
-from ft_ompl.surface import RecoveryPath
-from ft_ompl.validation import PathValidator, densify, point_at_fraction
+from ft_ompl.validation import PathValidator
 
 if TYPE_CHECKING:
     from ft_ompl.scenario import Scenario
 
-# PathPreimage, cartesian_path, track_locked and alternate_trajectories live in pk_stages and
-# are re-exported here, where the method's users have always imported them from.
+# PKPlan (pk_certificate), PathPreimage, cartesian_path, track_locked and alternate_trajectories
+# (pk_stages) are re-exported here, where the method's users have always imported them from.
 __all__ = ["PKOptions", "PKPlan", "PathPreimage", "cartesian_path", "track_locked", "plan_pk",
            "alternate_trajectories"]
 
@@ -97,117 +105,7 @@ class PKOptions:
     repairs: int = 8
 
 
-# --- the certificate ----------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, kw_only=True, eq=False)
-class PKPlan:
-    """A fixed-path failure-tolerance certificate.
-
-    points: the Cartesian path (P task points); path: the nominal joint path (M, n) in radians,
-    sampled at `resolution`; next_point: (M,) the first path point each state has not reached
-    yet (P for the last state); nodes: indices into `path` of the postures chosen at the path
-    points, node_point: their path-point indices."""
-
-    scenario: Scenario
-    points: tuple[TaskPoint, ...]
-    path: np.ndarray
-    next_point: np.ndarray
-    nodes: np.ndarray
-    node_point: np.ndarray
-    resolution: float
-    max_joint_step: float
-    conservative: bool = False  # checked in the continuum (every path), not at the resolution
-
-    def nominal_path(self) -> np.ndarray:
-        return self.path
-
-    @property
-    def guarantee(self) -> dict:
-        """What the plan proves (`guarantee` of plan files): the continuum, or its samples."""
-        from ft_ompl.pipeline import guarantee
-
-        return guarantee(self.conservative, self.resolution)
-
-    def _validator(self, validator: PathValidator | None) -> PathValidator:
-        if validator is not None:
-            return validator
-        return make_validator(self.scenario, conservative=self.conservative)
-
-    def recover(self, t: float, joint: int, *, validator: PathValidator | None = None) -> RecoveryPath:
-        """The alternate trajectory after `joint` (0-based) locks at fraction t in [0, 1] of the
-        nominal path (by joint-space length, as executed): the locked arm tracks the rest of the
-        Cartesian path, joint `joint` exactly constant, and lands on the goal."""
-        validator = self._validator(validator)
-        robot = self.scenario.robot
-        q_fail, seg = point_at_fraction(self.path, t)
-        value = float(q_fail[joint])
-        nxt = np.array([min(int(self.next_point[seg]), len(self.points) - 1)])
-        ok, pos, why = alternate_trajectories(robot, self.points, q_fail[None], nxt, joint, validator,
-                                              max_joint_step=self.max_joint_step)
-        rows = pos[0, nxt[0]:]
-        path = np.vstack([q_fail[None], rows[~np.isnan(rows).any(axis=1)]])
-        path[:, joint] = value
-        if not ok[0]:
-            return RecoveryPath(joint=joint, value=value, t=t, configurations=densify(path, self.resolution),
-                                valid=False, reason=why[0])
-        landing = Kinematics(robot).solve_ik(self.scenario.goal, path[-1], locked_joint=joint, max_iterations=20)
-        if landing.converged:
-            path[-1] = landing.q
-            path[-1, joint] = value
-        at_goal = float(task_errors_batch(robot, path[-1:], self.scenario.goal)[0]) < 1e-9
-        return RecoveryPath(joint=joint, value=value, t=t, configurations=densify(path, self.resolution),
-                            valid=bool(at_goal), reason="" if at_goal else "the alternate trajectory misses the goal")
-
-    def node_trajectories(self, validator: PathValidator | None = None) -> dict[int, list[np.ndarray]]:
-        """For each failure-prone joint (0-based), the alternate trajectory from every chosen
-        posture (one list entry per node), sampled at the resolution."""
-        validator = self._validator(validator)
-        robot = self.scenario.robot
-        starts = self.path[self.nodes]
-        nxt = np.minimum(self.next_point[self.nodes], len(self.points) - 1)
-        out: dict[int, list[np.ndarray]] = {}
-        for j in robot.failure_prone:
-            _, pos, _ = alternate_trajectories(robot, self.points, starts, nxt, j, validator,
-                                               max_joint_step=self.max_joint_step)
-            trajs = []
-            for m in range(len(starts)):
-                rows = pos[m, nxt[m]:]
-                q = np.vstack([starts[m][None], rows[~np.isnan(rows).any(axis=1)]])
-                q[:, j] = starts[m, j]
-                trajs.append(densify(q, self.resolution))
-            out[j] = trajs
-        return out
-
-
 # --- the planner ----------------------------------------------------------------------------------------
-
-
-@dataclass
-class _Search:
-    """Working state of one run (per path point k: preimage, tolerant flags, acceptable)."""
-
-    pre: list[PathPreimage | None]
-    tolerant: dict[int, list[np.ndarray | None]]
-    acceptable: list[np.ndarray | None]
-    counters: Counters = field(default_factory=Counters)
-    lookups: dict = field(default_factory=dict)
-    groups: dict = field(default_factory=dict)
-
-    def lookup(self, k: int, robot: Robot) -> Lookup:
-        if k not in self.lookups:
-            self.lookups[k] = Lookup(self.pre[k].q, robot)
-        return self.lookups[k]
-
-    def rows(self, k: int, validator: PathValidator) -> np.ndarray:
-        """(N, G + n·L) data rows of point k's samples (`pk_segments.data_rows`; clearances -inf
-        at the samples that are not free)."""
-        if k not in self.groups:
-            pre = self.pre[k]
-            rows = np.full((len(pre), validator.links.groups + validator.links.levers.size), -np.inf)
-            rows[pre.free] = data_rows(validator, pre.q[pre.free])
-            self.groups[k] = rows
-        return self.groups[k]
 
 
 def _preimage(scenario: Scenario, target: TaskPoint, validator: PathValidator, rng: np.random.Generator) -> PathPreimage:
@@ -226,7 +124,7 @@ def _preimage(scenario: Scenario, target: TaskPoint, validator: PathValidator, r
     return PathPreimage(q=pre.q, succ=pre.succ, succ_shift=pre.succ_shift, free=pre.free & (c > 0), clearance=c)
 
 
-def _backward_step(robot: Robot, points: Sequence[TaskPoint], k: int, search: _Search, validator: PathValidator,
+def _backward_step(robot: Robot, points: Sequence[TaskPoint], k: int, search: Search, validator: PathValidator,
                    options: PKOptions, step: float) -> None:
     """tolerant[j][k] for every failure-prone j from tolerant[j][k+1] (DESIGN.md section 8, step 3)."""
     pre, nxt = search.pre[k], search.pre[k + 1]
@@ -268,115 +166,6 @@ def _backward_step(robot: Robot, points: Sequence[TaskPoint], k: int, search: _S
         search.tolerant[j][k][free] = ok[r]
 
 
-def _graph(robot: Robot, search: _Search, validator: PathValidator, options: PKOptions):
-    """The sample graph: nodes are acceptable postures (offset per path point), edges the
-    self-motions inside regions and the steps to the next path point. Returns (offsets,
-    edge arrays (src, dst, cost), region count, region-edge count)."""
-    P = len(search.pre)
-    offsets = np.concatenate([[0], np.cumsum([len(p) for p in search.pre])])
-    src, dst, cost = [], [], []
-    regions, region_edges = 0, 0
-    labels: list[np.ndarray] = []
-    for k in range(P):
-        pre, acc = search.pre[k], search.acceptable[k]
-        # Self-motion edges between neighbouring acceptable samples of one manifold.
-        i = np.nonzero(acc & (pre.succ >= 0))[0]
-        i = i[acc[pre.succ[i]]]
-        a, b = pre.q[i], pre.q[pre.succ[i]] + pre.succ_shift[i]
-        rows = search.rows(k, validator)
-        good = (segments_valid(validator, a, b, rows[i], rows[pre.succ[i]], clear_a=pre.clearance[i],
-                               clear_b=pre.clearance[pre.succ[i]]) if i.size else np.zeros(0, bool))
-        i = i[good]
-        d = np.linalg.norm(b[good] - a[good], axis=1) + 1e-9
-        src += [offsets[k] + i, offsets[k] + pre.succ[i]]
-        dst += [offsets[k] + pre.succ[i], offsets[k] + i]
-        cost += [d, d]
-        # Regions: connected components of the acceptable samples (union-find over the edges).
-        lab = np.arange(len(pre))
-        for s, t in zip(i, pre.succ[i]):
-            ra, rb = s, t
-            while lab[ra] != ra:
-                ra = lab[ra]
-            while lab[rb] != rb:
-                rb = lab[rb]
-            lab[max(ra, rb)] = min(ra, rb)
-        for s in range(len(lab)):
-            lab[s] = lab[lab[s]]
-        labels.append(lab)
-        regions += len(np.unique(lab[acc]))
-    for k in range(P - 1):
-        pre, nxt = search.pre[k], search.pre[k + 1]
-        a_idx = np.nonzero(search.acceptable[k])[0]
-        b_ok = np.nonzero(search.acceptable[k + 1])[0]
-        if a_idx.size == 0 or b_ok.size == 0:
-            continue
-        near, _ = Lookup(nxt.q[b_ok], robot).query(pre.q[a_idx], options.neighbours)
-        rows = np.repeat(a_idx, near.shape[1])
-        cols = b_ok[near.ravel()]
-        qa = pre.q[rows]
-        qb = nearest_representative(nxt.q[cols], qa, robot.wraps)
-        close = np.abs(qb - qa).max(axis=1) <= options.max_joint_step
-        rows, cols, qa, qb = rows[close], cols[close], qa[close], qb[close]
-        good = (segments_valid(validator, qa, qb, search.rows(k, validator)[rows], search.rows(k + 1, validator)[cols],
-                               clear_a=pre.clearance[rows], clear_b=nxt.clearance[cols])
-                if rows.size else np.zeros(0, bool))
-        rows, cols = rows[good], cols[good]
-        src.append(offsets[k] + rows)
-        dst.append(offsets[k + 1] + cols)
-        cost.append(np.linalg.norm(qb[good] - qa[good], axis=1) + 1e-9)
-        region_edges += len({(int(labels[k][r]), int(labels[k + 1][c])) for r, c in zip(rows, cols)})
-    cat = lambda xs, t: np.concatenate(xs).astype(t) if xs else np.zeros(0, t)  # noqa: E731
-    return offsets, cat(src, int), cat(dst, int), cat(cost, float), regions, region_edges
-
-
-def _shortest(offsets: np.ndarray, src, dst, cost, search: _Search, alive: np.ndarray) -> list[tuple[int, int]] | None:
-    """Dijkstra from a virtual source joined to every start posture; the cheapest reached goal
-    posture's chain as (path point, sample index) pairs, or None."""
-    P = len(search.pre)
-    total = int(offsets[-1])
-    source = total
-    starts = np.nonzero(search.acceptable[0] & alive[offsets[0] : offsets[1]])[0]
-    keep = alive[src] & alive[dst]
-    s = np.concatenate([src[keep], np.full(len(starts), source)])
-    t = np.concatenate([dst[keep], offsets[0] + starts])
-    c = np.concatenate([cost[keep], np.full(len(starts), 1e-12)])
-    graph = csr_matrix((c, (s, t)), shape=(total + 1, total + 1))
-    dist, pred = dijkstra(graph, directed=True, indices=source, return_predecessors=True)
-    goal_nodes = np.arange(offsets[P - 1], offsets[P])
-    goal_nodes = goal_nodes[np.isfinite(dist[goal_nodes])]
-    if goal_nodes.size == 0:
-        return None
-    node = int(goal_nodes[np.argmin(dist[goal_nodes])])
-    chain = []
-    while node != source and node >= 0:
-        k = int(np.searchsorted(offsets, node, side="right") - 1)
-        chain.append((k, node - int(offsets[k])))
-        node = int(pred[node])
-    return chain[::-1]
-
-
-def _realise(robot: Robot, search: _Search, chain: list[tuple[int, int]], resolution: float):
-    """Nominal path from a node chain: unwrapped postures joined linearly, sampled at the
-    resolution; next path point of every state; indices of the node states."""
-    qs = [search.pre[chain[0][0]].q[chain[0][1]]]
-    for k, i in chain[1:]:
-        qs.append(nearest_representative(search.pre[k].q[i], qs[-1], robot.wraps))
-    qs = np.array(qs)
-    ks = np.array([k for k, _ in chain])
-    parts, nxt, nodes = [], [], []
-    count = 0
-    for m in range(len(qs) - 1):
-        seg = densify(qs[m : m + 2], resolution)[:-1]
-        nodes.append(count)
-        parts.append(seg)
-        nxt.append(np.full(len(seg), ks[m] + 1))
-        count += len(seg)
-    nodes.append(count)
-    parts.append(qs[-1:])
-    nxt.append(np.array([len(search.pre)]))
-    return np.vstack(parts), np.concatenate(nxt), np.array(nodes), ks
-
-
 def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, should_stop: Callable[[], bool] | None = None,
             rng: np.random.Generator | None = None, start_manifolds: TaskManifolds | None = None,
             goal_manifolds: TaskManifolds | None = None, options: PKOptions | None = None,
@@ -403,7 +192,7 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
     points = cartesian_path([scenario.start, *via, scenario.goal], step, angle_step=options.angle_step)
     P = len(points)
     joints = list(robot.failure_prone)
-    search = _Search(pre=[None] * P, tolerant={j: [None] * P for j in joints}, acceptable=[None] * P)
+    search = Search(pre=[None] * P, tolerant={j: [None] * P for j in joints}, acceptable=[None] * P)
     result = PlanResult(status=PlanStatus.NO_TOLERANT_PATH, method="pk", scenario=scenario,
                         start_manifolds=start_manifolds, goal_manifolds=goal_manifolds)
     stats: dict = {"pk_path_points": P, "pk_cartesian_step": step}
@@ -456,7 +245,8 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
     stats["pk_acceptable_fraction"] = float(sum(a.sum() for a in search.acceptable) / sum(len(p) for p in search.pre))
     # 3. Regions, graph, search; 4. validation with repairs.
     t0 = time.perf_counter()
-    offsets, src, dst, cost, regions, region_edges = _graph(robot, search, validator, options)
+    offsets, src, dst, cost, regions, region_edges = sample_graph(robot, search, validator, neighbours=options.neighbours,
+                                                                max_joint_step=options.max_joint_step)
     stats.update({"pk_regions": regions, "pk_region_edges": region_edges})
     alive = np.ones(int(offsets[-1]) + 1, dtype=bool)
     res = settings.collision_resolution
@@ -464,12 +254,12 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
         if stop():
             timings["search"] = 1e3 * (time.perf_counter() - t0)
             return finish(PlanStatus.NO_TOLERANT_PATH, "time limit reached", "time limit")
-        chain = _shortest(offsets, src, dst, cost, search, alive)
+        chain = shortest(offsets, src, dst, cost, search, alive)
         if chain is None:
             timings["search"] = 1e3 * (time.perf_counter() - t0)
             why = "no continuous acceptable motion joins the start and goal postures along the path"
             return finish(PlanStatus.NO_TOLERANT_PATH, why, "disconnected" if attempt == 0 else "validation")
-        path, nxt, nodes, ks = _realise(robot, search, chain, res)
+        path, nxt, nodes, ks = realise(robot, search, chain, res)
         bad = np.zeros(len(path), dtype=bool)
         starts = np.minimum(nxt, P - 1)
         for j in joints:
