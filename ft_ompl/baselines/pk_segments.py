@@ -50,25 +50,54 @@ def lower_groups(validator: PathValidator, data: np.ndarray, q_known: np.ndarray
 
 def segments_valid(validator: PathValidator, a: np.ndarray, b: np.ndarray, data_a: np.ndarray | None,
                    data_b: np.ndarray | None = None, *, groups_b: np.ndarray | None = None,
-                   clear_a: np.ndarray | None = None, clear_b: np.ndarray | None = None) -> np.ndarray:
+                   clear_a: np.ndarray | None = None, clear_b: np.ndarray | None = None,
+                   levels: int = 2) -> np.ndarray:
     """(S,) bool: `validator.segments_valid(a, b, clear_a=…, clear_b=…)`, with the segments that
     the group clearances at their ends cover decided at once (module docstring). data_a (S,
     G + n·L): the data rows at a (None: no shortcut); data_b: those at b, or groups_b (S, G):
-    lower bounds of b's group clearances (then a's levers alone bound the box). Counted as
-    motions either way."""
+    lower bounds of b's group clearances (then a's levers alone bound the box). A segment not
+    covered is halved up to `levels` times (data rows at the midpoints) while every piece but
+    the uncovered ones is; in continuum mode a midpoint in contact fails it (the validator
+    would find the contact too). The rest go to the validator. Counted as motions either way."""
     a, b = np.atleast_2d(a), np.atleast_2d(b)
     if data_a is None or (data_b is None and groups_b is None) or len(a) == 0 or not validator.checker.has_geometry:
         return validator.segments_valid(a, b, clear_a=clear_a, clear_b=clear_b)
     links = validator.links
     slack = MARGIN * validator.robot.scale
+    count = len(a)
     ka = links.clearance(data_a)
     kb = links.clearance(data_b) if groups_b is None else groups_b
-    bound = links.bound(a, b, data_a, data_a if data_b is None else data_b)
-    sure = validator.within_limits(a) & validator.within_limits(b) & ((ka + kb - bound).min(axis=1) > slack)
-    sure &= (ka.min(axis=1) > slack) & (kb.min(axis=1) > slack)
-    ok = sure.copy()
-    validator.stats.motions += int(sure.sum())
-    rest = np.nonzero(~sure)[0]
+    lev_b = data_a if data_b is None else data_b
+    decided = np.zeros(count, dtype=bool)
+    ok = np.zeros(count, dtype=bool)
+    ends = validator.within_limits(a) & validator.within_limits(b) & (ka.min(axis=1) > slack) & (kb.min(axis=1) > slack)
+    # Open pieces: (segment, qa, qb, ka, kb, levers rows at a and b); a segment is certified when
+    # none of its pieces stays open.
+    seg = np.nonzero(ends)[0]
+    pa, pb, ca, cb, la, lb = a[seg], b[seg], ka[seg], kb[seg], data_a[seg], lev_b[seg]
+    for level in range(levels + 1):
+        covered = (ca + cb - links.bound(pa, pb, la, lb)).min(axis=1) > slack
+        open_seg = np.unique(seg[~covered])
+        done = np.setdiff1d(seg, open_seg)
+        decided[done], ok[done] = True, True
+        keep = ~covered
+        seg, pa, pb, ca, cb, la, lb = seg[keep], pa[keep], pb[keep], ca[keep], cb[keep], la[keep], lb[keep]
+        if seg.size == 0 or level == levels:
+            break
+        mid = 0.5 * (pa + pb)
+        dm = data_rows(validator, mid)
+        km = links.clearance(dm)
+        if validator.conservative:
+            hit = np.unique(seg[km.min(axis=1) < -slack])
+            decided[hit] = True
+        # A segment with a midpoint not clearly free goes to the validator whole.
+        alive = ~decided[seg] & ~np.isin(seg, seg[~(km.min(axis=1) > slack)])
+        seg = np.concatenate([seg[alive], seg[alive]])
+        pa, pb = np.vstack([pa[alive], mid[alive]]), np.vstack([mid[alive], pb[alive]])
+        ca, cb = np.vstack([ca[alive], km[alive]]), np.vstack([km[alive], cb[alive]])
+        la, lb = np.vstack([la[alive], dm[alive]]), np.vstack([dm[alive], lb[alive]])
+    validator.stats.motions += int(decided.sum())
+    rest = np.nonzero(~decided)[0]
     if rest.size:
         pick = lambda c: None if c is None else np.asarray(c)[rest]  # noqa: E731
         ok[rest] = validator.segments_valid(a[rest], b[rest], clear_a=pick(clear_a), clear_b=pick(clear_b))

@@ -19,6 +19,7 @@ from scipy.spatial import cKDTree
 
 from ft_ompl import chain_kernels
 from ft_ompl.baselines import pk_kernels
+from ft_ompl.baselines.pk_segments import data_rows, segments_valid
 from ft_ompl.angles import TWO_PI
 from ft_ompl.kinematics import TaskPoint
 from ft_ompl.robot import Robot
@@ -202,7 +203,10 @@ def alternate_trajectories(robot: Robot, points: Sequence[TaskPoint], starts: np
     pos = np.full((count, P, robot.n), np.nan)
     cur = np.array(starts, dtype=float)
     ok = np.ones(count, dtype=bool)
-    clear = np.full(count, np.nan)  # clearance of cur, once known
+    # Data rows of cur (group clearances and levers, `pk_segments`): most segments are decided
+    # from them; their smallest group clearance is cur's clearance.
+    data = data_rows(validator, cur) if count else np.zeros((0, 0))
+    clear = validator.links.clearance(data).min(axis=1) if count else np.zeros(0)
     why = [""] * count
     if counters is not None:
         counters.trajectories += count
@@ -223,9 +227,12 @@ def alternate_trajectories(robot: Robot, points: Sequence[TaskPoint], starts: np
                      f"before path point {i} (singular or leaving its workspace)"
         sel = np.nonzero(good)[0]
         if sel.size:
-            cb = validator.clearance(new[sel])
-            valid = validator.segments_valid(cur[rows[sel]], new[sel], clear_a=clear[rows[sel]], clear_b=cb)
+            data_b = data_rows(validator, new[sel])
+            cb = validator.links.clearance(data_b).min(axis=1)
+            valid = segments_valid(validator, cur[rows[sel]], new[sel], data[rows[sel]], data_b, clear_a=clear[rows[sel]],
+                                   clear_b=cb)
             clear[rows[sel]] = cb
+            data[rows[sel]] = data_b
             for s in sel[~valid]:
                 why[rows[s]] = f"the alternate trajectory collides or leaves the limits before path point {i}"
             good[sel] = valid
