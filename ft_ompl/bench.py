@@ -282,6 +282,14 @@ def bench_recovery(**kw: object) -> dict:
     return run(**kw)
 
 
+def bench_pk_spatial(**kw: object) -> dict:
+    """The fixed-path baseline on the spatial scenarios, against an earlier version (`before`):
+    see `ft_ompl.baselines.pk_bench`."""
+    from ft_ompl.baselines.pk_bench import bench_pk_spatial as run
+
+    return run(**kw)
+
+
 def bench_continuum(**kw: object) -> dict:
     """Continuum (conservative) mode against the sampled mode: see `ft_ompl.continuum_bench`."""
     from ft_ompl.continuum_bench import bench_continuum as run
@@ -293,6 +301,8 @@ BENCHMARKS: dict[str, Callable[..., dict]] = {
     "recovery": bench_recovery,
     "spatial": bench_spatial,
     "continuum": bench_continuum,
+    # Minutes: every spatial scenario and 10 moved-goal cases, 3 workers per version.
+    "pk-spatial": bench_pk_spatial,
     "planner": bench_planner,
     "manifolds": bench_manifolds,
     "collision": bench_collision,

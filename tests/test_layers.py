@@ -25,6 +25,7 @@ NON_CORE_MODULES = {
     "ft_ompl.bench",  # times the OMPL planners
     "ft_ompl.recoverability.bench",  # compares the grid with the OMPL-run methods on the study protocol
     "ft_ompl.continuum_bench",  # times the continuum mode against the sampled one through plan()
+    "ft_ompl.baselines.pk_bench",  # times the pk baseline through plan(), in worker processes
     "ft_ompl.study.runners",  # plans every study scenario with the OMPL methods
     "ft_ompl.study.report",  # draws the report's figures (matplotlib)
 }
@@ -173,8 +174,7 @@ def test_core_module_imports_no_ompl_nor_viewer(module):
     assert not bad, f"{module} reaches {', '.join(bad)}"
 
 
-# Modules still a little over ~450 lines (issue 12): the pk baseline's certificate and search,
-# and the workspace's candidate boundaries (its crossing paths need CandidateCurve moved first,
+# Modules still a little over ~450 lines (issue 12): the workspace's candidate boundaries (its crossing paths need CandidateCurve moved first,
 # or the split makes an import cycle). Nothing new may join them.
 NOT_YET_SPLIT = {"ft_ompl.workspace.candidates"}
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ft_ompl.cli.common import InputError, add_scenario
 from ft_ompl.scenario import load_scenario
@@ -39,7 +40,12 @@ def add_benchmark(p: argparse.ArgumentParser) -> None:
 def cmd_bench(args: argparse.Namespace) -> tuple[dict, str]:
     from ft_ompl.bench import measure_ratios
 
-    out = measure_ratios(args.name, seed=args.seed)
+    if args.before and args.name != "pk-spatial":
+        raise InputError(f"--before applies to pk-spatial only, not {args.name}")
+    if args.before and not Path(args.before, "ft_ompl", "__init__.py").is_file():
+        raise InputError(f"--before {args.before}: not a source tree with ft_ompl/ in it")
+    extra = {"before": args.before} if args.before else {}
+    out = measure_ratios(args.name, seed=args.seed, **extra)
     width = max((len(k) for k in out), default=0)
     text = "\n".join(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}" for k, v in out.items())
     return out, text
@@ -50,3 +56,5 @@ def add_bench(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("name", choices=sorted(BENCHMARKS), help="which benchmark")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--before", help="pk-spatial only: source tree of the version to compare with "
+                   "(e.g. git archive main | tar -x -C DIR)")
