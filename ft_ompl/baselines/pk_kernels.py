@@ -4,8 +4,16 @@
 dq = Jᵀ (J Jᵀ + λ I)⁻¹ e with the locked joint's column of J zeroed, λ = damping · min(1, |e|),
 capped at max_step — without a temporary array per iteration: the task error and Jacobian are
 written into buffers allocated once per call, and the small symmetric positive definite system
-is solved by a Cholesky factorisation in place of a general LU solve. It also takes a seed per
-row (`seed`), where the iteration starts; the locked joint keeps the value of `q` exactly.
+is solved by a Cholesky factorisation in place of a general LU solve.
+
+No warm start: starting a posture's iteration from its manifold neighbour's step (tried for
+issue 15) makes Newton land on another root of the locked arm for ~9 % of the locks on
+pa10_down, where the locked arm's steps reach 0.3 rad near its singularities, and turned that
+scenario from certified to intolerant; the method's alternate trajectory is the continuation
+from the posture itself, so the iteration starts there.
+
+`box_bound` is `LinkBounds.bound(a, b, data_a, data_b)` (ft_ompl.continuum) row by row, without
+the (S, n, L) temporaries of its numpy form.
 
 Same contract as `track_locked_batch` (tested against it): configurations (B, n) and a
 converged flag (B,) (unitless task error below `tol`). Units: radians; errors unitless
@@ -19,7 +27,7 @@ from numba import njit
 
 from ft_ompl.fk_kernels import chain_frames, mul33
 
-__all__ = ["track_locked_pose"]
+__all__ = ["track_locked_pose", "box_bound"]
 
 
 @njit(cache=True)
@@ -96,14 +104,13 @@ def _solve_spd(a, rhs, out):
 
 
 @njit(cache=True)
-def track_locked_pose(q, seed, locked, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, tol, iterations,
+def track_locked_pose(q, locked, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, tol, iterations,
                       max_step, damping):
-    """Locked-arm tracking of rows q (B, n) to one target, starting each from seed (B, n) with
-    joint locked[b] (-1: none) held at q[b, locked[b]]. Returns (configurations (B, n),
-    converged (B,)). See the module docstring."""
+    """Locked-arm tracking of rows q (B, n) to one target, joint locked[b] (-1: none) held.
+    Returns (configurations (B, n), converged (B,)). See the module docstring."""
     count, n = q.shape
     m = 2 if kind == 0 else (3 if kind == 1 else 6)
-    out = seed.copy()
+    out = q.copy()
     ok = np.zeros(count, dtype=np.bool_)
     origins = np.empty((n, 3))
     zs = np.empty((n, 3))
@@ -119,8 +126,6 @@ def track_locked_pose(q, seed, locked, rp, tp, axes, tip_r, tip_p, kind, scale, 
     for b in range(count):
         x = out[b]
         j_lock = locked[b]
-        if j_lock >= 0:
-            x[j_lock] = q[b, j_lock]
         for _ in range(iterations + 1):
             e = _error_jacobian(x, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, origins, zs, rot, tip,
                                 frame, lmat, err, jac)
@@ -153,3 +158,32 @@ def track_locked_pose(q, seed, locked, rp, tp, axes, tip_r, tip_p, kind, scale, 
             for c in range(n):
                 x[c] += f * dq[c]
     return out, ok
+
+
+@njit(cache=True)
+def box_bound(a, b, data_a, data_b, levers, member, groups):
+    """(S, G) each clearance group's displacement bound between a[s] and b[s] (S, n) over their
+    box, with the levers min(those of data_a[s], data_b[s]) (rows (S, G + n·L)) tightened as
+    `LinkBounds.bound` does: ρ_jk = min(levers_jk, lever_jk(x) + Σ_{i>j} levers_ik spread_i)."""
+    count, n = a.shape
+    links = levers.shape[1]
+    out = np.zeros((count, member.shape[1]))
+    spread = np.empty(n)
+    disp = np.empty(links)
+    for s in range(count):
+        for j in range(n):
+            spread[j] = abs(b[s, j] - a[s, j])
+        for k in range(links):
+            tail = 0.0
+            d = 0.0
+            for j in range(n - 1, -1, -1):
+                at = min(data_a[s, groups + j * links + k], data_b[s, groups + j * links + k])
+                d += spread[j] * min(levers[j, k], at + tail)
+                tail += spread[j] * levers[j, k]
+            disp[k] = d
+        for g in range(member.shape[1]):
+            t = 0.0
+            for k in range(links):
+                t += disp[k] * member[k, g]
+            out[s, g] = t
+    return out

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ft_ompl.baselines.pk_kernels import box_bound
 from ft_ompl.validation import PathValidator
 
 __all__ = ["MARGIN", "data_rows", "lower_groups", "segments_valid"]
@@ -44,8 +45,14 @@ def data_rows(validator: PathValidator, q: np.ndarray) -> np.ndarray:
 def lower_groups(validator: PathValidator, data: np.ndarray, q_known: np.ndarray, q: np.ndarray) -> np.ndarray:
     """(S, G) lower bounds of the group clearances at q (S, n) from the data rows (S, G + n·L) at
     q_known (S, n)."""
+    return validator.links.clearance(data) - _bound(validator, q_known, q, data, data)
+
+
+def _bound(validator: PathValidator, a: np.ndarray, b: np.ndarray, data_a: np.ndarray, data_b: np.ndarray) -> np.ndarray:
+    """(S, G) `LinkBounds.bound(a, b, data_a, data_b)`, compiled (`pk_kernels.box_bound`)."""
     links = validator.links
-    return links.clearance(data) - links.bound(q_known, q, data, data)
+    f = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731
+    return box_bound(f(a), f(b), f(data_a), f(data_b), f(links.levers), f(links.member), links.groups)
 
 
 def segments_valid(validator: PathValidator, a: np.ndarray, b: np.ndarray, data_a: np.ndarray | None,
@@ -76,7 +83,7 @@ def segments_valid(validator: PathValidator, a: np.ndarray, b: np.ndarray, data_
     seg = np.nonzero(ends)[0]
     pa, pb, ca, cb, la, lb = a[seg], b[seg], ka[seg], kb[seg], data_a[seg], lev_b[seg]
     for level in range(levels + 1):
-        covered = (ca + cb - links.bound(pa, pb, la, lb)).min(axis=1) > slack
+        covered = (ca + cb - _bound(validator, pa, pb, la, lb)).min(axis=1) > slack
         open_seg = np.unique(seg[~covered])
         done = np.setdiff1d(seg, open_seg)
         decided[done], ok[done] = True, True

@@ -63,16 +63,13 @@ def cartesian_path(points: Sequence[TaskPoint], step: float, *, angle_step: floa
 
 
 def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: TaskPoint, *, tol: float = TRACK_TOL,
-                 iterations: int = 12, max_step: float = 0.5, damping: float = 1e-6,
-                 seed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 iterations: int = 12, max_step: float = 0.5, damping: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
     """Damped least-squares IK of many arms at once, each with joint `locked[b]` frozen
     (-1: none), from configurations q (B, n) to one target. Returns the configurations (B, n)
     and a converged flag (B,) (unitless task error below `tol`). The locked joints keep their
     values exactly. For r = 1 the locked arm is non-redundant, so from a nearby seed this is
     the continuous continuation of its IK solution (Newton steps once the error is small).
-    seed (B, n): where a spatial arm's iteration starts instead of q (its locked joint is
-    reset to q's value); planar arms always start at q. Compiled
-    (`chain_kernels.track_locked_planar`; spatial arms `pk_kernels.track_locked_pose`)."""
+    Compiled (`chain_kernels.track_locked_planar`; spatial arms `pk_kernels.track_locked_pose`)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
     locked = np.ascontiguousarray(np.broadcast_to(np.asarray(locked, dtype=np.int64), (len(q),)))
     data = robot.kernel_data
@@ -80,8 +77,7 @@ def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: 
         tp = np.ascontiguousarray(target.position, dtype=float)
         return chain_kernels.track_locked_planar(q, locked, data.links, tp, data.scale, tol, iterations, max_step,
                                                  damping)
-    start = q if seed is None else np.ascontiguousarray(seed, dtype=float)
-    return pk_kernels.track_locked_pose(q, start, locked, *data.chain, *target.kernel_target(), tol, iterations,
+    return pk_kernels.track_locked_pose(q, locked, *data.chain, *target.kernel_target(), tol, iterations,
                                         max_step, damping)
 
 
