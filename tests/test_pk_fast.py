@@ -35,13 +35,24 @@ def pa10_scenario(conservative=True):
 
 @pytest.fixture(scope="module")
 def segments():
-    """Short PA-10 segments around the spheres (some free, some through them, some near them),
-    the sizes the method checks (up to 20° per joint)."""
+    """PA-10 segments of the sizes the method checks (up to 20° per joint) among the spheres:
+    200 random ones, and those of 4000 more with free ends that graze a sphere (their lowest
+    clearance on a grid of 61 states within ±12 mm of contact), where bisection decides."""
+    from ft_ompl.collision import CollisionChecker
+
     rng = np.random.default_rng(7)
-    robot = pa10_scenario().robot
-    a = random_configurations(robot, rng, 600)
+    sc = pa10_scenario()
+    checker = CollisionChecker(sc.robot, sc.obstacles)
+    a = random_configurations(sc.robot, rng, 4200)
     b = a + rng.uniform(-0.35, 0.35, a.shape)
-    return a, b
+    u = np.linspace(0.0, 1.0, 61)
+    dense = checker.clearance_batch((a[:, None] + u[None, :, None] * (b - a)[:, None]).reshape(-1, sc.robot.n))
+    low = dense.reshape(len(a), len(u)).min(axis=1)
+    ends_free = (checker.clearance_batch(a) > 0) & (checker.clearance_batch(b) > 0)
+    graze = 200 + np.nonzero((ends_free & (np.abs(low) < 1.2e-2))[200:])[0]
+    assert len(graze) >= 60
+    pick = np.concatenate([np.arange(200), graze])
+    return a[pick], b[pick]
 
 
 @pytest.mark.parametrize("conservative", [True, False])
@@ -168,3 +179,81 @@ def test_pa10_down_is_still_certified_and_its_alternates_hold():
             assert rec.valid, rec.reason
             assert np.all(rec.configurations[:, joint] == rec.configurations[0, joint])
             assert task_errors_batch(sc.robot, rec.configurations[-1:], sc.goal)[0] < 1e-9
+
+
+
+@pytest.fixture(scope="module")
+def grazing(segments):
+    """(scenario, a, b) triples: segments whose densified states are all free but which touch a
+    sphere between two of them (the sphere grown until the segment's lowest clearance, found on a
+    fine grid away from the states, is −0.1 mm, or +0.02 mm: a near-contact)."""
+    from ft_ompl.collision import CollisionChecker, Sphere
+
+    a, b = segments
+    sc = pa10_scenario()
+    sphere = sc.obstacles[0]
+    one = replace(sc, obstacles=(sphere,))
+    checker = CollisionChecker(one.robot, one.obstacles)
+    u = np.linspace(0.0, 1.0, 2001)
+    out = []
+    for x, y in zip(a, b):
+        c = checker.clearance_batch(x[None] + u[:, None] * (y - x)[None])
+        k = int(np.argmin(c))
+        states = max(1, math.ceil(np.abs(y - x).max() / sc.planner.collision_resolution - 1e-12))
+        if not 0.0 < c[k] < 0.2 or abs(u[k] * states - round(u[k] * states)) < 0.3:
+            continue  # far from the sphere, or closest at a checked state
+        for grow in (c[k] + 1e-4, c[k] - 2e-5):
+            grown = replace(one, obstacles=(Sphere(center=sphere.center, radius=sphere.radius + grow),))
+            dense = _dense(make_validator(grown), x, y)
+            if (CollisionChecker(grown.robot, grown.obstacles).clearance_batch(dense) > 0).all():
+                out.append((grown, x, y))
+        if len(out) >= 24:
+            break
+    return out
+
+
+def test_batched_segment_check_finds_contacts_between_free_states(segments, grazing):
+    """On grazing segments (fixture) the batched check fails what the per-motion check fails."""
+    a, b = segments
+    failed = 0
+    for grown, x, y in grazing:
+        batched, single = make_validator(grown), make_validator(grown)
+        want = single.polyline_certified(_dense(single, x, y))
+        assert batched.segments_certified(np.vstack([a[:50], x]), np.vstack([b[:50], y]))[-1] == want
+        failed += not want
+    assert failed >= 3  # segments failed with every state free
+
+
+@pytest.mark.parametrize("conservative", [True, False])
+def test_segment_shortcut_on_grazing_segments(grazing, conservative):
+    """Where the margin is a fraction of a millimetre the shortcut decides nothing wrongly."""
+    for grown, x, y in grazing:
+        grown = replace(grown, planner=replace(grown.planner, conservative=conservative))
+        ours, ref = make_validator(grown), make_validator(grown)
+        ends = np.vstack([x, y])
+        rows = data_rows(ours, ends)
+        assert segments_valid(ours, x[None], y[None], rows[:1], rows[1:]) == ref.segments_valid(x[None], y[None])
+
+
+def test_segments_the_shortcut_certifies_are_free_on_a_fine_grid():
+    """Physical check of the shortcut's bound: short segments starting near a sphere (clearance
+    below 5 cm), some of them moving into it; every one the shortcut certifies (data rows at
+    both ends, no halving) is free at 400 states along it."""
+    from ft_ompl.collision import CollisionChecker
+
+    rng = np.random.default_rng(11)
+    sc = pa10_scenario()
+    v = make_validator(sc)
+    checker = CollisionChecker(sc.robot, sc.obstacles)
+    a = random_configurations(sc.robot, rng, 20000)
+    c = checker.clearance_batch(a)
+    a = a[(c > 0) & (c < 0.05)][:1500]
+    b = a + rng.uniform(-0.3, 0.3, a.shape)
+    cb = checker.clearance_batch(b)
+    a, b = a[cb > 0], b[cb > 0]
+    got = segments_valid(v, a, b, data_rows(v, a), data_rows(v, b), levels=0)
+    u = np.linspace(0.0, 1.0, 400)
+    free = (checker.clearance_batch((a[:, None] + u[None, :, None] * (b - a)[:, None]).reshape(-1, sc.robot.n))
+            .reshape(len(a), len(u)) > 0).all(axis=1)
+    assert got.sum() > 50 and (~free).sum() >= 5  # both kinds occur
+    assert not (got & ~free).any()
