@@ -257,3 +257,25 @@ def test_segments_the_shortcut_certifies_are_free_on_a_fine_grid():
             .reshape(len(a), len(u)) > 0).all(axis=1)
     assert got.sum() > 50 and (~free).sum() >= 5  # both kinds occur
     assert not (got & ~free).any()
+
+
+def test_bench_cases_are_seeded_and_bad_before_trees_are_input_errors(capsys):
+    from pathlib import Path
+
+    from ft_ompl.baselines.pk_bench import _scenario, spatial_cases
+    from ft_ompl.cli import main
+
+    scenarios = Path(__file__).parent.parent / "scenarios"
+    cases = spatial_cases(str(scenarios), 0, 4)
+    assert cases == spatial_cases(str(scenarios), 0, 4) and cases != spatial_cases(str(scenarios), 1, 4)
+    spatial = [c for c in cases if c["shift"] is None]
+    assert spatial and all("planar" not in c["name"] for c in cases)
+    moved = _scenario(cases[-1])
+    plain = _scenario({**cases[-1], "shift": None})
+    offset = moved.goal.position - plain.goal.position
+    assert np.allclose(offset, cases[-1]["shift"]) and 0 < np.abs(offset).max() <= 0.12
+    assert np.array_equal(moved.goal.rotation, plain.goal.rotation) and moved.planner.time_limit == 300.0
+    assert main(["bench", "pk-spatial", "--before", str(scenarios)]) == 2
+    assert main(["bench", "collision", "--before", str(scenarios.parent)]) == 2
+    err = capsys.readouterr().err
+    assert "not a source tree" in err and "pk-spatial only" in err

@@ -10,6 +10,10 @@ DIR`), put first on the worker's PYTHONPATH; without it only the current version
 
 Moved-goal cases: a bundled spatial scenario (in turn) with its goal position moved by a uniform
 offset of up to `offset` in each coordinate (metres), orientation kept. Seeded.
+
+Every case runs with the planner time limit `time_limit` (s, default 300) in place of the
+scenario's 30 s: on a loaded machine the earlier version otherwise stops at the limit, and its
+time and outcome say nothing about the method.
 """
 
 from __future__ import annotations
@@ -27,19 +31,19 @@ import numpy as np
 __all__ = ["bench_pk_spatial", "spatial_cases"]
 
 
-def spatial_cases(directory: str, seed: int, moved: int, offset: float = 0.12) -> list[dict]:
-    """Case specs {name, file, shift}: every spatial scenario file of `directory` (shift None),
-    then `moved` moved-goal cases (shift: the goal offset (3,) in metres)."""
+def spatial_cases(directory: str, seed: int, moved: int, offset: float = 0.12, time_limit: float = 300.0) -> list[dict]:
+    """Case specs {name, file, shift, time_limit}: every spatial scenario file of `directory`
+    (shift None), then `moved` moved-goal cases (shift: the goal offset (3,) in metres)."""
     from ft_ompl.scenario import load_scenario
 
     files = [str(p.resolve()) for p in sorted(Path(directory).glob("*.toml"))]
     files = [f for f in files if not load_scenario(f).robot.is_planar]
-    cases = [{"name": Path(f).stem, "file": f, "shift": None} for f in files]
+    cases = [{"name": Path(f).stem, "file": f, "shift": None, "time_limit": time_limit} for f in files]
     rng = np.random.default_rng(seed)
     for i in range(moved if files else 0):
         f = files[i % len(files)]
         shift = rng.uniform(-offset, offset, 3).round(4).tolist()
-        cases.append({"name": f"{Path(f).stem}+moved{i}", "file": f, "shift": shift})
+        cases.append({"name": f"{Path(f).stem}+moved{i}", "file": f, "shift": shift, "time_limit": time_limit})
     return cases
 
 
@@ -51,7 +55,7 @@ def _scenario(case: dict):
     if case["shift"] is not None:
         goal = TaskPoint(position=sc.goal.position + np.asarray(case["shift"]), rotation=sc.goal.rotation)
         sc = replace(sc, goal=goal, name=f"{sc.name}+moved")
-    return sc
+    return replace(sc, planner=replace(sc.planner, time_limit=float(case["time_limit"])))
 
 
 def _work(cases: list[dict]) -> list[dict]:
@@ -88,13 +92,13 @@ def _run_worker(cases: list[dict], tree: str) -> list[dict]:
 
 
 def bench_pk_spatial(*, seed: int = 0, repeats: int = 3, moved: int = 10, directory: str = "scenarios",
-                     before: str | None = None, progress: bool = True) -> dict:
+                     before: str | None = None, time_limit: float = 300.0, progress: bool = True) -> dict:
     """Per case: the median wall and CPU time (s) of the current version (and of `before`),
     the before/after ratio of the CPU times, and the outcomes (status/failure kind); overall
     the median ratios and how many outcomes agree. A progress bar counts the workers."""
     import ft_ompl
 
-    cases = spatial_cases(directory, seed, moved)
+    cases = spatial_cases(directory, seed, moved, time_limit=time_limit)
     versions = [("after", str(Path(ft_ompl.__file__).resolve().parents[1]))]
     if before:
         if not (Path(before) / "ft_ompl" / "__init__.py").is_file():
