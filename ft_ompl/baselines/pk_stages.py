@@ -18,13 +18,15 @@ import pinocchio as pin
 from scipy.spatial import cKDTree
 
 from ft_ompl import chain_kernels
+from ft_ompl.baselines import pk_kernels
+from ft_ompl.baselines.pk_segments import data_rows, segments_valid
 from ft_ompl.angles import TWO_PI
 from ft_ompl.kinematics import TaskPoint
 from ft_ompl.robot import Robot
 from ft_ompl.selfmotion import TaskManifolds
 from ft_ompl.validation import PathValidator
 
-__all__ = ["TRACK_TOL", "cartesian_path", "track_locked", "PathPreimage", "Lookup", "Counters",
+__all__ = ["TRACK_TOL", "cartesian_path", "track_locked", "PathPreimage", "Lookup", "Counters", "lock_meets",
            "alternate_trajectories"]
 
 TRACK_TOL = 1e-10  # unitless task error of a tracking step (positions relative to the reach)
@@ -67,7 +69,7 @@ def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: 
     and a converged flag (B,) (unitless task error below `tol`). The locked joints keep their
     values exactly. For r = 1 the locked arm is non-redundant, so from a nearby seed this is
     the continuous continuation of its IK solution (Newton steps once the error is small).
-    Compiled (`chain_kernels.track_locked_batch`)."""
+    Compiled (`chain_kernels.track_locked_planar`; spatial arms `pk_kernels.track_locked_pose`)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
     locked = np.array(np.broadcast_to(np.asarray(locked, dtype=np.int64), (len(q),)))  # writable: one kernel type
     data = robot.kernel_data
@@ -75,8 +77,8 @@ def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: 
         tp = np.ascontiguousarray(target.position, dtype=float)
         return chain_kernels.track_locked_planar(q, locked, data.links, tp, data.scale, tol, iterations, max_step,
                                                  damping)
-    return chain_kernels.track_locked_batch(q, locked, *data.chain, *target.kernel_target(), tol, iterations, max_step,
-                                            damping)
+    return pk_kernels.track_locked_pose(q, locked, *data.chain, *target.kernel_target(), tol, iterations,
+                                        max_step, damping)
 
 
 # --- preimages along the path -----------------------------------------------------------------------
@@ -156,6 +158,25 @@ class Lookup:
         return idx.reshape(len(q), c), dist.reshape(len(q), c)
 
 
+def lock_meets(values: np.ndarray, x: np.ndarray, step: float, wraps: bool) -> np.ndarray:
+    """(B,) bool: x[b] lies within `step` (rad) of some entry of `values` (V,) — modulo 2π for a
+    wrapping joint. The backward pass's necessary test before tracking a locked arm: its landing
+    keeps the locked joint's value and must lie within `step` (joint-space distance, so also in
+    that joint) of a sample tolerant to the lock at the next path point, so a lock value farther
+    than `step` from every such sample's value of that joint cannot be tolerant. The comparison
+    is widened by 1e-9 rad, so rounding never rejects a posture the full test would keep."""
+    x = np.asarray(x, dtype=float)
+    if values.size == 0:
+        return np.zeros(x.shape, dtype=bool)
+    v = np.sort(np.mod(values, TWO_PI) if wraps else np.asarray(values, dtype=float))
+    xx = np.mod(x, TWO_PI) if wraps else x
+    pos = np.searchsorted(v, xx)
+    d = np.minimum(np.abs(xx - v[np.maximum(pos - 1, 0)]), np.abs(xx - v[np.minimum(pos, len(v) - 1)]))
+    if wraps:  # across the seam
+        d = np.minimum(d, np.minimum(np.abs(xx - (v[0] + TWO_PI)), np.abs(xx - (v[-1] - TWO_PI))))
+    return d <= step + 1e-9
+
+
 # --- alternate trajectories ---------------------------------------------------------------------------
 
 
@@ -178,7 +199,10 @@ def alternate_trajectories(robot: Robot, points: Sequence[TaskPoint], starts: np
     pos = np.full((count, P, robot.n), np.nan)
     cur = np.array(starts, dtype=float)
     ok = np.ones(count, dtype=bool)
-    clear = np.full(count, np.nan)  # clearance of cur, once known
+    # Data rows of cur (group clearances and levers, `pk_segments`): most segments are decided
+    # from them; their smallest group clearance is cur's clearance.
+    data = data_rows(validator, cur) if count else np.zeros((0, 0))
+    clear = validator.links.clearance(data).min(axis=1) if count else np.zeros(0)
     why = [""] * count
     if counters is not None:
         counters.trajectories += count
@@ -199,9 +223,12 @@ def alternate_trajectories(robot: Robot, points: Sequence[TaskPoint], starts: np
                      f"before path point {i} (singular or leaving its workspace)"
         sel = np.nonzero(good)[0]
         if sel.size:
-            cb = validator.clearance(new[sel])
-            valid = validator.segments_valid(cur[rows[sel]], new[sel], clear_a=clear[rows[sel]], clear_b=cb)
+            data_b = data_rows(validator, new[sel])
+            cb = validator.links.clearance(data_b).min(axis=1)
+            valid = segments_valid(validator, cur[rows[sel]], new[sel], data[rows[sel]], data_b, clear_a=clear[rows[sel]],
+                                   clear_b=cb)
             clear[rows[sel]] = cb
+            data[rows[sel]] = data_b
             for s in sel[~valid]:
                 why[rows[s]] = f"the alternate trajectory collides or leaves the limits before path point {i}"
             good[sel] = valid
