@@ -36,6 +36,7 @@ Units: radians, seconds; limits rad/s and rad/s² (degrees only in files and on 
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -321,20 +322,45 @@ def _line(a: np.ndarray, b: np.ndarray, limits: MotionLimits, dt: float) -> Traj
     return Trajectory(t=t, q=q, qd=qd, qdd=sdd[:, None] * e, limits=limits)
 
 
-def _toppra(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float) -> Trajectory:
-    """TOPP-RA (seidel solver) on the blended polyline; RuntimeError if it fails."""
-    import toppra.algorithm as ta
+@functools.lru_cache(maxsize=32)
+def _toppra_constraints(velocity: bytes, acceleration: bytes) -> tuple:
+    """toppra's joint velocity and acceleration constraints for limits given as float64 bytes.
+    They depend on the limits only (the path and grid come in `compute_constraint_params`), and
+    building them costs more than a short solve (toppra formats the limits into a string)."""
     import toppra.constraint as tc
 
+    v, a = np.frombuffer(velocity), np.frombuffer(acceleration)
+    return (tc.JointVelocityConstraint(np.column_stack([-v, v])),
+            tc.JointAccelerationConstraint(np.column_stack([-a, a]),
+                                           discretization_scheme=tc.DiscretizationType.Interpolation))
+
+
+@functools.cache
+def _seidel_toppra() -> type:
+    """toppra.algorithm.TOPPRA with its seidel solver wrapper built directly: TOPPRA's own
+    constructor probes the installed solvers (importlib look-ups) on every call, about as
+    long as the solve of a short path; the wrapper it then builds for "seidel" is this one."""
+    import toppra.algorithm as ta
+    from toppra.algorithm.algorithm import ParameterizationAlgorithm
+    from toppra.solverwrapper.cy_seidel_solverwrapper import seidelWrapper
+
+    class SeidelTOPPRA(ta.TOPPRA):
+        def __init__(self, constraint_list, path, gridpoints) -> None:  # noqa: D107
+            ParameterizationAlgorithm.__init__(self, constraint_list, path, gridpoints=gridpoints)
+            self.solver_wrapper = seidelWrapper(self.constraints, self.path, self.gridpoints, solve_lp1d=True)
+
+    return SeidelTOPPRA
+
+
+def _toppra(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float) -> Trajectory:
+    """TOPP-RA (seidel solver) on the blended polyline; RuntimeError if it fails."""
     path = BlendedPath(pts, blend)
     if path.length <= 0.0:
         return _still(path.points, limits)
-    vlim = np.column_stack([-limits.velocity, limits.velocity])
-    alim = np.column_stack([-limits.acceleration, limits.acceleration])
-    constraints = [tc.JointVelocityConstraint(vlim),
-                   tc.JointAccelerationConstraint(alim, discretization_scheme=tc.DiscretizationType.Interpolation)]
+    constraints = list(_toppra_constraints(np.ascontiguousarray(limits.velocity, dtype=float).tobytes(),
+                                           np.ascontiguousarray(limits.acceleration, dtype=float).tobytes()))
     grid = path.gridpoints()
-    instance = ta.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
+    instance = _seidel_toppra()(constraints, path, grid)
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or not np.isfinite(sd).all() or not (sd > 0).any():
         raise RuntimeError("TOPP-RA found no parametrisation")
