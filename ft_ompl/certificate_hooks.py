@@ -21,7 +21,6 @@ from ft_ompl.angles import nearest_representative, torus_difference
 from ft_ompl.baselines import PKPlan
 from ft_ompl.pipeline import FailurePlan
 from ft_ompl.recoverability.planner import GridPlan, recovery_path
-from ft_ompl.surface import recover as surface_recover
 from ft_ompl.validation import densify
 
 if TYPE_CHECKING:
@@ -108,7 +107,8 @@ def _from_measured(ctx: RecoveryContext, q: np.ndarray, joint: int, point: np.nd
 def _surface_hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
     """Failure surface: the nearest lock point on S(·, v) over the nominal v and the window
     samples (each path is monotone in every joint: one crossing per path), then the level-set
-    recovery from it (`ft_ompl.surface.recover` with that v as the path followed)."""
+    recovery from it (`ft_ompl.surface.recover` with that v as the path followed, through the
+    plan's `ft_ompl.level_walk.LevelWalker`: the same path, faster)."""
     plan: FailurePlan = ctx.certificate
     best = None
     for v, path in ctx.surface_paths:
@@ -120,7 +120,7 @@ def _surface_hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: fl
     if best is None or best[2][2] > tolerance:
         return None
     v, _, (t, point, dist) = best
-    rec = surface_recover(plan.surface, v, t, joint, validator=ctx.validator, kin=ctx.kinematics, goal=ctx.scenario.goal)
+    rec = ctx.level_walker.recover(v, t, joint, validator=ctx.validator, kin=ctx.kinematics, goal=ctx.scenario.goal)
     source = "surface level set" + ("" if v == plan.nominal_v else f" (window path v={v:.3f})")
     return _from_measured(ctx, q, joint, point, rec.configurations, rec.valid, rec.reason, source, dist)
 

@@ -45,6 +45,7 @@ import numpy as np
 
 from ft_ompl.certificate_hooks import CERTIFICATE_HOOKS, CertifiedPath, register_certificate_hook
 from ft_ompl.kinematics import Kinematics, task_errors_batch
+from ft_ompl.level_walk import LevelWalker
 from ft_ompl.pipeline import FailurePlan, make_validator
 from ft_ompl.result import PlanResult
 from ft_ompl.trajectory import Trajectory, braking, parametrize, path_tolerances, plan_trajectory, scenario_limits
@@ -134,6 +135,12 @@ class RecoveryContext:
         return [(v, plan.nominal_path(v)) for v in vs]
 
     @cached_property
+    def level_walker(self) -> LevelWalker:
+        """The failure surface's run-time level-set recovery, with the sampled paths above."""
+        res = self.validator.resolution
+        return LevelWalker(self.certificate.surface, res, self.surface_paths if res == self.certificate.resolution else None)
+
+    @cached_property
     def goal_manifolds(self):
         if self.plan.goal_manifolds is not None:
             return self.plan.goal_manifolds.manifolds
@@ -148,7 +155,7 @@ class RecoveryContext:
         trajectory; toppra's import), so the first lock is as fast as the others."""
         _ = self.validator, self.kinematics, self.nominal_trajectory, self.goal_manifolds
         if isinstance(self.certificate, FailurePlan):
-            _ = self.surface_paths
+            _ = self.surface_paths, self.level_walker
         parametrize(np.zeros((2, self.robot.n)) + [[0.0], [self.resolution]], self.limits,
                     **path_tolerances(self.resolution))
         return self

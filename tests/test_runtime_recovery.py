@@ -214,3 +214,32 @@ def test_bench_recovery_reports_latency(tmp_path):
     out = measure_ratios("recovery", directory=str(tmp_path), locks=5, off_locks=2)
     assert out["corridor_on_certified"] == 1.0 and 0 < out["corridor_on_median_ms"] <= out["corridor_on_max_ms"]
     assert out["corridor_off_found"] + (1 - out["corridor_off_found"]) == 1.0 and out["corridor_on_cpu_median_ms"] > 0
+
+
+@pytest.mark.parametrize("which", ["corridor", "panda"])  # a shaped surface (bisection) and a linear one
+def test_level_walker_is_surface_recover_bit_for_bit(which, request):
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from ft_ompl.surface import recover
+
+    result = request.getfixturevalue(which)
+    ctx = context_for(result)
+    walker, surface = ctx.level_walker, result.certificate.surface
+    vs = [v for v, _ in ctx.surface_paths]
+    prone = result.scenario.robot.failure_prone
+
+    @settings(max_examples=25, deadline=None)
+    @given(t=st.floats(0.0, 1.0), k=st.integers(0, len(prone) - 1), i=st.integers(0, min(len(vs), 6) - 1),
+           value=st.floats(-4.0, 4.0), v=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=9))
+    def check(t, k, i, value, v):
+        joint = int(prone[k])
+        kw = dict(validator=ctx.validator, kin=ctx.kinematics, goal=result.scenario.goal)
+        fast, slow = walker.recover(vs[i], t, joint, **kw), recover(surface, vs[i], t, joint, **kw)
+        assert np.array_equal(fast.configurations, slow.configurations)
+        assert (fast.valid, fast.reason, fast.value) == (slow.valid, slow.reason, slow.value)
+        shaped = max(surface.shape_joint, 0)
+        assert np.array_equal(walker.solve_u(shaped, value, np.array(v)), surface.solve_u(shaped, value, np.array(v)))
+        assert np.array_equal(walker.level_crossings(joint, value), surface.level_crossings(joint, value))
+
+    check()

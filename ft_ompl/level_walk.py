@@ -1,0 +1,146 @@
+"""The failure surface's level-set recovery at run time (issue 20): the path of
+`ft_ompl.surface.recover`, bit for bit, at a fraction of its cost.
+
+`surface.recover` solves S_joint(u, v) = value by a 60-step bisection in numpy for every v of the
+walk, and re-evaluates the whole walk after every refinement; a run-time call makes a few
+hundred such small-array passes, which is most of its latency. Here the bisection is compiled
+(`_bisect`: the same expressions in the same order, so the same u to the last bit, see
+`tests/test_level_walk.py`) and each refinement evaluates only the states it inserts (S is
+evaluated row by row, so a state does not depend on the others in the array). The nominal
+paths S(·, v) at the resolution are kept per v (`LevelWalker.path`). Everything else — the
+cases of a joint that never moves or is locked at θs, the landing on the goal manifold, the
+collision check, the densification — is `surface.recover`'s own code path or the same calls.
+
+Units: radians; v and u are the surface's unitless parameters.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ft_ompl.kinematics import Kinematics, TaskPoint
+from ft_ompl.surface import FailureSurface, RecoveryPath, recover
+from ft_ompl.validation import PathValidator, densify, point_at_fraction
+
+__all__ = ["LevelWalker"]
+
+
+@njit(cache=True)
+def _bisect(theta_j: float, delta: np.ndarray, s0: np.ndarray, s1: np.ndarray, value: float,
+            increasing: np.ndarray) -> np.ndarray:
+    """`FailureSurface.solve_u`'s bisection for the shaped joint, element by element."""
+    out = np.empty(len(delta))
+    for i in range(len(delta)):
+        lo, hi = 0.0, 1.0
+        a, b, d = s0[i], s1[i], delta[i]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            # = ft_ompl.monotonic.hermite(mid, a, b), the same operations in the same order
+            h = a * mid + (3.0 - 2.0 * a - b) * mid * mid + (a + b - 2.0) * mid * mid * mid
+            s = theta_j + h * d
+            below = s < value if increasing[i] else s > value
+            if below:
+                lo = mid
+            else:
+                hi = mid
+        out[i] = 0.5 * (lo + hi)
+    return out
+
+
+class LevelWalker:
+    """The run-time level-set recovery of one failure surface at one collision resolution."""
+
+    def __init__(self, surface: FailureSurface, resolution: float,
+                 paths: list[tuple[float, np.ndarray]] | None = None) -> None:
+        """`paths`: (v, S(·, v) at this resolution) pairs already sampled (kept, not recomputed)."""
+        self.surface = surface
+        self.resolution = float(resolution)
+        self._paths: dict[float, np.ndarray] = dict(paths or [])
+
+    def path(self, v: float) -> np.ndarray:
+        """S(·, v) at the resolution (`FailureSurface.path`), kept per v."""
+        hit = self._paths.get(v)
+        if hit is None:
+            hit = self._paths[v] = self.surface.path(v, self.resolution)
+        return hit
+
+    def solve_u(self, joint: int, value: float, v: np.ndarray) -> np.ndarray:
+        """`FailureSurface.solve_u` (the same u, bit for bit)."""
+        sf = self.surface
+        if joint != sf.shape_joint:  # closed form there: already cheap
+            return sf.solve_u(joint, value, v)
+        v = np.atleast_1d(np.asarray(v, dtype=float))
+        if len(sf.v) > 1:
+            g, s0, s1 = sf._interp(v)
+        else:
+            g, s0, s1 = sf.samples[[0] * len(v)], sf.s0[[0] * len(v)], sf.s1[[0] * len(v)]
+        theta_j = float(sf.theta_s[joint])
+        delta = g[:, joint] - theta_j
+        return _bisect(theta_j, np.ascontiguousarray(delta), np.ascontiguousarray(s0, dtype=float),
+                       np.ascontiguousarray(s1, dtype=float), float(value), g[:, joint] >= theta_j)
+
+    def level_crossings(self, joint: int, value: float) -> np.ndarray:
+        """`FailureSurface.level_crossings`, vectorised (the same arithmetic per segment)."""
+        sf = self.surface
+        g = sf.samples[:, joint] - value
+        a, b = g[:-1], g[1:]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inner = sf.v[:-1] + (sf.v[1:] - sf.v[:-1]) * a / (a - b)
+        at = a == 0.0
+        take = at | (a * b < 0)
+        out = np.where(at, sf.v[:-1], inner)[take]
+        return np.append(out, sf.v[-1]) if g[-1] == 0.0 else out
+
+    def _walk(self, joint: int, value: float, v0: float, v1: float, u0: float) -> np.ndarray:
+        """`ft_ompl.surface._level_walk`: S(u(v), v) for v from v0 to v1 with S_joint = value,
+        refined to the resolution; each round evaluates only the states it inserts."""
+        sf, res = self.surface, self.resolution
+        between = sf.v[(sf.v > min(v0, v1)) & (sf.v < max(v0, v1))]
+        vs = np.unique(np.concatenate([[v0, v1], between]))
+        if v1 < v0:
+            vs = vs[::-1]
+        u = self.solve_u(joint, value, vs)
+        u[0], u[-1] = u0, 1.0  # insertions never touch the ends: set once
+        q = sf.evaluate(u, vs)
+        for _ in range(19):
+            coarse = np.nonzero(np.abs(np.diff(q, axis=0)).max(axis=1) > res)[0]
+            if coarse.size == 0:
+                return q
+            mids = 0.5 * (vs[coarse] + vs[coarse + 1])
+            u_mid = self.solve_u(joint, value, mids)
+            q = np.insert(q, coarse + 1, sf.evaluate(u_mid, mids), axis=0)
+            vs = np.insert(vs, coarse + 1, mids)
+        return q
+
+    def recover(self, nominal_v: float, t: float, joint: int, *, validator: PathValidator, kin: Kinematics,
+                goal: TaskPoint) -> RecoveryPath:
+        """`ft_ompl.surface.recover(surface, nominal_v, t, joint, ...)`: the same RecoveryPath."""
+        sf, res = self.surface, self.resolution
+        if validator.resolution != res:
+            return recover(sf, nominal_v, t, joint, validator=validator, kin=kin, goal=goal)
+        nominal = self.path(nominal_v)
+        q_fail, _ = point_at_fraction(nominal, t)
+        value = float(q_fail[joint])
+        theta_j = float(sf.theta_s[joint])
+        tol = 1e-12 * max(1.0, abs(value))
+        if abs(nominal[-1][joint] - theta_j) <= tol or abs(value - theta_j) <= tol:
+            # A joint the path never moves, or locked at θs: surface.recover's other cases (rare).
+            return recover(sf, nominal_v, t, joint, validator=validator, kin=kin, goal=goal)
+        crossings = self.level_crossings(joint, value)
+        if crossings.size == 0:
+            return RecoveryPath(joint=joint, value=value, t=t, configurations=q_fail[None], valid=False,
+                                reason="the window has no goal configuration with this joint value")
+        v1 = float(crossings[np.argmin(np.abs(crossings - nominal_v))])
+        u_f = float(self.solve_u(joint, value, np.array([nominal_v]))[0])
+        path = np.vstack([q_fail, self._walk(joint, value, nominal_v, v1, u_f)])
+        path[:, joint] = value
+        result = kin.solve_ik(goal, path[-1], locked_joint=joint, max_iterations=40)
+        if result.converged:
+            landing = result.q.copy()
+            landing[joint] = value
+            path = np.vstack([path, landing])
+        valid = validator.check_polyline(path) if result.converged else False
+        reason = "" if valid else ("no goal configuration on this level" if not result.converged
+                                   else "recovery path collides")
+        return RecoveryPath(joint=joint, value=value, t=t, configurations=densify(path, res), valid=valid, reason=reason)
