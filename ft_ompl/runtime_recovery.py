@@ -6,7 +6,9 @@ somewhere near its path, possibly moving) — a trajectory to the goal that neve
 0. Braking: with a measured velocity, each free joint brakes at its acceleration limit
    (`ft_ompl.trajectory.braking`: the least excursion; monotone in every joint); the locked joint's velocity is
    zero from the lock on (its measured velocity, if any, is ignored: the joint is braked). The
-   braking segment is collision checked.
+   braking segment is collision checked; towards a certified recovery the arm then comes back
+   to the measured configuration straight when that segment is free (checked), else along the
+   braking motion.
 1. **On the certificate**: each certificate type has a hook (`ft_ompl.certificate_hooks`, keyed
    by the certificate's class; `register_certificate_hook` adds one, e.g. for the `grid` method) that
    finds the lock point of the certificate nearest the measured configuration — a point with
@@ -234,8 +236,14 @@ class RecoveryContext:
             found = hook(self, q, joint, tolerance)
             timings["certificate"] = 1e3 * (_time.perf_counter() - t1)
             if found is not None and found.valid:
-                # From the stop back to q along the (checked) braking motion, then the certified path.
-                after = found.path if brake.duration == 0 else np.vstack([brake.q[::-1], found.path[1:]])
+                # From the stop back to q, then the certified path: straight back when that segment is
+                # free (a closed-form timing: no TOPP-RA for the way back), else along the braking motion.
+                if brake.duration == 0:
+                    after = found.path
+                elif self.validator.check_polyline(np.stack([q_stop, q])):
+                    after = np.vstack([q_stop, found.path])
+                else:
+                    after = np.vstack([brake.q[::-1], found.path[1:]])
                 traj = self._trajectory(after, brake)
                 timings["trajectory"] = 1e3 * (_time.perf_counter() - t1) - timings["certificate"]
                 path = after if brake.duration == 0 else np.vstack([brake.q, after[1:]])

@@ -16,7 +16,7 @@ from ft_ompl.planfile import load_plan, plan_to_json, save_plan
 from ft_ompl.result import PlanStatus
 from ft_ompl.runtime_recovery import RecoveryInputError, context_for, recover_from
 from ft_ompl.scenario import load_scenario, scenario_from_dict
-from ft_ompl.validation import point_at_fraction
+from ft_ompl.validation import densify, point_at_fraction
 from test_trajectory import check_limits, distance_to_polyline
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
@@ -243,3 +243,32 @@ def test_level_walker_is_surface_recover_bit_for_bit(which, request):
         assert np.array_equal(walker.level_crossings(joint, value), surface.level_crossings(joint, value))
 
     check()
+
+
+@pytest.mark.parametrize("which", ["corridor", "panda"])
+def test_moving_lock_comes_back_straight_when_that_is_free(which, request):
+    """After braking, the arm returns to the measured configuration on the (checked) straight
+    segment from the stop, timed in closed form, then takes the certified recovery."""
+    from ft_ompl.trajectory import braking
+
+    result = request.getfixturevalue(which)
+    ctx = context_for(result)
+    rng = np.random.default_rng(4)
+    prone = result.scenario.robot.failure_prone
+    straight = 0
+    for k in range(12):
+        rec = recover_from(result, int(prone[k % len(prone)]),
+                           time=float(rng.uniform(0.1, 0.9) * ctx.nominal_trajectory.duration))
+        assert rec.certified, rec.reason
+        check_recovery(result, rec, rec.measured, rec.velocity)
+        brake = densify(braking(rec.measured, rec.velocity, ctx.limits).q, ctx.resolution)
+        m = len(brake)
+        if m < 2 or not ctx.validator.check_polyline(np.stack([brake[-1], rec.measured])):
+            continue
+        assert np.array_equal(rec.path[:m], brake)  # out along the braking motion...
+        back = np.nonzero(np.abs(rec.path[m:] - rec.measured).max(axis=1) < 1e-12)[0]
+        assert back.size  # ...and straight back to the measured configuration
+        seg = rec.path[m - 1 : m + back[0] + 1]
+        assert distance_to_polyline(seg, np.stack([brake[-1], rec.measured])).max() < 1e-9
+        straight += 1
+    assert straight >= 6
