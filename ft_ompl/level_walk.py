@@ -4,8 +4,9 @@
 `surface.recover` solves S_joint(u, v) = value by a 60-step bisection in numpy for every v of the
 walk, and re-evaluates the whole walk after every refinement; a run-time call makes a few
 hundred such small-array passes, which is most of its latency. Here the bisection is compiled
-(`_bisect`: the same expressions in the same order, so the same u to the last bit, see
-`tests/test_level_walk.py`) and each refinement evaluates only the states it inserts (S is
+with the interpolation and the evaluation of S (`_bisect`, `_interp`, `_evaluate`: the same
+expressions in the same order, so the same states to the last bit, see
+`tests/test_runtime_recovery.py`), and each refinement evaluates only the states it inserts (S is
 evaluated row by row, so a state does not depend on the others in the array). The nominal
 paths S(·, v) at the resolution are kept per v (`LevelWalker.path`). Everything else — the
 cases of a joint that never moves or is locked at θs, the landing on the goal manifold, the
@@ -48,6 +49,40 @@ def _bisect(theta_j: float, delta: np.ndarray, s0: np.ndarray, s1: np.ndarray, v
     return out
 
 
+@njit(cache=True)
+def _interp(grid: np.ndarray, samples: np.ndarray, s0s: np.ndarray, s1s: np.ndarray,
+            v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`FailureSurface._interp` (two or more window samples), element by element."""
+    m, n = len(v), samples.shape[1]
+    g, s0, s1 = np.empty((m, n)), np.empty(m), np.empty(m)
+    for i in range(m):
+        x = min(max(v[i], 0.0), 1.0)
+        k = min(max(np.searchsorted(grid, x, side="right") - 1, 0), len(grid) - 2)
+        span = grid[k + 1] - grid[k]
+        lam = (x - grid[k]) / span if span > 0 else 0.0
+        for j in range(n):
+            g[i, j] = samples[k, j] + lam * (samples[k + 1, j] - samples[k, j])
+        s0[i] = s0s[k] + lam * (s0s[k + 1] - s0s[k])
+        s1[i] = s1s[k] + lam * (s1s[k + 1] - s1s[k])
+    return g, s0, s1
+
+
+@njit(cache=True)
+def _evaluate(theta_s: np.ndarray, shape_joint: int, u: np.ndarray, g: np.ndarray, s0: np.ndarray,
+              s1: np.ndarray) -> np.ndarray:
+    """`FailureSurface.evaluate` from interpolated (g, s0, s1), element by element."""
+    m, n = g.shape
+    out = np.empty((m, n))
+    for i in range(m):
+        for j in range(n):
+            out[i, j] = theta_s[j] + u[i] * (g[i, j] - theta_s[j])
+        if shape_joint >= 0:
+            a, b, x = s0[i], s1[i], u[i]
+            h = a * x + (3.0 - 2.0 * a - b) * x * x + (a + b - 2.0) * x * x * x
+            out[i, shape_joint] = theta_s[shape_joint] + h * (g[i, shape_joint] - theta_s[shape_joint])
+    return out
+
+
 class LevelWalker:
     """The run-time level-set recovery of one failure surface at one collision resolution."""
 
@@ -57,6 +92,9 @@ class LevelWalker:
         self.surface = surface
         self.resolution = float(resolution)
         self._paths: dict[float, np.ndarray] = dict(paths or [])
+        as_array = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731 (what the kernels take)
+        self._grid, self._samples = as_array(surface.v), as_array(surface.samples)
+        self._s0, self._s1, self._theta = as_array(surface.s0), as_array(surface.s1), as_array(surface.theta_s)
 
     def path(self, v: float) -> np.ndarray:
         """S(·, v) at the resolution (`FailureSurface.path`), kept per v."""
@@ -65,20 +103,35 @@ class LevelWalker:
             hit = self._paths[v] = self.surface.path(v, self.resolution)
         return hit
 
-    def solve_u(self, joint: int, value: float, v: np.ndarray) -> np.ndarray:
-        """`FailureSurface.solve_u` (the same u, bit for bit)."""
+    def _interpolated(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if len(self._grid) > 1:
+            return _interp(self._grid, self._samples, self._s0, self._s1, v)
+        return self._samples[[0] * len(v)], self._s0[[0] * len(v)], self._s1[[0] * len(v)]
+
+    def _solve(self, joint: int, value: float, interpolated: tuple) -> np.ndarray:
         sf = self.surface
-        if joint != sf.shape_joint:  # closed form there: already cheap
-            return sf.solve_u(joint, value, v)
-        v = np.atleast_1d(np.asarray(v, dtype=float))
-        if len(sf.v) > 1:
-            g, s0, s1 = sf._interp(v)
-        else:
-            g, s0, s1 = sf.samples[[0] * len(v)], sf.s0[[0] * len(v)], sf.s1[[0] * len(v)]
+        g, s0, s1 = interpolated
         theta_j = float(sf.theta_s[joint])
         delta = g[:, joint] - theta_j
-        return _bisect(theta_j, np.ascontiguousarray(delta), np.ascontiguousarray(s0, dtype=float),
-                       np.ascontiguousarray(s1, dtype=float), float(value), g[:, joint] >= theta_j)
+        if joint != sf.shape_joint:  # linear in u: FailureSurface.solve_u's closed form
+            with np.errstate(divide="ignore", invalid="ignore"):
+                u = np.clip((value - theta_j) / delta, 0.0, 1.0)
+            return np.where(delta == 0.0, np.where(theta_j < value, 1.0, 0.0), u)
+        return _bisect(theta_j, np.ascontiguousarray(delta), s0, s1, float(value), g[:, joint] >= theta_j)
+
+    def solve_u(self, joint: int, value: float, v: np.ndarray) -> np.ndarray:
+        """`FailureSurface.solve_u` (the same u, bit for bit)."""
+        v = np.atleast_1d(np.asarray(v, dtype=float))
+        return self._solve(joint, value, self._interpolated(v))
+
+    def _states(self, joint: int, value: float, v: np.ndarray, ends: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(u, S(u, v)) on the level S_joint = value at v (M,); with `ends` = u0, u[0] = u0 and
+        u[-1] = 1 (the walk's end points) before evaluating."""
+        inter = self._interpolated(v)
+        u = self._solve(joint, value, inter)
+        if ends is not None:
+            u[0], u[-1] = ends, 1.0
+        return u, _evaluate(self._theta, int(self.surface.shape_joint), u, *inter)
 
     def level_crossings(self, joint: int, value: float) -> np.ndarray:
         """`FailureSurface.level_crossings`, vectorised (the same arithmetic per segment)."""
@@ -100,16 +153,13 @@ class LevelWalker:
         vs = np.unique(np.concatenate([[v0, v1], between]))
         if v1 < v0:
             vs = vs[::-1]
-        u = self.solve_u(joint, value, vs)
-        u[0], u[-1] = u0, 1.0  # insertions never touch the ends: set once
-        q = sf.evaluate(u, vs)
+        _, q = self._states(joint, value, vs, ends=u0)  # insertions never touch the ends: set once
         for _ in range(19):
             coarse = np.nonzero(np.abs(np.diff(q, axis=0)).max(axis=1) > res)[0]
             if coarse.size == 0:
                 return q
             mids = 0.5 * (vs[coarse] + vs[coarse + 1])
-            u_mid = self.solve_u(joint, value, mids)
-            q = np.insert(q, coarse + 1, sf.evaluate(u_mid, mids), axis=0)
+            q = np.insert(q, coarse + 1, self._states(joint, value, mids)[1], axis=0)
             vs = np.insert(vs, coarse + 1, mids)
         return q
 
