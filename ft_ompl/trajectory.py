@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ft_ompl.motion_limits import MotionLimits, motion_limits, scenario_limits  # re-exported: limits live there
+from ft_ompl.polyline_simplify import simplify  # re-exported
 
 __all__ = ["MotionLimits", "Trajectory", "BlendedPath", "motion_limits", "scenario_limits", "parametrize", "braking",
            "plan_trajectory", "path_tolerances", "simplify", "DEFAULT_DT"]
@@ -217,33 +218,6 @@ def _still(q: np.ndarray, limits: MotionLimits) -> Trajectory:
     q = np.atleast_2d(q)[:1]
     z = np.zeros_like(q)
     return Trajectory(t=np.zeros(1), q=q.copy(), qd=z, qdd=z.copy(), limits=limits)
-
-
-def simplify(points: np.ndarray, tolerance: float) -> np.ndarray:
-    """The polyline's vertices that Douglas–Peucker keeps: every dropped vertex (hence every
-    point of the original polyline) is within `tolerance` (Euclidean, so also max-norm) of the
-    simplified one. Vertices are kept exactly (a constant joint stays constant)."""
-    pts = np.atleast_2d(np.asarray(points, dtype=float))
-    if len(pts) <= 2 or tolerance <= 0:
-        return pts
-    keep = np.zeros(len(pts), dtype=bool)
-    keep[[0, -1]] = True
-    stack = [(0, len(pts) - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j - i < 2:
-            continue
-        a, ab = pts[i], pts[j] - pts[i]
-        rel = pts[i + 1 : j] - a
-        denom = float(ab @ ab)
-        t = np.clip(rel @ ab / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(rel))
-        dist = np.linalg.norm(rel - t[:, None] * ab, axis=1)
-        k = int(np.argmax(dist))
-        if dist[k] > tolerance:
-            m = i + 1 + k
-            keep[m] = True
-            stack += [(i, m), (m, j)]
-    return pts[keep]
 
 
 SHARP_CORNER_DEG = 45.0  # corners turning more than this are stopped at, not blended

@@ -127,3 +127,33 @@ def test_a_reversal_stops_at_the_corner():
     single = parametrize(poly[:2], LIMITS, blend=0.5 * RES)  # one segment: closed form
     check_limits(single)
     assert np.allclose(single.q[-1], poly[1]) and not single.qd[-1].any()
+
+
+def test_simplify_keeps_every_vertex_within_the_tolerance():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from ft_ompl.trajectory import simplify
+
+    @settings(max_examples=60, deadline=None)
+    @given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 120), n=st.integers(2, 7),
+           tolerance=st.floats(0.0, 0.05))
+    def check(seed, m, n, tolerance):
+        rng = np.random.default_rng(seed)
+        pts = np.cumsum(rng.normal(size=(m, n)) * 0.01, axis=0)
+        pts[:, 0] = 0.25  # a constant (locked) joint stays exactly constant
+        out = simplify(pts, tolerance)
+        rows = [np.nonzero((pts == r).all(axis=1))[0] for r in out]
+        assert all(len(r) for r in rows)  # vertices are kept exactly, in order
+        idx = [r[0] for r in rows]
+        assert idx == sorted(idx) and idx[0] == 0 and (len(pts) == 1 or idx[-1] == len(pts) - 1)
+        if len(out) >= 2:
+            assert distance_to_polyline(pts, out).max() <= tolerance + 1e-12
+        if tolerance == 0.0 or m <= 2:
+            assert np.array_equal(out, pts)
+        # a vertex it keeps is more than the tolerance from the chord of its neighbours' span
+        # at the time: at least, no kept interior vertex lies on the segment of its neighbours
+        for a, b, c in zip(out[:-2], out[1:-1], out[2:]):
+            assert distance_to_polyline(b[None], np.stack([a, c]))[0] > 0.0 or tolerance == 0.0
+
+    check()
