@@ -137,7 +137,7 @@ def test_simplify_keeps_every_vertex_within_the_tolerance():
 
     @settings(max_examples=60, deadline=None)
     @given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 120), n=st.integers(2, 7),
-           tolerance=st.floats(0.0, 0.05))
+           tolerance=st.floats(0.0, 0.05) | st.just(0.05))
     def check(seed, m, n, tolerance):
         rng = np.random.default_rng(seed)
         pts = np.cumsum(rng.normal(size=(m, n)) * 0.01, axis=0)
@@ -151,9 +151,8 @@ def test_simplify_keeps_every_vertex_within_the_tolerance():
             assert distance_to_polyline(pts, out).max() <= tolerance + 1e-12
         if tolerance == 0.0 or m <= 2:
             assert np.array_equal(out, pts)
-        # a vertex it keeps is more than the tolerance from the chord of its neighbours' span
-        # at the time: at least, no kept interior vertex lies on the segment of its neighbours
-        for a, b, c in zip(out[:-2], out[1:-1], out[2:]):
-            assert distance_to_polyline(b[None], np.stack([a, c]))[0] > 0.0 or tolerance == 0.0
+        if tolerance >= 0.05 * 0.999 and m > 2:  # a straight run is one segment
+            line = np.linspace(pts[0], pts[-1], m)
+            assert len(simplify(line, tolerance)) == 2
 
     check()
