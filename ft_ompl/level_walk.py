@@ -96,6 +96,12 @@ class LevelWalker:
         self._grid, self._samples = as_array(surface.v), as_array(surface.samples)
         self._s0, self._s1, self._theta = as_array(surface.s0), as_array(surface.s1), as_array(surface.theta_s)
 
+    def warm_up(self) -> LevelWalker:
+        """Load (or compile) the kernels now, so that the first recovery does not pay for it."""
+        joint = max(int(self.surface.shape_joint), 0)
+        self._states(joint, float(self._theta[joint]), np.array([0.5]))
+        return self
+
     def path(self, v: float) -> np.ndarray:
         """S(·, v) at the resolution (`FailureSurface.path`), kept per v."""
         hit = self._paths.get(v)
@@ -104,8 +110,8 @@ class LevelWalker:
         return hit
 
     def _interpolated(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if len(self._grid) > 1:
-            return _interp(self._grid, self._samples, self._s0, self._s1, v)
+        if len(self._grid) > 1:  # (contiguous: one compiled signature, loaded by `warm_up`)
+            return _interp(self._grid, self._samples, self._s0, self._s1, np.ascontiguousarray(v, dtype=float))
         return self._samples[[0] * len(v)], self._s0[[0] * len(v)], self._s1[[0] * len(v)]
 
     def _solve(self, joint: int, value: float, interpolated: tuple) -> np.ndarray:

@@ -154,12 +154,16 @@ class RecoveryContext:
 
     def warm_up(self) -> RecoveryContext:
         """Build everything a recovery needs now (validator, goal manifolds, paths, the nominal
-        trajectory; toppra's import), so the first lock is as fast as the others."""
+        trajectory; toppra's import, the compiled kernels), so the first lock is as fast as the
+        others."""
         _ = self.validator, self.kinematics, self.nominal_trajectory, self.goal_manifolds
         if isinstance(self.certificate, FailurePlan):
-            _ = self.surface_paths, self.level_walker
-        parametrize(np.zeros((2, self.robot.n)) + [[0.0], [self.resolution]], self.limits,
-                    **path_tolerances(self.resolution))
+            self.level_walker.warm_up()
+        # A corner of 39 degrees: simplified (kept), blended and timed by TOPP-RA, as a recovery is.
+        corner = np.zeros((3, self.robot.n))
+        corner[1:, 0] = [self.resolution, 2.0 * self.resolution]
+        corner[2, -1] = 0.8 * self.resolution
+        parametrize(corner, self.limits, **path_tolerances(self.resolution))
         return self
 
     # --- input ----------------------------------------------------------------------------------

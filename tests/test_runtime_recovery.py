@@ -272,3 +272,26 @@ def test_moving_lock_comes_back_straight_when_that_is_free(which, request):
         assert distance_to_polyline(seg, np.stack([brake[-1], rec.measured])).max() < 1e-9
         straight += 1
     assert straight >= 6
+
+
+@pytest.mark.parametrize("which", ["corridor", "panda"])
+def test_warm_up_loads_every_kernel_signature_a_recovery_uses(which, request):
+    """The first lock costs what the others cost: the context's warm-up has loaded every
+    compiled kernel of the run-time path with the argument types the recoveries use (a new
+    signature would be compiled or loaded from the cache during the call)."""
+    from ft_ompl import level_walk, polyline_simplify
+
+    result = request.getfixturevalue(which)
+    ctx = context_for(result)
+    kernels = [level_walk._interp, level_walk._evaluate, polyline_simplify._keep]
+    if result.certificate.surface.shape_joint >= 0:
+        kernels.append(level_walk._bisect)
+    before = [len(k.signatures) for k in kernels]
+    assert all(before)
+    rng = np.random.default_rng(5)
+    prone = result.scenario.robot.failure_prone
+    for k in range(6):
+        recover_from(result, int(prone[k % len(prone)]), time=float(rng.uniform(0, ctx.nominal_trajectory.duration)))
+        q, _ = point_at_fraction(result.path, float(rng.uniform()))
+        recover_from(result, int(prone[k % len(prone)]), q=q)
+    assert [len(k.signatures) for k in kernels] == before
