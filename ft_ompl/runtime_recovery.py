@@ -6,7 +6,9 @@ somewhere near its path, possibly moving) — a trajectory to the goal that neve
 0. Braking: with a measured velocity, each free joint brakes at its acceleration limit
    (`ft_ompl.trajectory.braking`: the least excursion; monotone in every joint); the locked joint's velocity is
    zero from the lock on (its measured velocity, if any, is ignored: the joint is braked). The
-   braking segment is collision checked.
+   braking segment is collision checked; towards a certified recovery the arm then comes back
+   to the measured configuration straight when that segment is free (checked), else along the
+   braking motion.
 1. **On the certificate**: each certificate type has a hook (`ft_ompl.certificate_hooks`, keyed
    by the certificate's class; `register_certificate_hook` adds one, e.g. for the `grid` method) that
    finds the lock point of the certificate nearest the measured configuration — a point with
@@ -45,6 +47,7 @@ import numpy as np
 
 from ft_ompl.certificate_hooks import CERTIFICATE_HOOKS, CertifiedPath, register_certificate_hook
 from ft_ompl.kinematics import Kinematics, task_errors_batch
+from ft_ompl.level_walk import LevelWalker
 from ft_ompl.pipeline import FailurePlan, make_validator
 from ft_ompl.result import PlanResult
 from ft_ompl.trajectory import Trajectory, braking, parametrize, path_tolerances, plan_trajectory, scenario_limits
@@ -134,6 +137,12 @@ class RecoveryContext:
         return [(v, plan.nominal_path(v)) for v in vs]
 
     @cached_property
+    def level_walker(self) -> LevelWalker:
+        """The failure surface's run-time level-set recovery, with the sampled paths above."""
+        res = self.validator.resolution
+        return LevelWalker(self.certificate.surface, res, self.surface_paths if res == self.certificate.resolution else None)
+
+    @cached_property
     def goal_manifolds(self):
         if self.plan.goal_manifolds is not None:
             return self.plan.goal_manifolds.manifolds
@@ -145,12 +154,16 @@ class RecoveryContext:
 
     def warm_up(self) -> RecoveryContext:
         """Build everything a recovery needs now (validator, goal manifolds, paths, the nominal
-        trajectory; toppra's import), so the first lock is as fast as the others."""
+        trajectory; toppra's import, the compiled kernels), so the first lock is as fast as the
+        others."""
         _ = self.validator, self.kinematics, self.nominal_trajectory, self.goal_manifolds
         if isinstance(self.certificate, FailurePlan):
-            _ = self.surface_paths
-        parametrize(np.zeros((2, self.robot.n)) + [[0.0], [self.resolution]], self.limits,
-                    **path_tolerances(self.resolution))
+            self.level_walker.warm_up()
+        # A corner of 39 degrees: simplified (kept), blended and timed by TOPP-RA, as a recovery is.
+        corner = np.zeros((3, self.robot.n))
+        corner[1:, 0] = [self.resolution, 2.0 * self.resolution]
+        corner[2, -1] = 0.8 * self.resolution
+        parametrize(corner, self.limits, **path_tolerances(self.resolution))
         return self
 
     # --- input ----------------------------------------------------------------------------------
@@ -227,8 +240,14 @@ class RecoveryContext:
             found = hook(self, q, joint, tolerance)
             timings["certificate"] = 1e3 * (_time.perf_counter() - t1)
             if found is not None and found.valid:
-                # From the stop back to q along the (checked) braking motion, then the certified path.
-                after = found.path if brake.duration == 0 else np.vstack([brake.q[::-1], found.path[1:]])
+                # From the stop back to q, then the certified path: straight back when that segment is
+                # free (a closed-form timing: no TOPP-RA for the way back), else along the braking motion.
+                if brake.duration == 0:
+                    after = found.path
+                elif self.validator.check_polyline(np.stack([q_stop, q])):
+                    after = np.vstack([q_stop, found.path])
+                else:
+                    after = np.vstack([brake.q[::-1], found.path[1:]])
                 traj = self._trajectory(after, brake)
                 timings["trajectory"] = 1e3 * (_time.perf_counter() - t1) - timings["certificate"]
                 path = after if brake.duration == 0 else np.vstack([brake.q, after[1:]])

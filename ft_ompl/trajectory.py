@@ -36,6 +36,7 @@ Units: radians, seconds; limits rad/s and rad/s² (degrees only in files and on 
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -43,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ft_ompl.motion_limits import MotionLimits, motion_limits, scenario_limits  # re-exported: limits live there
+from ft_ompl.polyline_simplify import simplify  # re-exported
 
 __all__ = ["MotionLimits", "Trajectory", "BlendedPath", "motion_limits", "scenario_limits", "parametrize", "braking",
            "plan_trajectory", "path_tolerances", "simplify", "DEFAULT_DT"]
@@ -218,33 +220,6 @@ def _still(q: np.ndarray, limits: MotionLimits) -> Trajectory:
     return Trajectory(t=np.zeros(1), q=q.copy(), qd=z, qdd=z.copy(), limits=limits)
 
 
-def simplify(points: np.ndarray, tolerance: float) -> np.ndarray:
-    """The polyline's vertices that Douglas–Peucker keeps: every dropped vertex (hence every
-    point of the original polyline) is within `tolerance` (Euclidean, so also max-norm) of the
-    simplified one. Vertices are kept exactly (a constant joint stays constant)."""
-    pts = np.atleast_2d(np.asarray(points, dtype=float))
-    if len(pts) <= 2 or tolerance <= 0:
-        return pts
-    keep = np.zeros(len(pts), dtype=bool)
-    keep[[0, -1]] = True
-    stack = [(0, len(pts) - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j - i < 2:
-            continue
-        a, ab = pts[i], pts[j] - pts[i]
-        rel = pts[i + 1 : j] - a
-        denom = float(ab @ ab)
-        t = np.clip(rel @ ab / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(rel))
-        dist = np.linalg.norm(rel - t[:, None] * ab, axis=1)
-        k = int(np.argmax(dist))
-        if dist[k] > tolerance:
-            m = i + 1 + k
-            keep[m] = True
-            stack += [(i, m), (m, j)]
-    return pts[keep]
-
-
 SHARP_CORNER_DEG = 45.0  # corners turning more than this are stopped at, not blended
 
 
@@ -321,20 +296,45 @@ def _line(a: np.ndarray, b: np.ndarray, limits: MotionLimits, dt: float) -> Traj
     return Trajectory(t=t, q=q, qd=qd, qdd=sdd[:, None] * e, limits=limits)
 
 
-def _toppra(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float) -> Trajectory:
-    """TOPP-RA (seidel solver) on the blended polyline; RuntimeError if it fails."""
-    import toppra.algorithm as ta
+@functools.lru_cache(maxsize=32)
+def _toppra_constraints(velocity: bytes, acceleration: bytes) -> tuple:
+    """toppra's joint velocity and acceleration constraints for limits given as float64 bytes.
+    They depend on the limits only (the path and grid come in `compute_constraint_params`), and
+    building them costs more than a short solve (toppra formats the limits into a string)."""
     import toppra.constraint as tc
 
+    v, a = np.frombuffer(velocity), np.frombuffer(acceleration)
+    return (tc.JointVelocityConstraint(np.column_stack([-v, v])),
+            tc.JointAccelerationConstraint(np.column_stack([-a, a]),
+                                           discretization_scheme=tc.DiscretizationType.Interpolation))
+
+
+@functools.cache
+def _seidel_toppra() -> type:
+    """toppra.algorithm.TOPPRA with its seidel solver wrapper built directly: TOPPRA's own
+    constructor probes the installed solvers (importlib look-ups) on every call, about as
+    long as the solve of a short path; the wrapper it then builds for "seidel" is this one."""
+    import toppra.algorithm as ta
+    from toppra.algorithm.algorithm import ParameterizationAlgorithm
+    from toppra.solverwrapper.cy_seidel_solverwrapper import seidelWrapper
+
+    class SeidelTOPPRA(ta.TOPPRA):
+        def __init__(self, constraint_list, path, gridpoints) -> None:  # noqa: D107
+            ParameterizationAlgorithm.__init__(self, constraint_list, path, gridpoints=gridpoints)
+            self.solver_wrapper = seidelWrapper(self.constraints, self.path, self.gridpoints, solve_lp1d=True)
+
+    return SeidelTOPPRA
+
+
+def _toppra(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float) -> Trajectory:
+    """TOPP-RA (seidel solver) on the blended polyline; RuntimeError if it fails."""
     path = BlendedPath(pts, blend)
     if path.length <= 0.0:
         return _still(path.points, limits)
-    vlim = np.column_stack([-limits.velocity, limits.velocity])
-    alim = np.column_stack([-limits.acceleration, limits.acceleration])
-    constraints = [tc.JointVelocityConstraint(vlim),
-                   tc.JointAccelerationConstraint(alim, discretization_scheme=tc.DiscretizationType.Interpolation)]
+    constraints = list(_toppra_constraints(np.ascontiguousarray(limits.velocity, dtype=float).tobytes(),
+                                           np.ascontiguousarray(limits.acceleration, dtype=float).tobytes()))
     grid = path.gridpoints()
-    instance = ta.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
+    instance = _seidel_toppra()(constraints, path, grid)
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or not np.isfinite(sd).all() or not (sd > 0).any():
         raise RuntimeError("TOPP-RA found no parametrisation")

@@ -16,7 +16,7 @@ from ft_ompl.planfile import load_plan, plan_to_json, save_plan
 from ft_ompl.result import PlanStatus
 from ft_ompl.runtime_recovery import RecoveryInputError, context_for, recover_from
 from ft_ompl.scenario import load_scenario, scenario_from_dict
-from ft_ompl.validation import point_at_fraction
+from ft_ompl.validation import densify, point_at_fraction
 from test_trajectory import check_limits, distance_to_polyline
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
@@ -214,3 +214,84 @@ def test_bench_recovery_reports_latency(tmp_path):
     out = measure_ratios("recovery", directory=str(tmp_path), locks=5, off_locks=2)
     assert out["corridor_on_certified"] == 1.0 and 0 < out["corridor_on_median_ms"] <= out["corridor_on_max_ms"]
     assert out["corridor_off_found"] + (1 - out["corridor_off_found"]) == 1.0 and out["corridor_on_cpu_median_ms"] > 0
+
+
+@pytest.mark.parametrize("which", ["corridor", "panda"])  # a shaped surface (bisection) and a linear one
+def test_level_walker_is_surface_recover_bit_for_bit(which, request):
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from ft_ompl.surface import recover
+
+    result = request.getfixturevalue(which)
+    ctx = context_for(result)
+    walker, surface = ctx.level_walker, result.certificate.surface
+    vs = [v for v, _ in ctx.surface_paths]
+    prone = result.scenario.robot.failure_prone
+
+    @settings(max_examples=25, deadline=None)
+    @given(t=st.floats(0.0, 1.0), k=st.integers(0, len(prone) - 1), i=st.integers(0, min(len(vs), 6) - 1),
+           value=st.floats(-4.0, 4.0), v=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=9))
+    def check(t, k, i, value, v):
+        joint = int(prone[k])
+        kw = dict(validator=ctx.validator, kin=ctx.kinematics, goal=result.scenario.goal)
+        fast, slow = walker.recover(vs[i], t, joint, **kw), recover(surface, vs[i], t, joint, **kw)
+        assert np.array_equal(fast.configurations, slow.configurations)
+        assert (fast.valid, fast.reason, fast.value) == (slow.valid, slow.reason, slow.value)
+        shaped = max(surface.shape_joint, 0)
+        assert np.array_equal(walker.solve_u(shaped, value, np.array(v)), surface.solve_u(shaped, value, np.array(v)))
+        assert np.array_equal(walker.level_crossings(joint, value), surface.level_crossings(joint, value))
+
+    check()
+
+
+@pytest.mark.parametrize("which", ["corridor", "panda"])
+def test_moving_lock_comes_back_straight_when_that_is_free(which, request):
+    """After braking, the arm returns to the measured configuration on the (checked) straight
+    segment from the stop, timed in closed form, then takes the certified recovery."""
+    from ft_ompl.trajectory import braking
+
+    result = request.getfixturevalue(which)
+    ctx = context_for(result)
+    rng = np.random.default_rng(4)
+    prone = result.scenario.robot.failure_prone
+    straight = 0
+    for k in range(12):
+        rec = recover_from(result, int(prone[k % len(prone)]),
+                           time=float(rng.uniform(0.1, 0.9) * ctx.nominal_trajectory.duration))
+        assert rec.certified, rec.reason
+        check_recovery(result, rec, rec.measured, rec.velocity)
+        brake = densify(braking(rec.measured, rec.velocity, ctx.limits).q, ctx.resolution)
+        m = len(brake)
+        if m < 2 or not ctx.validator.check_polyline(np.stack([brake[-1], rec.measured])):
+            continue
+        assert np.array_equal(rec.path[:m], brake)  # out along the braking motion...
+        back = np.nonzero(np.abs(rec.path[m:] - rec.measured).max(axis=1) < 1e-12)[0]
+        assert back.size  # ...and straight back to the measured configuration
+        seg = rec.path[m - 1 : m + back[0] + 1]
+        assert distance_to_polyline(seg, np.stack([brake[-1], rec.measured])).max() < 1e-9
+        straight += 1
+    assert straight >= 6
+
+
+@pytest.mark.parametrize("which", ["corridor", "panda"])
+def test_warm_up_loads_every_kernel_signature_a_recovery_uses(which, request):
+    """The first lock costs what the others cost: the context's warm-up has loaded every
+    compiled kernel of the run-time path with the argument types the recoveries use (a new
+    signature would be compiled or loaded from the cache during the call)."""
+    from ft_ompl import level_walk, polyline_simplify
+
+    result = request.getfixturevalue(which)
+    ctx = context_for(result)
+    kernels = [level_walk._interp, level_walk._evaluate, polyline_simplify._keep]
+    if result.certificate.surface.shape_joint >= 0:
+        kernels.append(level_walk._bisect)
+    before = [len(k.signatures) for k in kernels]
+    assert all(before)
+    rng = np.random.default_rng(5)
+    prone = result.scenario.robot.failure_prone
+    for k in range(6):
+        recover_from(result, int(prone[k % len(prone)]), time=float(rng.uniform(0, ctx.nominal_trajectory.duration)))
+        q, _ = point_at_fraction(result.path, float(rng.uniform()))
+        recover_from(result, int(prone[k % len(prone)]), q=q)
+    assert [len(k.signatures) for k in kernels] == before
