@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from ft_ompl.kinematics import Kinematics, TaskPoint
-from ft_ompl.surface import FailureSurface, RecoveryPath, recover
+from ft_ompl.surface import FailureSurface, RecoveryPath, recover, refine_steep_level
 from ft_ompl.validation import PathValidator, densify, point_at_fraction
 
 __all__ = ["LevelWalker"]
@@ -159,15 +159,16 @@ class LevelWalker:
         vs = np.unique(np.concatenate([[v0, v1], between]))
         if v1 < v0:
             vs = vs[::-1]
-        _, q = self._states(joint, value, vs, ends=u0)  # insertions never touch the ends: set once
+        u, q = self._states(joint, value, vs, ends=u0)  # insertions never touch the ends: set once
         for _ in range(19):
             coarse = np.nonzero(np.abs(np.diff(q, axis=0)).max(axis=1) > res)[0]
             if coarse.size == 0:
                 return q
             mids = 0.5 * (vs[coarse] + vs[coarse + 1])
-            q = np.insert(q, coarse + 1, self._states(joint, value, mids)[1], axis=0)
-            vs = np.insert(vs, coarse + 1, mids)
-        return q
+            u_mid, q_mid = self._states(joint, value, mids)
+            q = np.insert(q, coarse + 1, q_mid, axis=0)
+            u, vs = np.insert(u, coarse + 1, u_mid), np.insert(vs, coarse + 1, mids)
+        return refine_steep_level(sf, joint, value, u, vs, q, res)
 
     def recover(self, nominal_v: float, t: float, joint: int, *, validator: PathValidator, kin: Kinematics,
                 goal: TaskPoint) -> RecoveryPath:

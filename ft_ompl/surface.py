@@ -362,6 +362,39 @@ def _level_walk(surface: FailureSurface, joint: int, value: float, v0: float, v1
         # Only the new v need solving (solve_u works element by element: the same u as solving all).
         u = np.insert(u, coarse + 1, surface.solve_u(joint, value, mids))
         vs = np.insert(vs, coarse + 1, mids)
+    u[0], u[-1] = u0, 1.0
+    return refine_steep_level(surface, joint, value, u, vs, surface.evaluate(u, vs), res)
+
+
+def refine_steep_level(surface: FailureSurface, joint: int, value: float, u: np.ndarray, vs: np.ndarray,
+                       q: np.ndarray, res: float, rounds: int = 60) -> np.ndarray:
+    """Finish a level walk (states q at (u, vs) on S_joint = value) whose gaps halving v could not
+    close: a lock within a hair of θs runs along the edge u ≈ 0 and climbs to the goal edge in a
+    sliver of v narrower than twenty halvings, so the walk jumped across the surface, off it.
+    Each gap left is halved in u instead: the state at u = (u_a + u_b)/2 on the level, its v found
+    by bisection between v_a and v_b (S_joint is monotone in u along every path, so the level
+    crosses that interval). A gap with no crossing, or already below 1e-15 in u, is left as it is
+    (the collision check of the recovery then judges the straight segment)."""
+    for _ in range(rounds):
+        gaps = np.abs(np.diff(q, axis=0)).max(axis=1)
+        coarse = np.nonzero((gaps > res) & (np.abs(np.diff(u)) > 1e-15))[0]
+        if coarse.size == 0:
+            break
+        um = 0.5 * (u[coarse] + u[coarse + 1])
+        lo, hi = vs[coarse].copy(), vs[coarse + 1].copy()
+        f_lo = surface.evaluate(um, lo)[:, joint] - value
+        f_hi = surface.evaluate(um, hi)[:, joint] - value
+        ok = f_lo * f_hi <= 0.0
+        if not ok.any():
+            break
+        coarse, um, lo, hi, f_lo = coarse[ok], um[ok], lo[ok], hi[ok], f_lo[ok]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            same = (surface.evaluate(um, mid)[:, joint] - value) * f_lo > 0.0
+            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+        vm = 0.5 * (lo + hi)
+        q = np.insert(q, coarse + 1, surface.evaluate(um, vm), axis=0)
+        u, vs = np.insert(u, coarse + 1, um), np.insert(vs, coarse + 1, vm)
     return q
 
 

@@ -71,6 +71,23 @@ def test_recover_keeps_the_joint_constant_is_free_and_ends_on_the_goal(certified
                 assert result.certificate.recover(t, joint).valid
 
 
+def test_locks_within_a_hair_of_the_start_are_recovered_on_the_surface(certified_plans):
+    """A lock a hair past θs: its level set runs along the surface's start edge and climbs to
+    the goal edge within a sliver of v that twenty halvings of v cannot resolve (far_start at
+    t = 1e-9 jumped across the surface into an obstacle before the walk learnt to halve in u)."""
+    for name, result in certified_plans.items():
+        sc = result.scenario
+        fcl = FclCollisionChecker(sc.robot, sc.obstacles)
+        for t in (1e-12, 1e-9, 1e-6, 1e-4, 1.0 - 1e-9):
+            for joint in sc.robot.failure_prone:
+                rec = result.certificate.recover(t, int(joint))
+                q = rec.configurations
+                assert rec.valid, (name, t, joint, rec.reason)
+                assert np.all(q[:, joint] == q[0, joint])
+                assert task_errors_batch(sc.robot, q[-1:], sc.goal)[0] < 1e-6
+                assert fcl.is_free_batch(densify(q, sc.planner.collision_resolution / 2)).all(), (name, t, joint)
+
+
 def test_certified_plans_survive_fault_injection_and_rrtconnect_plans_often_do_not(certified_plans):
     rates = {}
     for name, result in certified_plans.items():

@@ -230,7 +230,7 @@ def test_level_walker_is_surface_recover_bit_for_bit(which, request):
     prone = result.scenario.robot.failure_prone
 
     @settings(max_examples=25, deadline=None)
-    @given(t=st.floats(0.0, 1.0), k=st.integers(0, len(prone) - 1), i=st.integers(0, min(len(vs), 6) - 1),
+    @given(t=st.one_of(st.floats(0.0, 1.0), st.floats(0.0, 1e-6)), k=st.integers(0, len(prone) - 1), i=st.integers(0, min(len(vs), 6) - 1),
            value=st.floats(-4.0, 4.0), v=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=9))
     def check(t, k, i, value, v):
         joint = int(prone[k])
