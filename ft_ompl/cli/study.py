@@ -18,7 +18,8 @@ def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
         spec = StudySpec(counts=counts, per_count=args.per, seed=args.seed,
                          methods=tuple(m.strip() for m in args.methods.split(",") if m.strip()),
                          time_limit=args.time_limit, pk_time_limit=args.pk_time_limit, injections=args.injections,
-                         injection_time_limit=args.injection_time_limit, grid_time_limit=args.grid_time_limit)
+                         injection_time_limit=args.injection_time_limit, grid_time_limit=args.grid_time_limit,
+                         lazy_time_limit=args.lazy_time_limit, robot=args.robot)
     except ValueError as exc:
         raise InputError(str(exc)) from None
     if args.workers is not None and args.workers < 0:
@@ -40,8 +41,11 @@ def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
 
 
 def add_study(p: argparse.ArgumentParser) -> None:
-    from ft_ompl.study import DEFAULT_STUDY_METHODS, STUDY_METHODS
+    from ft_ompl.study import DEFAULT_STUDY_METHODS, STUDY_METHODS, STUDY_ROBOTS
 
+    p.add_argument("--robot", default="planar3r", choices=STUDY_ROBOTS,
+                   help="planar3r (the planar study, default) or a spatial arm at a table (DESIGN.md section 16; "
+                        "use --obstacles 0:10:2)")
     p.add_argument("--obstacles", default="0:20:2", help="obstacle counts, START:STOP:STEP (stop included) or 0,4,8 "
                                                           "(default 0:20:2)")
     p.add_argument("--per", type=int, default=1000, help="scenarios per obstacle count (default 1000)")
@@ -59,6 +63,8 @@ def add_study(p: argparse.ArgumentParser) -> None:
                    help="budget of the Paredis-Khosla baseline, CPU s (default 30; its work is bounded)")
     p.add_argument("--grid-time-limit", type=float, default=10.0,
                    help="budget of the grid method for further maps while undecided, CPU s (default 10)")
+    p.add_argument("--lazy-time-limit", type=float, default=2.5,
+                   help="budget of lazy recoverability, CPU s (default 2.5)")
     p.add_argument("--injections", type=int, default=20, help="fault injections per RRTConnect plan (default 20)")
     p.add_argument("--injection-time-limit", type=float, default=0.05,
                    help="budget of each injected recovery, CPU s (default 0.05)")

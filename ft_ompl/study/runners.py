@@ -1,13 +1,16 @@
 """Running a study: one scenario with every method (`run_scenario`), and many of them on a
 process pool or a Dask cluster (`run_study`), each result committed to the store at once.
 
-Every scenario is planned with the requested methods on one OMPL setup
-(`ompl_bridge.setup.scenario_setup` + `plan.run_method`):
+Every scenario (planar, or a spatial table-top scene: `StudySpec.robot`) is planned with the
+requested methods on one OMPL setup (`ompl_bridge.setup.scenario_setup` + `methods.run_method`),
+each within its CPU budget (`method_budget`):
 
 - `surface`: manifolds, free fractions, the necessary condition, the failure surface;
 - `pk`: the fixed-path baseline of Paredis and Khosla on the straight Cartesian segment;
 - `rrtconnect`: a plain RRTConnect path, then `injections` fault injections along it
-  (reduced-space RRTConnect recoveries of `injection_time_limit` each, `verify.verify_plan`).
+  (reduced-space RRTConnect recoveries of `injection_time_limit` each, `verify.verify_plan`);
+- `grid` (planar only) and any other certifying method of `methods.METHODS` (lazy
+  recoverability): status, found, time and scalar stats under the method's name.
 
 OMPL's random numbers come from one process-wide seed generator that can only be seeded once;
 `_seed_ompl` re-seeds it before every scenario (OMPL then restarts its seed sequence), so the
@@ -27,13 +30,19 @@ import sys
 import time
 import traceback
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import TYPE_CHECKING, Iterator, Sequence
 
-from ft_ompl.study.scenarios import StudySpec, study_scenario
+import numpy as np
+
+from ft_ompl.study.scenarios import METHOD_BUDGETS, PLANAR_ROBOT, StudySpec, study_scenario
 from ft_ompl.study.store import StudyStore
 from ft_ompl.study.summary import summarize
 
-__all__ = ["run_scenario", "run_study", "warm_up"]
+if TYPE_CHECKING:
+    from ft_ompl.result import PlanResult
+    from ft_ompl.scenario import Scenario
+
+__all__ = ["run_scenario", "run_study", "warm_up", "method_budget"]
 
 log = logging.getLogger(__name__)
 
@@ -51,20 +60,152 @@ def _seed_ompl() -> bool:
     return int(ou.RNG.getSeed()) == _OMPL_SEED
 
 
+def _scene(identity: dict, count: int, index: int) -> tuple[Scenario, dict]:
+    """The scenario of (count, index) and what the record says about it beyond the results."""
+    robot = identity.get("robot", PLANAR_ROBOT)
+    if robot == PLANAR_ROBOT:
+        sc = study_scenario(identity["seed"], count, index)
+        return sc, {"obstacles": len(sc.obstacles)}
+    from ft_ompl.study.spatial import spatial_scenario
+
+    scene = spatial_scenario(robot, identity["seed"], count, index, planner={"time_limit_s": 120.0})
+    # obstacle 0 is the table; the witnesses let a reader check the scene's start and goal
+    return scene.scenario, {"robot": robot, "obstacles": len(scene.scenario.obstacles) - 1,
+                            "generation_ms": scene.ms, "start_witness_deg": np.degrees(scene.start_q).tolist(),
+                            "goal_witness_deg": np.degrees(scene.goal_q).tolist()}
+
+
+def _record_surface(rec: dict, steps: dict, res: PlanResult, ctx, before: tuple[int, int, int], identity: dict,
+                    index: int) -> None:
+    st, tm = res.stats, res.timings_ms
+    lin = ctx.validator.stats.linear - before[0]
+    shaped = ctx.validator.stats.shaped - before[1]
+    between = ctx.validator.stats.between - before[2]
+    rec.update({
+        "surface_status": res.status.value,
+        "surface_found": res.status.value == "certified",
+        "nc_satisfied": bool(st.get("nc_satisfied", False)),
+        "nc_ms": tm.get("necessary_condition"),
+        "nc_start_fraction": st.get("nc_start_fraction", 0.0),
+        "window_length_deg": st.get("first_window_length_deg"),
+        "surface_window_length_deg": st.get("window_length_deg") if res.status.value == "certified" else None,
+        "surface_ms": tm.get("surface"),
+        "surface_total_ms": tm.get("total"),
+        "surface_timed_out": "time limit" in (res.reason or ""),
+        "surface_linear_evaluations": lin,
+        "surface_quadratic_evaluations": shaped,
+        "surface_between_evaluations": between,
+        "surface_needed_quadratic": bool(st.get("needed_shape", False)) if res.status.value == "certified" else None,
+        # windows tried whose surface needed a non-linear shape: the plan stat of this name
+        # (not the summary's surfaces_needing_quadratic: found surfaces that needed one)
+        "surfaces_needing_shape": st.get("surfaces_needing_shape", 0),
+        "surface_windows_tried": st.get("windows_tried", 0),
+    })
+    steps["necessary_condition"] = {k: rec[k] for k in ("nc_satisfied", "nc_ms", "nc_start_fraction")}
+    steps["surface"] = {k: rec[k] for k in rec if k.startswith("surface")} | {"window_length_deg": rec["window_length_deg"]}
+
+
+def _record_pk(rec: dict, steps: dict, res: PlanResult, ctx, before, identity: dict, index: int) -> None:
+    st, tm = res.stats, res.timings_ms
+    rec.update({
+        "pk_status": res.status.value,
+        "pk_found": res.status.value == "certified",
+        "pk_failure": st.get("pk_failure"),
+        "pk_blocked_at": st.get("pk_blocked_at"),
+        "pk_ms": tm.get("total"),
+        "pk_preimage_ms": tm.get("preimages"),
+        "pk_backward_ms": tm.get("backward"),
+        "pk_search_ms": tm.get("search"),
+        "pk_path_points": st.get("pk_path_points"),
+        "pk_points_computed": st.get("pk_points_computed"),
+        "pk_preimage_samples": st.get("pk_preimage_samples"),
+        "pk_alternate_steps": st.get("pk_alternate_steps"),
+        "pk_validated_trajectories": st.get("pk_validated_trajectories"),
+        "pk_acceptable_fraction": st.get("pk_acceptable_fraction"),
+        "pk_regions": st.get("pk_regions"),
+        "pk_repairs": st.get("pk_repairs"),
+    })
+    steps["pk"] = {k: rec[k] for k in rec if k.startswith("pk_")}
+
+
+def _record_grid(rec: dict, steps: dict, res: PlanResult, ctx, before, identity: dict, index: int) -> None:
+    st, tm = res.stats, res.timings_ms
+    rec.update({
+        "grid_status": res.status.value,
+        "grid_found": res.status.value == "certified",
+        "grid_infeasible": res.status.value == "infeasible",
+        "grid_undecided": res.status.value == "undecided",
+        "grid_ms": tm.get("total"),
+        "grid_build_ms": tm.get("build"),
+        "grid_search_ms": tm.get("search"),
+        "grid_attempts": st.get("attempts"),
+        "grid_free_boxes": st.get("free_conservative"),
+    })
+    steps["grid"] = {k: rec[k] for k in rec if k.startswith("grid_")}
+
+
+def _record_rrtconnect(rec: dict, steps: dict, res: PlanResult, ctx, before, identity: dict, index: int) -> None:
+    from ft_ompl.verify import verify_plan
+
+    rec.update({"rrt_status": res.status.value, "rrt_found": res.path is not None,
+                "rrt_ms": res.timings_ms.get("total")})
+    if res.path is not None and identity["injections"] > 0:
+        t1, cpu1 = time.perf_counter(), time.process_time()
+        report = verify_plan(res, injections=int(identity["injections"]), seed=int(index),
+                             time_limit=float(identity["injection_time_limit"]), check_certificate=False,
+                             clock="cpu")
+        rec.update({"rrt_injections": len(report.injections), "rrt_recovered": report.recovered,
+                    "rrt_survived": report.survived, "rrt_injection_ms": 1e3 * (time.perf_counter() - t1),
+                    "rrt_injection_cpu_ms": 1e3 * (time.process_time() - cpu1)})
+    else:
+        rec.update({"rrt_injections": 0, "rrt_recovered": 0, "rrt_survived": None, "rrt_injection_ms": 0.0,
+                    "rrt_injection_cpu_ms": 0.0})
+    steps["rrtconnect"] = {k: rec[k] for k in rec if k.startswith("rrt_")}
+
+
+def _record_generic(method: str):
+    """The record of a certifying method without a recorder of its own (lazy recoverability):
+    `{method}_status`, `_found` (certified), `_ms` (its total time), `_timed_out`, and its
+    scalar plan stats as `{method}_{stat}`."""
+    def record(rec: dict, steps: dict, res: PlanResult, ctx, before, identity: dict, index: int) -> None:
+        out = {f"{method}_status": res.status.value, f"{method}_found": res.status.value == "certified",
+               f"{method}_ms": res.timings_ms.get("total"), f"{method}_timed_out": "time limit" in (res.reason or "")}
+        for key, value in (res.stats or {}).items():
+            if isinstance(value, (bool, int, float, str)) or value is None:
+                out.setdefault(f"{method}_{key}", value)
+        rec.update(out)
+        steps[method] = out
+    return record
+
+
+_RECORDERS = {"surface": _record_surface, "pk": _record_pk, "grid": _record_grid, "rrtconnect": _record_rrtconnect}
+_OMPL_RANDOM = {"rrtconnect", "lazy"}  # methods drawing OMPL random numbers: OMPL is re-seeded before each
+
+
+def method_budget(identity: dict, method: str) -> float:
+    """A method's CPU budget (s) in a study of this identity."""
+    key = METHOD_BUDGETS.get(method)
+    return float(identity.get(key) or identity["time_limit"]) if key else float(identity["time_limit"])
+
+
 def run_scenario(identity: dict, count: int, index: int) -> dict:
     """Plan scenario (count, index) with the study's methods; the flat record of results and
     timings (ms; angles in degrees), with the scenario itself under "scenario" and per-step
     results under "steps". Pure function of its inputs except for the timings."""
     import ft_ompl.ompl_bridge  # noqa: F401  (sets OMPL's log level)
     from ft_ompl.ompl_bridge.setup import scenario_setup
-    from ft_ompl.methods import run_method
-    from ft_ompl.verify import verify_plan
+    from ft_ompl.methods import METHODS, run_method
 
+    robot = identity.get("robot", PLANAR_ROBOT)
+    if "grid" in identity["methods"] and robot != PLANAR_ROBOT:
+        raise ValueError(f"the grid method is planar only; the study's robot is {robot}")
+    missing = [m for m in identity["methods"] if m not in METHODS]
+    if missing:
+        raise ValueError(f"method(s) {', '.join(missing)} not available in this installation")
     t_start, cpu_start = time.perf_counter(), time.process_time()
     ompl_seeded = _seed_ompl()
-    sc = study_scenario(identity["seed"], count, index)
-    rec: dict = {"count": int(count), "index": int(index), "ompl_seeded": ompl_seeded,
-                 "obstacles": len(sc.obstacles)}
+    sc, about = _scene(identity, count, index)
+    rec: dict = {"count": int(count), "index": int(index), "ompl_seeded": ompl_seeded} | about
     steps: dict = {}
     t0 = time.perf_counter()
     ctx = scenario_setup(sc)
@@ -77,91 +218,18 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
         "start_free_fraction": ms.free_fraction, "goal_free_fraction": mg.free_fraction,
         "free_ms": 1e3 * (ms.check_time + mg.check_time),
     })
+    rec["setup_cpu_ms"] = 1e3 * (time.process_time() - cpu_start)  # scene, manifolds, free arcs
     steps["manifolds"] = {k: rec[k] for k in ("start_manifolds", "goal_manifolds", "start_length_deg",
                                               "goal_length_deg", "trace_ms")}
     steps["free_arcs"] = {k: rec[k] for k in ("start_free_fraction", "goal_free_fraction", "free_ms")}
-    tl = float(identity["time_limit"])
     for method in identity["methods"]:
-        if method == "rrtconnect":
+        if method in _OMPL_RANDOM:
             _seed_ompl()
         before = (ctx.validator.stats.linear, ctx.validator.stats.shaped, ctx.validator.stats.between)
         cpu0 = time.process_time()
-        budget = {"pk": identity["pk_time_limit"], "grid": identity.get("grid_time_limit")}.get(method) or tl
-        res = run_method(sc, ctx, method, float(budget), clock="cpu")
+        res = run_method(sc, ctx, method, method_budget(identity, method), clock="cpu")
         rec[f"{method}_cpu_ms"] = 1e3 * (time.process_time() - cpu0)
-        st, tm = res.stats, res.timings_ms
-        if method == "surface":
-            lin = ctx.validator.stats.linear - before[0]
-            shaped = ctx.validator.stats.shaped - before[1]
-            between = ctx.validator.stats.between - before[2]
-            rec.update({
-                "surface_status": res.status.value,
-                "surface_found": res.status.value == "certified",
-                "nc_satisfied": bool(st.get("nc_satisfied", False)),
-                "nc_ms": tm.get("necessary_condition"),
-                "nc_start_fraction": st.get("nc_start_fraction", 0.0),
-                "window_length_deg": st.get("first_window_length_deg"),
-                "surface_window_length_deg": st.get("window_length_deg") if res.status.value == "certified" else None,
-                "surface_ms": tm.get("surface"),
-                "surface_total_ms": tm.get("total"),
-                "surface_timed_out": "time limit" in (res.reason or ""),
-                "surface_linear_evaluations": lin,
-                "surface_quadratic_evaluations": shaped,
-                "surface_between_evaluations": between,
-                "surface_needed_quadratic": bool(st.get("needed_shape", False)) if res.status.value == "certified" else None,
-                # windows tried whose surface needed a non-linear shape: the plan stat of this name
-                # (not the summary's surfaces_needing_quadratic: found surfaces that needed one)
-                "surfaces_needing_shape": st.get("surfaces_needing_shape", 0),
-                "surface_windows_tried": st.get("windows_tried", 0),
-            })
-            steps["necessary_condition"] = {k: rec[k] for k in ("nc_satisfied", "nc_ms", "nc_start_fraction")}
-            steps["surface"] = {k: rec[k] for k in rec if k.startswith("surface")} | {"window_length_deg": rec["window_length_deg"]}
-        elif method == "pk":
-            rec.update({
-                "pk_status": res.status.value,
-                "pk_found": res.status.value == "certified",
-                "pk_failure": st.get("pk_failure"),
-                "pk_blocked_at": st.get("pk_blocked_at"),
-                "pk_ms": tm.get("total"),
-                "pk_preimage_ms": tm.get("preimages"),
-                "pk_backward_ms": tm.get("backward"),
-                "pk_search_ms": tm.get("search"),
-                "pk_path_points": st.get("pk_path_points"),
-                "pk_points_computed": st.get("pk_points_computed"),
-                "pk_preimage_samples": st.get("pk_preimage_samples"),
-                "pk_alternate_steps": st.get("pk_alternate_steps"),
-                "pk_validated_trajectories": st.get("pk_validated_trajectories"),
-                "pk_acceptable_fraction": st.get("pk_acceptable_fraction"),
-                "pk_regions": st.get("pk_regions"),
-                "pk_repairs": st.get("pk_repairs"),
-            })
-            steps["pk"] = {k: rec[k] for k in rec if k.startswith("pk_")}
-        elif method == "grid":
-            rec.update({
-                "grid_status": res.status.value,
-                "grid_found": res.status.value == "certified",
-                "grid_infeasible": res.status.value == "infeasible",
-                "grid_undecided": res.status.value == "undecided",
-                "grid_ms": tm.get("total"),
-                "grid_build_ms": tm.get("build"),
-                "grid_search_ms": tm.get("search"),
-                "grid_attempts": st.get("attempts"),
-                "grid_free_boxes": st.get("free_conservative"),
-            })
-            steps["grid"] = {k: rec[k] for k in rec if k.startswith("grid_")}
-        else:
-            rec.update({"rrt_status": res.status.value, "rrt_found": res.path is not None,
-                        "rrt_ms": tm.get("total")})
-            if res.path is not None and identity["injections"] > 0:
-                t1 = time.perf_counter()
-                report = verify_plan(res, injections=int(identity["injections"]), seed=int(index),
-                                     time_limit=float(identity["injection_time_limit"]), check_certificate=False,
-                                     clock="cpu")
-                rec.update({"rrt_injections": len(report.injections), "rrt_recovered": report.recovered,
-                            "rrt_survived": report.survived, "rrt_injection_ms": 1e3 * (time.perf_counter() - t1)})
-            else:
-                rec.update({"rrt_injections": 0, "rrt_recovered": 0, "rrt_survived": None, "rrt_injection_ms": 0.0})
-            steps["rrtconnect"] = {k: rec[k] for k in rec if k.startswith("rrt_")}
+        _RECORDERS.get(method, _record_generic(method))(rec, steps, res, ctx, before, identity, index)
     rec["total_ms"] = 1e3 * (time.perf_counter() - t_start)
     rec["cpu_ms"] = 1e3 * (time.process_time() - cpu_start)  # this process's CPU time: robust to a busy machine
     rec["scenario"] = sc.source
@@ -242,6 +310,12 @@ def run_study(spec: StudySpec, db: str | Path, *, workers: int | None = None, sc
 
     workers: process-pool size (default: the machine's CPU count; 0 runs in this process);
     scheduler: a Dask distributed scheduler address instead of the pool."""
+    from ft_ompl.methods import METHODS
+
+    missing = [m for m in spec.methods if m not in METHODS]
+    if missing:  # lazy recoverability registers itself in METHODS when installed
+        raise RuntimeError(f"method(s) {', '.join(missing)} not available in this installation "
+                           f"(it has {', '.join(METHODS)})")
     store = StudyStore(db, spec.identity())
     try:
         done = store.done()

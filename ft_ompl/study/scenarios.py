@@ -1,9 +1,11 @@
-"""What a study runs (DESIGN.md section 10): its specification and its seeded scenarios.
+"""What a study runs (DESIGN.md sections 10 and 16): its specification and its seeded scenarios.
 
-Protocol: a planar 3R with links of 100 and disks of diameter 40 (`random_planar_scenario`);
-for every obstacle count c and index k < per_count, scenario (c, k) is drawn from its own
-generator `SeedSequence([seed, c, k])`, so a scenario never depends on which worker ran it, in
-what order, or how many scenarios per count were asked for.
+Protocol of the planar study (robot "planar3r"): a planar 3R with links of 100 and disks of
+diameter 40 (`random_planar_scenario`); for every obstacle count c and index k < per_count,
+scenario (c, k) is drawn from its own generator `SeedSequence([seed, c, k])`, so a scenario
+never depends on which worker ran it, in what order, or how many scenarios per count were asked
+for. The spatial study (robot "pa10", "panda" or "iiwa") draws table-top scenes the same way
+from `SeedSequence([seed, robot_id, c, k])` (`ft_ompl.study.spatial`).
 """
 
 from __future__ import annotations
@@ -16,12 +18,18 @@ import numpy as np
 if TYPE_CHECKING:
     from ft_ompl.scenario import Scenario
 
-__all__ = ["STUDY_FORMAT", "STUDY_METHODS", "DEFAULT_STUDY_METHODS", "StudySpec", "parse_counts", "study_scenario"]
+__all__ = ["STUDY_FORMAT", "STUDY_METHODS", "DEFAULT_STUDY_METHODS", "STUDY_ROBOTS", "PLANAR_ROBOT", "METHOD_BUDGETS",
+           "StudySpec", "parse_counts", "study_scenario"]
 
 STUDY_FORMAT = "ft_ompl.study/2"  # /2: CPU-time budgets
-STUDY_METHODS = ("surface", "pk", "grid", "rrtconnect")
-# The grid (exact failure tolerance, about 0.5 s of CPU a scenario) is asked for by name.
+STUDY_METHODS = ("surface", "pk", "grid", "lazy", "rrtconnect")
+# The grid (exact failure tolerance, about 0.5 s of CPU a scenario) and lazy recoverability are
+# asked for by name.
 DEFAULT_STUDY_METHODS = ("surface", "pk", "rrtconnect")
+PLANAR_ROBOT = "planar3r"
+STUDY_ROBOTS = (PLANAR_ROBOT, "pa10", "panda", "iiwa")
+# Budget fields of the methods with their own budget; the others get `time_limit`.
+METHOD_BUDGETS = {"pk": "pk_time_limit", "grid": "grid_time_limit", "lazy": "lazy_time_limit"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,7 +43,10 @@ class StudySpec:
     baseline's budget (its work is bounded, P · e · |F| tracking steps, so the default only
     guards against the pathological);
     injections / injection_time_limit: fault injection of the RRTConnect plan (CPU seconds per
-    recovery); grid_time_limit: the grid method's budget for further maps while undecided.
+    recovery); grid_time_limit: the grid method's budget for further maps while undecided;
+    lazy_time_limit: lazy recoverability's budget; robot: "planar3r" (the planar study of
+    section 10) or a spatial arm of section 16 ("pa10", "panda", "iiwa"; the grid method is
+    planar only).
     """
 
     counts: tuple[int, ...]
@@ -47,6 +58,8 @@ class StudySpec:
     injections: int = 20
     injection_time_limit: float = 0.05
     grid_time_limit: float = 10.0
+    lazy_time_limit: float = 2.5
+    robot: str = PLANAR_ROBOT
 
     def __post_init__(self) -> None:
         bad = [m for m in self.methods if m not in STUDY_METHODS]
@@ -54,9 +67,15 @@ class StudySpec:
             raise ValueError(f"unknown method(s) {', '.join(bad)}; choose from {', '.join(STUDY_METHODS)}")
         if not self.methods:
             raise ValueError("no method to run")
+        if self.robot not in STUDY_ROBOTS:
+            raise ValueError(f"unknown study robot {self.robot!r}; choose from {', '.join(STUDY_ROBOTS)}")
+        if "grid" in self.methods and self.robot != PLANAR_ROBOT:
+            raise ValueError(f"the grid method is planar only (planar 3R arms); leave it out of the methods "
+                             f"for robot {self.robot}")
         if self.per_count < 1 or not self.counts or min(self.counts) < 0:
             raise ValueError("need at least one scenario and obstacle counts >= 0")
-        if min(self.time_limit, self.pk_time_limit, self.injection_time_limit, self.grid_time_limit) <= 0 \
+        if min(self.time_limit, self.pk_time_limit, self.injection_time_limit, self.grid_time_limit,
+               self.lazy_time_limit) <= 0 \
                 or self.injections < 0:
             raise ValueError("time limits must be > 0 and injections >= 0")
 
@@ -65,8 +84,13 @@ class StudySpec:
         scenario (c, k) is the same in every study of this identity)."""
         d = asdict(self)
         del d["counts"], d["per_count"]
-        if "grid" not in self.methods:  # so databases of studies from before the grid method still resume
-            del d["grid_time_limit"]
+        # Budgets of methods not run, and the planar robot, are left out, so databases of
+        # studies from before those fields still resume.
+        for method in ("grid", "lazy"):
+            if method not in self.methods:
+                del d[METHOD_BUDGETS[method]]
+        if self.robot == PLANAR_ROBOT:
+            del d["robot"]
         d["methods"] = list(self.methods)
         d["format"] = STUDY_FORMAT
         return d
@@ -95,9 +119,15 @@ def parse_counts(text: str) -> tuple[int, ...]:
     return tuple(sorted(set(counts)))
 
 
-def study_scenario(seed: int, count: int, index: int, *, time_limit: float = 120.0) -> Scenario:
-    """Scenario (count, index) of a study with this seed (DESIGN.md section 10). Its planner
-    time limit is only a wall-clock safety net: the study budgets each method in CPU time."""
+def study_scenario(seed: int, count: int, index: int, *, time_limit: float = 120.0,
+                   robot: str = PLANAR_ROBOT) -> Scenario:
+    """Scenario (count, index) of a study with this seed and robot (DESIGN.md sections 10 and
+    16). Its planner time limit is only a wall-clock safety net: the study budgets each method
+    in CPU time."""
+    if robot != PLANAR_ROBOT:
+        from ft_ompl.study.spatial import spatial_scenario
+
+        return spatial_scenario(robot, seed, count, index, planner={"time_limit_s": float(time_limit)}).scenario
     from ft_ompl.scenario import random_planar_scenario  # pinocchio: not needed to read a study
 
     seq = np.random.SeedSequence([int(seed), int(count), int(index)])
