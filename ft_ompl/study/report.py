@@ -11,7 +11,7 @@ from pathlib import Path
 from ft_ompl.study.store import StudyStore
 from ft_ompl.study.summary import summarize
 
-__all__ = ["REPORT_TABLES", "report_rows", "write_report"]
+__all__ = ["REPORT_TABLES", "SPATIAL_TABLES", "report_rows", "write_report"]
 
 # Tables of the report: (title, [(column header, summary key, format)]). Formats: "pct" (a rate
 # as a percentage), "ms", "deg", "frac", "int", "num".
@@ -55,6 +55,25 @@ REPORT_TABLES: list[tuple[str, list[tuple[str, str, str]]]] = [
         ("wall (ms)", "scenario_ms_mean", "ms"), ("CPU (ms)", "scenario_cpu_ms_mean", "ms"),
         ("surface CPU (ms)", "surface_cpu_ms_mean", "ms"), ("PK CPU (ms)", "pk_cpu_ms_mean", "ms"),
         ("grid CPU (ms)", "grid_cpu_ms_mean", "ms"), ("RRTConnect CPU (ms)", "rrtconnect_cpu_ms_mean", "ms")]),
+]
+
+# Tables added to the report of a spatial study (DESIGN.md section 16): one robot per database.
+SPATIAL_TABLES: list[tuple[str, list[tuple[str, str, str]]]] = [
+    ("Certified per obstacle count (every method on the same scenes)", [
+        ("surface", "surface_rate", "pct"), ("PK", "pk_rate", "pct"), ("lazy", "lazy_rate", "pct"),
+        ("any method", "any_certified_rate", "pct"), ("RRTConnect plan", "rrtconnect_rate", "pct"),
+        ("RRTConnect plans surviving injection", "rrtconnect_ft_rate", "pct")]),
+    ("The only method that certifies", [
+        ("surface only", "sole_surface", "int"), ("PK only", "sole_pk", "int"), ("lazy only", "sole_lazy", "int"),
+        ("none", "none_certified", "int"), ("none, RRTConnect plan survived", "none_certified_rrt_survived", "int")]),
+    ("CPU time per scenario (ms): median / 90th percentile", [
+        ("scene + manifolds", "setup_cpu_ms_median", "ms"), ("p90", "setup_cpu_ms_p90", "ms"),
+        ("surface", "surface_cpu_ms_median", "ms"), ("p90", "surface_cpu_ms_p90", "ms"),
+        ("PK", "pk_cpu_ms_median", "ms"), ("p90", "pk_cpu_ms_p90", "ms"),
+        ("lazy", "lazy_cpu_ms_median", "ms"), ("p90", "lazy_cpu_ms_p90", "ms"),
+        ("RRTConnect + injection", "rrtconnect_cpu_ms_median", "ms"), ("p90", "rrtconnect_cpu_ms_p90", "ms"),
+        ("whole scenario", "scenario_cpu_ms_median", "ms"), ("p90", "scenario_cpu_ms_p90", "ms"),
+        ("scene generation (wall)", "generation_ms_mean", "ms")]),
 ]
 
 
@@ -105,12 +124,19 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
              f"Paredis-Khosla {identity.get('pk_time_limit')} s, "
              + (f"grid {identity.get('grid_time_limit')} s for further maps while undecided, "
                 if "grid" in identity.get("methods", []) else "")
+             + (f"lazy recoverability {identity.get('lazy_time_limit')} s, " if "lazy" in identity.get("methods", []) else "")
              + f"{identity.get('injections')} injections of "
              f"{identity.get('injection_time_limit')} s per RRTConnect plan. Rates are fractions of all scenarios of a "
              "count, except 'plans surviving injection' (of the RRTConnect plans found). Times are wall-clock means "
              "over the scenarios of a count unless marked max or CPU (wall times grow on a busy machine; CPU times "
              "do not).", ""]
-    for title, cols in REPORT_TABLES:
+    robot = identity.get("robot")
+    if robot:
+        lines[0] = f"# Spatial study, {robot}: {Path(db).name}"
+        lines += [f"Robot {robot} at a table with 0-10 random spheres and boxes (DESIGN.md section 16); the obstacle "
+                  "count leaves out the table. A method 'certifies' when its status is certified; RRTConnect plans "
+                  "are unprotected and only fault-injected.", ""]
+    for title, cols in REPORT_TABLES + (SPATIAL_TABLES if robot else []):
         if all(row.get(cols[0][1]) is None for row in rows.values()):
             continue  # the table of a method the study did not run (its first column is its own)
         lines += [f"## {title}", "", "| obstacles | n | " + " | ".join(h for h, _, _ in cols) + " |",
@@ -120,7 +146,7 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
         lines.append("")
     plots = {
         "rates.png": ({"necessary condition": "nc_rate", "failure surface": "surface_rate", "Paredis-Khosla": "pk_rate",
-                       "grid certified": "grid_rate", "grid infeasible (proof)": "grid_infeasible_rate",
+                       "lazy recoverability": "lazy_rate", "grid certified": "grid_rate", "grid infeasible (proof)": "grid_infeasible_rate",
                        "RRTConnect plans surviving injection": "rrtconnect_ft_rate"}, "fraction of scenarios", False),
         "times.png": ({"surface method": "surface_ms_mean", "Paredis-Khosla": "pk_ms_mean",
                        "necessary condition (holds)": "nc_ms_satisfied", "manifold tracing": "trace_ms",
@@ -131,6 +157,14 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
                            "RRTConnect + injection": "rrtconnect_cpu_ms_mean", "whole scenario": "scenario_cpu_ms_mean"},
                           "mean CPU time (ms)", True),
     }
+    if robot:
+        plots["cpu_medians.png"] = ({"scene + manifolds": "setup_cpu_ms_median", "surface method": "surface_cpu_ms_median",
+                                     "Paredis-Khosla": "pk_cpu_ms_median", "lazy recoverability": "lazy_cpu_ms_median",
+                                     "RRTConnect + injection": "rrtconnect_cpu_ms_median",
+                                     "whole scenario": "scenario_cpu_ms_median"}, "median CPU time (ms)", True)
+        plots["sole.png"] = ({"only the surface method": "sole_surface", "only Paredis-Khosla": "sole_pk",
+                              "only lazy recoverability": "sole_lazy", "no method": "none_certified"},
+                             "scenarios", False)
     files = []
     for name, (series, ylabel, log) in plots.items():
         data = {label: [rows[str(c)].get(key) for c in counts] for label, key in series.items()}
@@ -138,8 +172,10 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
         if log:
             data = {k: [x if x is None or x > 0 else None for x in v] for k, v in data.items()}
         files.append(str(plot_study_curves(counts, data, out / name, ylabel=ylabel, log=log,
-                                           title=f"{len(records)} scenarios")))
+                                           title=f"{robot + ': ' if robot else ''}{len(records)} scenarios",
+                                           **({"xlabel": "obstacles above the table (spheres and boxes)"} if robot else {}))))
         lines.append(f"![{name}]({name})")
     md = out / "report.md"
     md.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return {"markdown": str(md), "plots": files, "summary": summary, "tables": [t for t, _ in REPORT_TABLES]}
+    return {"markdown": str(md), "plots": files, "summary": summary,
+            "tables": [t for t, _ in REPORT_TABLES + (SPATIAL_TABLES if robot else [])], "robot": robot or "planar3r"}

@@ -6,7 +6,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["summarize"]
+__all__ = ["summarize", "CERTIFYING", "CPU_KEYS"]
 
 
 def _mean(xs) -> float | None:
@@ -19,6 +19,43 @@ def _max(xs) -> float | None:
     return float(np.max(xs)) if xs else None
 
 
+def _quantile(xs, q: float) -> float | None:
+    xs = [float(x) for x in xs if x is not None and np.isfinite(x)]
+    return float(np.quantile(xs, q)) if xs else None
+
+
+# Methods whose status "certified" is a failure-tolerance certificate, and their CPU keys: the
+# spatial report compares them per scenario.
+CERTIFYING = ("surface", "pk", "grid", "lazy")
+CPU_KEYS = {"setup": "setup_cpu_ms", "surface": "surface_cpu_ms", "pk": "pk_cpu_ms", "grid": "grid_cpu_ms",
+            "lazy": "lazy_cpu_ms", "rrtconnect": "rrtconnect_cpu_ms", "injection": "rrt_injection_cpu_ms",
+            "scenario": "cpu_ms"}
+
+
+def _per_method(rs: list[dict]) -> dict:
+    """Per-method columns of the spatial report: certified rates of every certifying method run,
+    how often exactly one of them certifies (or none does), and CPU medians and 90th
+    percentiles (ms) of every step."""
+    ran = [m for m in CERTIFYING if any(f"{m}_found" in r for r in rs)]
+    found = {m: [bool(r.get(f"{m}_found")) for r in rs] for m in ran}
+    n = len(rs)
+    row: dict = {"lazy_rate": _rate([r.get("lazy_found") for r in rs], n) if "lazy" in ran else None,
+                 "any_certified_rate": (sum(any(found[m][i] for m in ran) for i in range(n)) / n) if ran and n else None}
+    for m in CERTIFYING:
+        row[f"sole_{m}"] = (sum(found[m][i] and not any(found[o][i] for o in ran if o != m) for i in range(n))
+                            if m in ran else None)
+    row["none_certified"] = sum(not any(found[m][i] for m in ran) for i in range(n)) if ran else None
+    row["none_certified_rrt_survived"] = (sum(not any(found[m][i] for m in ran) and bool(rs[i].get("rrt_survived"))
+                                              for i in range(n)) if ran else None)
+    for name, key in CPU_KEYS.items():
+        xs = [r.get(key) for r in rs]
+        if name == "rrtconnect":  # the plan and its fault injections
+            xs = [None if x is None else x + (r.get("rrt_injection_cpu_ms") or 0.0) for x, r in zip(xs, rs)]
+        row[f"{name}_cpu_ms_median"] = _quantile(xs, 0.5)
+        row[f"{name}_cpu_ms_p90"] = _quantile(xs, 0.9)
+    return row
+
+
 def _rate(xs, n) -> float | None:
     return float(sum(bool(x) for x in xs if x is not None) / n) if n else None
 
@@ -26,7 +63,7 @@ def _rate(xs, n) -> float | None:
 def summarize(records: Sequence[dict], counts: Iterable[int] | None = None) -> dict:
     """Aggregates per obstacle count: rates as fractions of all scenarios of that count (except
     `rrtconnect_ft_rate`: the share of RRTConnect plans that survive fault injection), times
-    in ms (means and maxima), lengths in degrees."""
+    in ms (means and maxima; medians and 90th percentiles of CPU times), lengths in degrees."""
     by: dict[int, list[dict]] = {}
     for r in records:
         by.setdefault(int(r["count"]), []).append(r)
@@ -103,7 +140,8 @@ def summarize(records: Sequence[dict], counts: Iterable[int] | None = None) -> d
             "pk_cpu_ms_mean": _mean(g("pk_cpu_ms")),
             "pk_cpu_ms_max": _max(g("pk_cpu_ms")),
             "rrtconnect_cpu_ms_mean": _mean(g("rrtconnect_cpu_ms")),
-        }
+            "generation_ms_mean": _mean(g("generation_ms")),
+        } | _per_method(rs)
         out[str(c)] = row
     return {"per_count": out, "scenarios": len(records),
             "ompl_unseeded": sum(not r.get("ompl_seeded", True) for r in records)}

@@ -346,7 +346,8 @@ def draw_projection(ax, content, i: int, j: int) -> None:
 
 
 def plot_study_curves(counts: Sequence[int], series: dict[str, Sequence[float | None]], path: str | Path, *,
-                      ylabel: str, title: str = "", log: bool = False) -> Path:
+                      ylabel: str, title: str = "", log: bool = False,
+                      xlabel: str = "obstacles (disks of diameter 40)") -> Path:
     """Lines of study aggregates against the obstacle count (None: no value)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
@@ -355,7 +356,7 @@ def plot_study_curves(counts: Sequence[int], series: dict[str, Sequence[float | 
         vals = [y for y in ys if y is not None]
         if vals:
             ax.plot(xs, vals, marker="o", ms=3, label=label)
-    ax.set_xlabel("obstacles (disks of diameter 40)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if log:
         ax.set_yscale("log")
