@@ -1,0 +1,224 @@
+"""The spatial study (DESIGN.md section 16): seeded table-top scenes, the runner on them, the
+per-robot report."""
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ft_ompl.cli import main
+from ft_ompl.collision import Box, CollisionChecker, FclCollisionChecker, Sphere
+from ft_ompl.kinematics import Kinematics
+from ft_ompl.scenario import scenario_from_dict
+from ft_ompl.study import SPATIAL_TABLES, StudyMismatch, StudySpec, StudyStore, run_study, study_scenario, summarize
+from ft_ompl.study.spatial import (MIN_SEPARATION, SPATIAL_ROBOTS, TABLE_DEPTH, TABLE_NEAR_EDGE, TABLE_WIDTH,
+                                   spatial_scenario)
+
+ROOT = Path(__file__).parent.parent
+
+
+def _base_robot(robot):
+    """The robot reduced to the capsules that obstacles must not touch at q = 0 (the base column
+    and the next two links), without self-collision: an independent (python-fcl) check."""
+    return dataclasses.replace(robot, capsules=robot.capsules[:3], self_collision_pairs=())
+
+
+def check_scene(scene, count: int) -> None:
+    sc = scene.scenario
+    robot = sc.robot
+    table, *obstacles = sc.obstacles
+    assert len(obstacles) == count and isinstance(table, Box)
+    assert table.center[2] + table.size[2] / 2 == pytest.approx(0.0, abs=1e-12)  # its top at the base plane
+    assert table.center[0] - table.size[0] / 2 == pytest.approx(TABLE_NEAR_EDGE)
+    assert table.size[:2] == (TABLE_DEPTH, TABLE_WIDTH)
+    base = FclCollisionChecker(_base_robot(robot))
+    for obs in obstacles:
+        assert isinstance(obs, (Sphere, Box))
+        assert TABLE_NEAR_EDGE <= obs.center[0] <= TABLE_NEAR_EDGE + TABLE_DEPTH and abs(obs.center[1]) <= TABLE_WIDTH / 2
+        assert 0.0 <= obs.center[2]
+        if isinstance(obs, Sphere):
+            assert 0.04 <= obs.radius <= 0.12
+        else:
+            assert all(0.05 <= s <= 0.25 for s in obs.size)
+            rot = np.array(obs.rotation)
+            assert rot[2, 2] == pytest.approx(1.0)  # a yaw only
+        checker = FclCollisionChecker(_base_robot(robot), [obs])
+        assert checker.clearance_batch(np.zeros((1, robot.n)))[0] > 0, obs
+    del base
+    kin = Kinematics(robot)
+    full = CollisionChecker(robot, sc.obstacles)
+    fcl_full = FclCollisionChecker(robot, sc.obstacles)
+    shoulder = robot.chain_points_at(np.zeros(robot.n))[2]
+    reach = np.linalg.norm(np.diff(robot.chain_points_at(np.zeros(robot.n))[2:], axis=0), axis=1).sum()
+    for q, target in ((scene.start_q, sc.start), (scene.goal_q, sc.goal)):
+        tip = kin.task_point(q)  # pinocchio, not the IK's own kernel
+        assert np.abs(tip.position - target.position).max() < 1e-6
+        assert np.abs(tip.rotation - target.rotation).max() < 1e-6
+        assert np.allclose(target.rotation[:, 2], [0, 0, -1], atol=1e-12)  # the tool points down
+        p = target.position
+        assert TABLE_NEAR_EDGE <= p[0] <= TABLE_NEAR_EDGE + TABLE_DEPTH and abs(p[1]) <= TABLE_WIDTH / 2
+        assert 0.05 <= p[2] <= 0.4 and np.linalg.norm(p - shoulder) <= 0.9 * reach
+        assert robot.within_limits(q)
+        assert full.is_free(q) and fcl_full.clearance_batch(q[None])[0] > 0  # the table and every obstacle
+    assert np.linalg.norm(sc.start.position - sc.goal.position) >= MIN_SEPARATION
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(robot=st.sampled_from(sorted(SPATIAL_ROBOTS)), seed=st.integers(0, 2**31), count=st.sampled_from([0, 2, 6, 10]),
+       index=st.integers(0, 10_000))
+def test_generated_scenes_are_valid(robot, seed, count, index):
+    check_scene(spatial_scenario(robot, seed, count, index), count)
+
+
+def test_a_scene_rebuilds_from_its_source():
+    scene = spatial_scenario("panda", 4, 6, 2)
+    again = scenario_from_dict(json.loads(json.dumps(scene.scenario.source)))
+    assert again.obstacles == scene.scenario.obstacles
+    for a, b in ((again.start, scene.scenario.start), (again.goal, scene.scenario.goal)):
+        assert np.array_equal(a.position, b.position) and np.array_equal(a.rotation, b.rotation)
+    assert study_scenario(4, 6, 2, robot="panda", time_limit=5.0).source["obstacles"] == scene.scenario.source["obstacles"]
+
+
+def test_scenes_depend_on_robot_count_index_and_seed():
+    a = spatial_scenario("iiwa", 1, 4, 0).scenario.source
+    assert spatial_scenario("iiwa", 1, 4, 0).scenario.source == a
+    for other in (spatial_scenario("iiwa", 1, 4, 1), spatial_scenario("iiwa", 2, 4, 0), spatial_scenario("pa10", 1, 4, 0)):
+        assert other.scenario.source["task"] != a["task"]
+
+
+_FRESH = """
+import json, sys
+import numpy as np
+from ft_ompl.study.spatial import spatial_scenario
+out = {}
+for robot, c, k in reversed(json.loads(sys.argv[1])):  # another order than the parent's
+    s = spatial_scenario(robot, 7, c, k)
+    out[f"{robot}-{c}-{k}"] = [s.scenario.source, s.start_q.tolist(), s.goal_q.tolist()]
+print(json.dumps(out))
+"""
+
+
+def test_same_seed_same_scene_in_a_fresh_process():
+    cases = [("pa10", 2, 3), ("panda", 8, 0), ("iiwa", 10, 5)]
+    here = {}
+    for robot, c, k in cases:
+        s = spatial_scenario(robot, 7, c, k)
+        here[f"{robot}-{c}-{k}"] = [s.scenario.source, s.start_q.tolist(), s.goal_q.tolist()]
+    out = subprocess.run([sys.executable, "-c", _FRESH, json.dumps(cases)], capture_output=True, text=True, timeout=120,
+                         cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout) == json.loads(json.dumps(here))
+
+
+def test_identity_of_a_planar_study_is_unchanged_and_spatial_ones_name_their_robot():
+    planar = StudySpec(counts=(0,), per_count=1, seed=1).identity()
+    assert "robot" not in planar and "lazy_time_limit" not in planar and "grid_time_limit" not in planar
+    spatial = StudySpec(counts=(0,), per_count=1, seed=1, robot="panda").identity()
+    assert spatial["robot"] == "panda" and {k: v for k, v in spatial.items() if k != "robot"} == planar
+    assert StudySpec(counts=(0,), per_count=1, seed=1, methods=("lazy",)).identity()["lazy_time_limit"] == 2.5
+
+
+def test_the_grid_is_refused_for_spatial_robots(tmp_path, capsys):
+    with pytest.raises(ValueError, match="planar only"):
+        StudySpec(counts=(0,), per_count=1, seed=1, robot="iiwa", methods=("surface", "grid"))
+    assert main(["study", "--robot", "iiwa", "--obstacles", "0", "--per", "1", "--methods", "grid",
+                 "--db", str(tmp_path / "g.db")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "planar only" in err
+
+
+def _record(count, index, found: dict, cpu: dict) -> dict:
+    rec = {"count": count, "index": index, "robot": "pa10", "obstacles": count, "scenario": {}, "steps": {},
+           "rrt_found": True, "rrt_survived": index % 2 == 0, "rrt_injections": 20, "rrt_recovered": 18}
+    rec |= {f"{m}_found": v for m, v in found.items()}
+    rec |= {k: v for k, v in cpu.items()}
+    return rec
+
+
+def test_summary_counts_the_only_method_that_certifies_and_cpu_quantiles():
+    recs = [
+        _record(2, 0, {"surface": True, "pk": False, "lazy": False}, {"surface_cpu_ms": 10.0, "cpu_ms": 100.0}),
+        _record(2, 1, {"surface": True, "pk": True, "lazy": False}, {"surface_cpu_ms": 20.0, "cpu_ms": 300.0}),
+        _record(2, 2, {"surface": False, "pk": False, "lazy": True}, {"surface_cpu_ms": 30.0, "cpu_ms": 200.0}),
+        _record(2, 3, {"surface": False, "pk": False, "lazy": False}, {"surface_cpu_ms": 40.0, "cpu_ms": 400.0}),
+        _record(2, 4, {"surface": False, "pk": False, "lazy": False}, {"surface_cpu_ms": 50.0, "cpu_ms": 500.0}),
+    ]
+    row = summarize(recs)["per_count"]["2"]
+    assert (row["sole_surface"], row["sole_pk"], row["sole_lazy"], row["none_certified"]) == (1, 0, 1, 2)
+    assert row["none_certified_rrt_survived"] == 1  # index 4 (even) survived, index 3 did not
+    assert row["lazy_rate"] == pytest.approx(0.2) and row["any_certified_rate"] == pytest.approx(0.6)
+    assert row["surface_cpu_ms_median"] == 30.0 and row["scenario_cpu_ms_median"] == 300.0
+    assert row["surface_cpu_ms_p90"] == pytest.approx(46.0)
+    assert row["sole_grid"] is None  # not run
+
+
+def test_a_method_without_its_own_recorder_is_recorded_generically():
+    from types import SimpleNamespace
+
+    from ft_ompl.study.runners import _record_generic, method_budget
+
+    res = SimpleNamespace(status=SimpleNamespace(value="certified"), reason="", timings_ms={"total": 12.5},
+                          stats={"checked_states": 40, "recovery_paths": [[1, 2]], "pk_failure": None})
+    rec, steps = {}, {}
+    _record_generic("lazy")(rec, steps, res, None, None, {}, 0)
+    assert rec == {"lazy_status": "certified", "lazy_found": True, "lazy_ms": 12.5, "lazy_timed_out": False,
+                   "lazy_checked_states": 40, "lazy_pk_failure": None}
+    assert steps["lazy"] == rec
+    identity = StudySpec(counts=(0,), per_count=1, seed=1, methods=("lazy", "pk"), lazy_time_limit=1.25).identity()
+    assert method_budget(identity, "lazy") == 1.25 and method_budget(identity, "surface") == identity["time_limit"]
+
+
+SPEC = StudySpec(counts=(0, 2), per_count=1, seed=5, robot="iiwa", methods=("surface", "pk", "rrtconnect"),
+                 time_limit=0.5, pk_time_limit=0.3, injections=3, injection_time_limit=0.02)
+
+
+def test_a_tiny_spatial_study_resumes_after_an_interruption_and_reports(tmp_path, monkeypatch, capsys):
+    from ft_ompl.study import runners
+
+    db = tmp_path / "iiwa.db"
+    real, calls = runners.run_scenario, []
+
+    def interrupted(identity, count, index):
+        calls.append((count, index))
+        if len(calls) == 4:  # two warm-up scenes, the first recorded one, then Ctrl-C
+            raise KeyboardInterrupt
+        return real(identity, count, index)
+
+    monkeypatch.setattr(runners, "_WARM", {"done": False})
+    monkeypatch.setattr(runners, "run_scenario", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(SPEC, db, workers=0, progress=False)
+    assert len(StudyStore(db).records()) == 1
+    monkeypatch.setattr(runners, "run_scenario", real)
+    summary = run_study(SPEC, db, workers=0, progress=False)
+    assert summary["ran"] == 1 and summary["errors"] == 0 and summary["scenarios"] == 2
+    records = StudyStore(db).records()
+    assert [(r["count"], r["index"]) for r in records] == [(0, 0), (2, 0)]
+    for rec in records:  # a stored record reproduces its scene, and its witnesses reach the poses
+        assert rec["robot"] == "iiwa" and rec["obstacles"] == rec["count"]
+        assert {"surface_status", "pk_status", "rrt_status", "surface_cpu_ms", "pk_cpu_ms", "setup_cpu_ms"} <= set(rec)
+        stored = json.loads(StudyStore(db).db.execute("SELECT scenario FROM scenarios WHERE obstacle_count = ?",
+                                                      (rec["count"],)).fetchone()[0])
+        sc = scenario_from_dict(stored)
+        kin = Kinematics(sc.robot)
+        assert np.abs(kin.task_point(np.radians(rec["start_witness_deg"])).position - sc.start.position).max() < 1e-6
+        assert stored["obstacles"] == study_scenario(5, rec["count"], 0, robot="iiwa").source["obstacles"]
+    with pytest.raises(StudyMismatch):  # another robot is another study
+        StudyStore(db, dataclasses.replace(SPEC, robot="panda").identity())
+    out_dir = tmp_path / "report"
+    assert main(["report", str(db), "--out", str(out_dir), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    md = Path(out["markdown"]).read_text()
+    assert md.startswith("# Spatial study, iiwa") and out["robot"] == "iiwa"
+    for title, cols in SPATIAL_TABLES:
+        assert f"## {title}" in md
+    assert md.count("\n| 0 | 1 |") == md.count("\n| 2 | 1 |") >= len(SPATIAL_TABLES)
+    assert "lazy recoverability" not in md.split("\n")[2]  # not run: its budget is not stated
+    assert "Paredis-Khosla 0.3 s" in md
+    assert {Path(p).name for p in out["plots"]} >= {"rates.png", "cpu_medians.png", "sole.png"}
