@@ -136,9 +136,13 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
         lines += [f"Robot {robot} at a table with 0-10 random spheres and boxes (DESIGN.md section 16); the obstacle "
                   "count leaves out the table. A method 'certifies' when its status is certified; RRTConnect plans "
                   "are unprotected and only fault-injected.", ""]
+    spatial = {title for title, _ in SPATIAL_TABLES}
     for title, cols in REPORT_TABLES + (SPATIAL_TABLES if robot else []):
         if all(row.get(cols[0][1]) is None for row in rows.values()):
             continue  # the table of a method the study did not run (its first column is its own)
+        if title in spatial:  # columns of methods not run, and their p90 neighbours, are left out
+            keep = [i for i, (_, k, _) in enumerate(cols) if any(row.get(k) is not None for row in rows.values())]
+            cols = [cols[i] for i in keep]
         lines += [f"## {title}", "", "| obstacles | n | " + " | ".join(h for h, _, _ in cols) + " |",
                   "|---:|---:|" + "---:|" * len(cols)]
         for c, row in rows.items():
