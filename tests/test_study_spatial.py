@@ -263,3 +263,22 @@ def test_a_tiny_spatial_study_resumes_after_an_interruption_and_reports(tmp_path
     assert "lazy recoverability" not in md.split("\n")[2]  # not run: its budget is not stated
     assert "Paredis-Khosla 0.3 s" in md
     assert {Path(p).name for p in out["plots"]} >= {"rates.png", "cpu_medians.png", "sole.png"}
+
+
+def test_a_report_of_several_robots_puts_their_certified_rates_side_by_side(tmp_path, capsys):
+    dbs = []
+    for robot, rate in (("pa10", 2), ("panda", 0)):  # scenes certified by the surface method, of 4 per count
+        db = tmp_path / f"{robot}.db"
+        store = StudyStore(db, StudySpec(counts=(0, 2), per_count=4, seed=1, robot=robot).identity())
+        for c in (0, 2):
+            for k in range(4):
+                store.add(_record(c, k, {"surface": k < rate, "pk": False}, {"surface_cpu_ms": 5.0, "cpu_ms": 50.0}))
+        store.close()
+        dbs.append(str(db))
+    assert main(["report", *dbs, "--out", str(tmp_path / "r"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    md = Path(out["markdown"]).read_text()
+    assert "## [pa10](pa10/report.md)" in md and "## [panda](panda/report.md)" in md
+    pa10, panda = md.split("## [panda]")
+    assert "| 2 | 4 | 50.0% | 0.0% | 50.0% |" in pa10 and "| 2 | 4 | 0.0% | 0.0% | 0.0% |" in panda
+    assert Path(out["reports"]["panda"]).read_text().startswith("# Spatial study, panda")

@@ -71,10 +71,10 @@ def add_study(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> tuple[dict, str]:
-    from ft_ompl.study import StudyMismatch, write_report
+    from ft_ompl.study import StudyMismatch, write_reports
 
     try:
-        out = write_report(args.db, args.out)
+        out = write_reports(args.db, args.out)
     except FileNotFoundError as exc:
         raise InputError(str(exc)) from None
     except StudyMismatch as exc:
@@ -84,5 +84,6 @@ def cmd_report(args: argparse.Namespace) -> tuple[dict, str]:
 
 
 def add_report(p: argparse.ArgumentParser) -> None:
-    p.add_argument("db", metavar="DB", help="study database written by ft-ompl study")
+    p.add_argument("db", metavar="DB", nargs="+", help="study database written by ft-ompl study; several (one per "
+                                                        "robot) get a report each in DIR/<robot>/ and one page beside it")
     p.add_argument("--out", required=True, metavar="DIR", help="directory for report.md and the PNG plots")

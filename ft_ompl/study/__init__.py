@@ -8,7 +8,7 @@ plots; `spatial`: the table-top scenes of the spatial study (DESIGN.md section 1
 depend neither on the workers nor on their order.
 """
 
-from ft_ompl.study.report import REPORT_TABLES, SPATIAL_TABLES, report_rows, write_report
+from ft_ompl.study.report import REPORT_TABLES, SPATIAL_TABLES, report_rows, write_report, write_reports
 from ft_ompl.study.runners import run_scenario, run_study, warm_up
 from ft_ompl.study.scenarios import (DEFAULT_STUDY_METHODS, STUDY_FORMAT, STUDY_METHODS, STUDY_ROBOTS, StudySpec, parse_counts,
                                      study_scenario)
@@ -16,5 +16,5 @@ from ft_ompl.study.store import StudyMismatch, StudyStore
 from ft_ompl.study.summary import summarize
 
 __all__ = ["StudySpec", "StudyStore", "StudyMismatch", "parse_counts", "study_scenario", "run_scenario",
-           "run_study", "warm_up", "summarize", "write_report", "report_rows", "REPORT_TABLES", "SPATIAL_TABLES", "STUDY_METHODS", "DEFAULT_STUDY_METHODS",
+           "run_study", "warm_up", "summarize", "write_report", "write_reports", "report_rows", "REPORT_TABLES", "SPATIAL_TABLES", "STUDY_METHODS", "DEFAULT_STUDY_METHODS",
            "STUDY_FORMAT", "STUDY_ROBOTS"]

@@ -11,7 +11,7 @@ from pathlib import Path
 from ft_ompl.study.store import StudyStore
 from ft_ompl.study.summary import summarize
 
-__all__ = ["REPORT_TABLES", "SPATIAL_TABLES", "report_rows", "write_report"]
+__all__ = ["REPORT_TABLES", "SPATIAL_TABLES", "report_rows", "write_report", "write_reports"]
 
 # Tables of the report: (title, [(column header, summary key, format)]). Formats: "pct" (a rate
 # as a percentage), "ms", "deg", "frac", "int", "num".
@@ -173,6 +173,8 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
     for name, (series, ylabel, log) in plots.items():
         data = {label: [rows[str(c)].get(key) for c in counts] for label, key in series.items()}
         data = {k: v for k, v in data.items() if any(x is not None for x in v)}
+        if robot and not data:
+            continue  # nothing the study recorded (spatial reports leave the empty figure out)
         if log:
             data = {k: [x if x is None or x > 0 else None for x in v] for k, v in data.items()}
         files.append(str(plot_study_curves(counts, data, out / name, ylabel=ylabel, log=log,
@@ -183,3 +185,36 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
     md.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return {"markdown": str(md), "plots": files, "summary": summary,
             "tables": [t for t, _ in REPORT_TABLES + (SPATIAL_TABLES if robot else [])], "robot": robot or "planar3r"}
+
+
+def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
+    """The report of one database (`write_report`), or of several (one robot each: the spatial
+    study writes a database per robot) in `out_dir/<robot>/`, with `out_dir/report.md` putting
+    their certified rates per obstacle count side by side. Returns the files written."""
+    if len(dbs) == 1:
+        return write_report(dbs[0], out_dir)
+    out = Path(out_dir)
+    parts, names = [], []
+    for db in dbs:
+        store = StudyStore(db)
+        robot = store.identity.get("robot", "planar3r")
+        store.close()
+        name = robot if robot not in names else f"{robot}-{Path(db).stem}"
+        names.append(name)
+        parts.append(write_report(db, out / name))
+    lines = ["# Study reports", "", "Certified rates per obstacle count (fractions of the scenarios of a count) and the "
+             "share of RRTConnect plans surviving fault injection; each robot's full report is linked.", ""]
+    for name, part in zip(names, parts):
+        rows = report_rows(part["summary"])
+        cols = [(h, k, f) for h, k, f in SPATIAL_TABLES[0][1] if any(r.get(k) is not None for r in rows.values())]
+        lines += [f"## [{name}]({name}/report.md)", "", "| obstacles | n | " + " | ".join(h for h, _, _ in cols) + " |",
+                  "|---:|---:|" + "---:|" * len(cols)]
+        lines += [f"| {c} | {row['n']} | " + " | ".join(_cell(row.get(k), f) for _, k, f in cols) + " |"
+                  for c, row in rows.items()]
+        lines += ["", f"![{name}: rates]({name}/rates.png)", ""]
+    md = out / "report.md"
+    md.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return {"markdown": str(md), "plots": [p for part in parts for p in part["plots"]],
+            "reports": {name: part["markdown"] for name, part in zip(names, parts)},
+            "summary": {"scenarios": sum(part["summary"]["scenarios"] for part in parts),
+                        "per_robot": {name: part["summary"] for name, part in zip(names, parts)}}}
