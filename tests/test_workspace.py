@@ -159,7 +159,9 @@ def test_pointwise_test_matches_an_independent_oracle(rng):
 
 
 def test_design_validation():
-    with pytest.raises(WorkspaceError, match="3 joints"):
+    with pytest.raises(WorkspaceError, match="3 or 4 joints"):
+        WorkspaceDesign.symmetric([1, 1, 1, 1, 1], [None] * 5)
+    with pytest.raises(WorkspaceError, match="need 4 values"):
         WorkspaceDesign.symmetric([1, 1, 1, 1], [None] * 3)
     with pytest.raises(WorkspaceError, match="not inside the physical limits"):
         WorkspaceDesign.symmetric([1, 1, 1], [D(100), D(10), D(10)], [D(90), None, None])

@@ -26,7 +26,7 @@ from ft_ompl.workspace import KINDS, BoundaryWorkspace, GridWorkspace, Workspace
 
 __all__ = ["plot_workspace", "plot_slices"]
 
-_JOINT_COLOURS = ("tab:blue", "tab:orange", "tab:purple")
+_JOINT_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown")
 _KIND_COLOURS = {
     "singular": "black",
     "artificial edge": "tab:red",
@@ -146,12 +146,19 @@ def plot_workspace(result: BoundaryWorkspace | GridWorkspace, path: str | Path |
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
-    a = np.degrees(design.artificial_half_ranges())
-    lim = ", ".join(f"±{v:.1f}°" for v in a)
+    lim = limits_label(design)
     ax.set_title(title or f"links {', '.join(f'{v:.3g}' for v in design.links)}; artificial limits {lim} ({result.method})",
                  fontsize=9)
     ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
     return _save(fig, path)
+
+
+def limits_label(design: Any) -> str:
+    """The artificial limits as ±a° when they are centred on zero, [lo°, hi°] otherwise."""
+    if design.is_symmetric:
+        return ", ".join(f"±{v:.1f}°" for v in np.degrees(design.artificial_half_ranges()))
+    return ", ".join("free" if not np.isfinite(r).all() else f"[{math.degrees(r[0]):.1f}°, {math.degrees(r[1]):.1f}°]"
+                     for r in design.artificial_limits)
 
 
 def plot_slices(optimum: WorkspaceOptimum, path: str | Path | None = None) -> Figure:
@@ -160,7 +167,7 @@ def plot_slices(optimum: WorkspaceOptimum, path: str | Path | None = None) -> Fi
     fig = Figure(figsize=(3.2 * n, 3.0))
     for k, sl in enumerate(optimum.slices):
         ax = fig.add_subplot(1, n, k + 1)
-        is_angle = sl.name.startswith("a")
+        is_angle = sl.name[0] in "ac"
         scale = 180 / math.pi if is_angle else 1.0
         ax.plot(sl.values * scale, sl.areas, "-", color="tab:blue", lw=1.2)
         ax.axvline(sl.optimum * scale, color="tab:red", lw=0.8, ls="--")
@@ -168,7 +175,8 @@ def plot_slices(optimum: WorkspaceOptimum, path: str | Path | None = None) -> Fi
         # The link coordinates of the optimiser: s1 shares the total between l1 and l2 + l3, s2
         # shares l2 + l3 between l2 and l3 (each link keeps a minimum length).
         links = {"s1": "s1: l1 vs l2 + l3", "s2": "s2: l2 vs l3"}
-        label = f"half-range of joint {sl.name[1:]} (deg)" if is_angle else links.get(sl.name, sl.name)
+        what = "half-range" if sl.name[0] == "a" else "centre"
+        label = f"{what} of joint {sl.name[1:]} (deg)" if is_angle else links.get(sl.name, sl.name)
         ax.set_xlabel(label, fontsize=8)
         if k == 0:
             ax.set_ylabel("$A_{WF}$")

@@ -72,6 +72,8 @@ def _boundary_faces(design: WorkspaceDesign, opts: BoundaryOptions, wf_only: boo
     interior point of each face, and the face areas."""
     import shapely
 
+    if design.n != 3:
+        raise WorkspaceError("the boundary method handles planar 3R arms only (use the grid for a 4R)")
     curves = candidate_curves(design, step=opts.arc_step, crossing_step=opts.crossing_step)
     noded = shapely.unary_union([shapely.LineString(c.xy) for c in curves])
     faces = np.array(list(shapely.get_parts(shapely.polygonize(list(shapely.get_parts(noded))))), dtype=object)

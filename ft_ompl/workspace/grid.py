@@ -73,24 +73,26 @@ class GridOptions:
     circle, `samples` per preimage piece; `error_estimate`: also evaluate at half the rings and half
     the angle bins and report the differences; `per_joint`: W_i for every i ∈ F over the whole disk
     (when joint 1 has a physical limit this is the slow cell-by-cell test; W_F alone only needs it
-    where the other conditions hold)."""
+    where the other conditions hold). `phi_samples`: 4R only, slices of the preimage (uniform
+    samples of the last link's absolute angle; see `ft_ompl.workspace.planar4r`)."""
 
     rings: int = 600
     angle_bins: int = 2880
     samples: int = 64
     error_estimate: bool = True
     per_joint: bool = True
+    phi_samples: int = 120
 
     def __post_init__(self) -> None:
-        if self.rings < 4 or self.angle_bins < 8 or self.samples < 4:
-            raise WorkspaceError("grid options: need rings >= 4, angle_bins >= 8, samples >= 4")
+        if self.rings < 4 or self.angle_bins < 8 or self.samples < 4 or self.phi_samples < 4:
+            raise WorkspaceError("grid options: need rings >= 4, angle_bins >= 8, samples >= 4, phi_samples >= 4")
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class GridWorkspace:
     """Result of the pointwise method on a polar grid.
 
-    `w0`, `wf` (rings, angle_bins) and `wi` (3, rings, angle_bins) are memberships of the cell
+    `w0`, `wf` (rings, angle_bins) and `wi` (n, rings, angle_bins) are memberships of the cell
     centres (ρ_j, θ_k); rows of `wi` for joints outside F (or not computed) are None. Areas in the
     links' unit squared; `per_joint_area[i]` is the area of W_i (NaN when not computed).
     `area_error` estimates the error of `area` (the change when the rings or the angle bins are
@@ -103,7 +105,7 @@ class GridWorkspace:
     rho_edges: np.ndarray
     theta_edges: np.ndarray
     w0: np.ndarray
-    wi: tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]
+    wi: tuple[np.ndarray | None, ...]
     wf: np.ndarray
     area: float
     w0_area: float
@@ -132,12 +134,17 @@ def _ring_edges(design: WorkspaceDesign, rings: int) -> np.ndarray:
     """Ring edges: uniform over [0, reach], moved onto the radii of the candidate boundaries that
     are circles about the base (where the measure of a ring's angle set jumps), so that the
     midpoint rule across rings stays second order."""
-    edges = np.linspace(0.0, design.reach, rings + 1)
-    radii = np.array(base_circle_radii(design))
-    radii = radii[(radii > 0) & (radii < design.reach)]
+    return edges_on_radii(design.reach, rings, base_circle_radii(design))
+
+
+def edges_on_radii(reach: float, rings: int, special: list[float]) -> np.ndarray:
+    """Uniform ring edges over [0, reach], each radius of `special` replacing its nearest edge."""
+    edges = np.linspace(0.0, reach, rings + 1)
+    radii = np.array(special, dtype=float)
+    radii = radii[(radii > 0) & (radii < reach)]
     if not len(radii):
         return edges
-    width = design.reach / rings
+    width = reach / rings
     k = np.clip(np.rint(radii / width).astype(int), 1, rings - 1)
     edges[k] = radii  # each special radius replaces its nearest inner edge
     return np.unique(edges)
@@ -238,8 +245,13 @@ def _scan_lock_coverage(design: WorkspaceDesign, seg: Segments, i: int, theta: n
 
 
 def grid_workspace(design: WorkspaceDesign, options: GridOptions | None = None) -> GridWorkspace:
-    """W_0, W_i (i ∈ F) and W_F by the pointwise test on a polar grid, with A_WF and an error estimate."""
+    """W_0, W_i (i ∈ F) and W_F by the pointwise test on a polar grid, with A_WF and an error
+    estimate. A 4R design goes to `ft_ompl.workspace.planar4r.grid_workspace4`."""
     opts = options or GridOptions()
+    if design.n == 4:
+        from ft_ompl.workspace.planar4r import grid_workspace4
+
+        return grid_workspace4(design, opts)  # type: ignore[return-value]
     t0 = time.perf_counter()
     edges, w0, wi, wf, _ = _grid_masks(design, opts.rings, opts.angle_bins, opts.samples, opts.per_joint)
     cell = ((edges[1:] ** 2 - edges[:-1] ** 2) / 2 * (TWO_PI / opts.angle_bins))[:, None]
