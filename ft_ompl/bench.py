@@ -248,6 +248,64 @@ def bench_workspace_optimize(*, seed: int = 0) -> dict:
     }
 
 
+def bench_workspace_asymmetric(*, seed: int = 0) -> dict:
+    """Symmetric against asymmetric artificial limits for the unit-link 3R (minutes): both
+    optimisations with the default options, back to back; the area gain and the time ratio."""
+    from ft_ompl.workspace import OptimizeOptions, WorkspaceDesign, optimize_workspace
+
+    base = WorkspaceDesign.symmetric([1, 1, 1], [None] * 3)
+    out: dict[str, object] = {}
+    for name, asym in (("symmetric", False), ("asymmetric", True)):
+        t0 = time.perf_counter()
+        best = optimize_workspace(base, OptimizeOptions(asymmetric=asym), rng=np.random.default_rng(seed))
+        out[f"{name}_seconds"] = time.perf_counter() - t0
+        out[f"{name}_area"] = best.area
+        out[f"{name}_grid_area"] = best.grid_area
+        out[f"{name}_limits_deg"] = best.design.to_json()["artificial_limits_deg"]
+        out[f"{name}_restart_spread"] = best.spread
+    out["area_ratio"] = out["asymmetric_area"] / out["symmetric_area"]  # type: ignore[operator]
+    out["time_ratio"] = out["asymmetric_seconds"] / out["symmetric_seconds"]  # type: ignore[operator]
+    return out
+
+
+def bench_workspace4(*, seed: int = 0, repeats: int = 3) -> dict:
+    """The planar 4R grid (equal links, asymmetric limits): the ring-shared, vectorised grid
+    against the pointwise test at every cell centre of the same grid (the work the rings save),
+    W_F alone against every W_i, and cost and A_WF at the optimiser's three resolutions."""
+    from ft_ompl.workspace import GridOptions, OptimizeOptions, WorkspaceDesign, grid_workspace
+    from ft_ompl.workspace.planar4r import classify_points4
+
+    del seed  # deterministic
+    deg = np.pi / 180
+    design = WorkspaceDesign.intervals([0.75] * 4, [(-30 * deg, 30 * deg), (-20 * deg, 110 * deg),
+                                                    (-120 * deg, 40 * deg), (-60 * deg, 90 * deg)])
+    opts = OptimizeOptions()
+    small = opts.search_grid4
+    out: dict[str, float] = {}
+    res = {}
+    t_grid = _median_time(lambda: res.__setitem__("g", grid_workspace(design, small)), repeats)
+    g = res["g"]
+    centres = g.cell_centres().reshape(-1, 2)
+    t0 = time.perf_counter()
+    cells = classify_points4(design, centres, samples=small.samples, slices=small.phi_samples, wf_only=True)
+    t_cells = time.perf_counter() - t0
+    out["cells"] = float(len(centres))
+    out["grid_s"] = t_grid
+    out["per_cell_s"] = t_cells
+    out["per_cell_over_grid"] = t_cells / t_grid
+    out["per_cell_disagreement"] = float((cells.wf != g.wf.ravel()).mean())
+    full = GridOptions(rings=small.rings, angle_bins=small.angle_bins, samples=small.samples,
+                       phi_samples=small.phi_samples, error_estimate=False, per_joint=True)
+    out["every_wi_over_wf_only"] = _median_time(lambda: grid_workspace(design, full), repeats) / t_grid
+    for name, o in (("search", opts.search_grid4), ("final", opts.final_grid4), ("check", opts.check_grid4)):
+        t0 = time.perf_counter()
+        r = grid_workspace(design, o)
+        out[f"{name}_s"] = time.perf_counter() - t0
+        out[f"{name}_area"] = r.area
+    out["check_error_estimate"] = r.area_error
+    return out
+
+
 def bench_grid(*, seed: int = 0, per_count: int = 10) -> dict:
     """The grid method on the study protocol (issue 13's targets: build + plan median ≤ 1.5 s,
     max ≤ 10 s, ≤ 1 GB; certifies ≥ 97 % of what surface or pk certify, none of its
@@ -298,10 +356,12 @@ BENCHMARKS: dict[str, Callable[..., dict]] = {
     "collision": bench_collision,
     "kinematics": bench_kinematics,
     "workspace": bench_workspace,
+    "workspace4": bench_workspace4,
     # Minutes: 110 scenarios, each planned by grid, surface and pk.
     "grid": bench_grid,
     # Minutes: a whole optimisation, kept apart from the quick benchmarks.
     "workspace-optimize": bench_workspace_optimize,
+    "workspace-asymmetric": bench_workspace_asymmetric,
 }
 
 

@@ -69,8 +69,8 @@ def segments4(links: tuple[float, ...], rho: np.ndarray, q4: np.ndarray, samples
     """Preimage segments of the points (ρ, 0) of the 4R `links` for an array of radii ρ ≥ 0, in
     slices at the values `q4` of joint 4: with q4 = c the last two links are one rigid link
     L = l3 + l4 e^{ic}, and the slice is the closed-form preimage of the 3R (l1, l2, |L|) with
-    q3 = q3' − arg L (`samples` per piece; vectorised over the rings, one pass per slice). A slice
-    where |L| vanishes (l3 = l4 folded) is left out."""
+    q3 = q3' − arg L (`samples` per piece; vectorised over the rings, one pass per slice). Where
+    |L| vanishes (l3 = l4 folded) the slice is the two-link solutions with q3 free."""
     l1, l2, l3, l4 = links
     rho = np.asarray(rho, dtype=float)
     n = len(rho)
@@ -79,6 +79,7 @@ def segments4(links: tuple[float, ...], rho: np.ndarray, q4: np.ndarray, samples
         lx, ly = l3 + l4 * math.cos(c), l4 * math.sin(c)
         length = math.hypot(lx, ly)
         if length < 1e-9 * (l1 + l2 + l3 + l4):
+            parts.append(_folded_slice(l1, l2, rho, float(wrap_to_pi(c)), samples))
             continue
         seg = _ring_segments((l1, l2, length), rho, samples)
         beta = math.atan2(ly, lx)
@@ -95,6 +96,28 @@ def segments4(links: tuple[float, ...], rho: np.ndarray, q4: np.ndarray, samples
     delta = tuple(np.concatenate([p[1][j] for p in parts], axis=1) for j in range(4))
     return Segments4(start=start, delta=delta, ok=np.concatenate([p[2] for p in parts], axis=1),
                      slice_starts=np.concatenate([[0], np.cumsum(widths)[:-1]]).astype(np.int64))
+
+
+def _folded_slice(l1: float, l2: float, rho: np.ndarray, c: float, samples: int
+                  ) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
+    """The slice q4 = c when the last two links fold onto joint 3 (|L| = 0): the tip is joint 3,
+    so (q1, q2) are the two-link solutions for (ρ, 0) and q3 turns a full circle on each branch."""
+    n = len(rho)
+    c2 = np.clip((rho**2 - l1**2 - l2**2) / (2 * l1 * l2), -1.0, 1.0)
+    ok_r = (rho >= abs(l1 - l2) - 1e-12) & (rho <= l1 + l2 + 1e-12)
+    t = -math.pi + np.arange(samples) * (TWO_PI / samples)
+    starts: list[list[np.ndarray]] = [[], [], [], []]
+    for branch in (1.0, -1.0):
+        q2 = branch * np.arccos(c2)
+        q1 = wrap_to_pi(-np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2)))
+        for j, v in enumerate((q1, q2)):
+            starts[j].append(np.repeat(v[:, None], samples, axis=1))
+        starts[2].append(np.repeat(t[None, :], n, axis=0))
+        starts[3].append(np.full((n, samples), c))
+    start = [np.concatenate(x, axis=1) for x in starts]
+    delta = [np.zeros_like(start[0]), np.zeros_like(start[0]), np.full_like(start[0], TWO_PI / samples),
+             np.zeros_like(start[0])]
+    return start, delta, np.repeat(ok_r[:, None], 2 * samples, axis=1)
 
 
 def _limited(lim: np.ndarray, joints: range | list[int]) -> list[int]:
