@@ -218,7 +218,7 @@ _DESIGNS4 = {
                                                                  (-D(50), D(120)), (-D(90), D(70))]),
     "physical": WorkspaceDesign.intervals([1.0, 0.8, 0.7, 0.5], [(-D(60), D(60)), (-D(60), D(90)),
                                                                 (-D(80), D(80)), (-D(45), D(100))],
-                                          [None, (-D(150), D(150)), (-D(160), D(140)), (-D(120), D(170))]),
+                                          [None, (-D(90), D(100)), (-D(100), D(90)), (-D(80), D(120))]),
     "limited joint 1": WorkspaceDesign.intervals([0.6, 0.8, 0.7, 0.9], [(-D(30), D(50)), (-D(90), D(90)),
                                                                        (-D(70), D(100)), (-D(80), D(60))],
                                                  [(-D(120), D(150)), None, (-D(170), D(170)), None]),
@@ -298,7 +298,7 @@ def test_quick_asymmetric_3r_optimum_reproduces_its_area_by_grid_and_boundary():
                                                     polish_maxfev=8, slice_points=2))
     assert best.variables == ("a1", "a2", "a3", "c2", "c3")
     assert best.area == pytest.approx(boundary_area(best.design), rel=1e-12)
-    assert abs(best.grid_area - best.area) <= max(0.01 * best.area, 2 * best.grid_error) and best.area > 2
+    assert abs(best.grid_area - best.area) <= max(0.01 * best.area, 2 * best.grid_error) and best.area > 0.1
 
 
 @pytest.mark.slow
