@@ -315,6 +315,8 @@ def solve_ik_batch(
     max_step: float = 0.5,
     damping: float = 1e-3,
     clamp_to_limits: bool = False,
+    locked: np.ndarray | None = None,
+    step_norm: str = "l2",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Damped least-squares IK from many seeds at once (numpy, no pinocchio calls).
 
@@ -322,8 +324,12 @@ def solve_ik_batch(
     The damping λ² = damping · min(1, ‖e‖) vanishes with the error, so converging seeds end
     with Newton steps. With `clamp_to_limits`, every iterate is clipped into the physical limits
     (projected steps), so seeds converge to solutions inside them. Meant for discovering
-    solutions from many seeds; `Kinematics.solve_ik` is the careful single-seed solver."""
+    solutions from many seeds; `Kinematics.solve_ik` is the careful single-seed solver.
+    `locked` (N,) names a joint per seed kept exactly at its seed value (its Jacobian column is
+    removed, so its step is exactly 0: IK of the arm after that joint failed). `max_step` (rad)
+    bounds the step's Euclidean norm, or with step_norm="max" its largest joint move."""
     q = np.array(np.atleast_2d(seeds), dtype=float)
+    rows = None if locked is None else np.asarray(locked, dtype=np.int64)
     scale = robot.scale
     k = 2 if robot.is_planar else 3
     active = np.ones(len(q), dtype=bool)
@@ -338,6 +344,8 @@ def solve_ik_batch(
         jac[:, :k] /= scale
         if robot.task is TaskKind.POSE:
             err = np.concatenate([err, orientation_error(rot, target.rotation)], axis=1)
+        if rows is not None:
+            jac[np.arange(idx.size), :, rows[idx]] = 0.0
         norm = np.linalg.norm(err, axis=1)
         err_norm[idx] = norm
         done = norm < tol
@@ -349,8 +357,10 @@ def solve_ik_batch(
         lam2 = damping * np.minimum(1.0, norm)
         jjt += lam2[:, None, None] * np.eye(jjt.shape[1])
         dq = (jac.transpose(0, 2, 1) @ np.linalg.solve(jjt, err[..., None]))[..., 0]
-        step = np.linalg.norm(dq, axis=1)
+        step = np.abs(dq).max(axis=1) if step_norm == "max" else np.linalg.norm(dq, axis=1)
         dq *= np.minimum(1.0, max_step / np.maximum(step, 1e-300))[:, None]
+        if rows is not None:
+            dq[np.arange(idx.size), rows[idx]] = 0.0  # exactly: the locked joint never moves
         q[idx] += dq
         if clamp_to_limits:
             q[idx] = np.clip(q[idx], robot.limits[:, 0], robot.limits[:, 1])

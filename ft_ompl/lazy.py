@@ -35,8 +35,8 @@ from functools import cached_property
 
 import numpy as np
 
-from ft_ompl.kinematics import TaskPoint, jacobians_batch, orientation_error
-from ft_ompl.robot import Robot, TaskKind
+from ft_ompl.kinematics import TaskPoint, solve_ik_batch
+from ft_ompl.robot import Robot
 from ft_ompl.scenario import Scenario
 from ft_ompl.surface import RecoveryPath
 from ft_ompl.validation import densify, point_at_fraction
@@ -82,40 +82,11 @@ def locked_ik_batch(robot: Robot, target: TaskPoint, seeds: np.ndarray, joints: 
                     max_iterations: int = 30, max_step: float = 0.3,
                     damping: float = 1e-4) -> tuple[np.ndarray, np.ndarray]:
     """IK for seeds (N, n) with joint joints[i] of seed i locked (kept exactly at its seed value):
-    damped least squares with that joint's Jacobian column removed (so its step is exactly 0).
-    Returns configurations (N, n) and a converged flag (unitless task error < tol)."""
-    q = np.array(np.atleast_2d(seeds), dtype=float)
-    joints = np.asarray(joints, dtype=np.int64)
-    k = 2 if robot.is_planar else 3
-    scale = robot.scale
-    active = np.ones(len(q), dtype=bool)
-    ok = np.zeros(len(q), dtype=bool)
-    for _ in range(max_iterations + 1):
-        idx = np.nonzero(active)[0]
-        if idx.size == 0:
-            break
-        pos, rot, jac = jacobians_batch(robot, q[idx])
-        err = (target.position - pos[:, :k]) / scale
-        jac = jac.copy()
-        jac[:, :k] /= scale
-        if robot.task is TaskKind.POSE:
-            err = np.concatenate([err, orientation_error(rot, target.rotation)], axis=1)
-        jac[np.arange(idx.size), :, joints[idx]] = 0.0
-        norm = np.linalg.norm(err, axis=1)
-        done = norm < tol
-        ok[idx[done]] = True
-        active[idx[done]] = False
-        keep = ~done
-        idx, jac, err, norm = idx[keep], jac[keep], err[keep], norm[keep]
-        if idx.size == 0:
-            break
-        jjt = jac @ jac.transpose(0, 2, 1)
-        jjt += (damping * np.minimum(1.0, norm))[:, None, None] * np.eye(jjt.shape[1])
-        dq = (jac.transpose(0, 2, 1) @ np.linalg.solve(jjt, err[..., None]))[..., 0]
-        step = np.abs(dq).max(axis=1)
-        dq *= np.minimum(1.0, max_step / np.maximum(step, 1e-300))[:, None]
-        dq[np.arange(idx.size), joints[idx]] = 0.0  # exactly: the locked joint never moves
-        q[idx] += dq
+    `kinematics.solve_ik_batch` with that joint's Jacobian column removed (so its step is
+    exactly 0), steps bounded joint by joint. Returns configurations (N, n) and a converged flag
+    (unitless task error < tol)."""
+    q, ok, _ = solve_ik_batch(robot, target, seeds, tol=tol, max_iterations=max_iterations, max_step=max_step,
+                              damping=damping, locked=joints, step_norm="max")
     return q, ok
 
 

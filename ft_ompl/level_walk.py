@@ -21,8 +21,8 @@ import numpy as np
 from numba import njit
 
 from ft_ompl.kinematics import Kinematics, TaskPoint
-from ft_ompl.surface import FailureSurface, RecoveryPath, recover, refine_steep_level
-from ft_ompl.validation import PathValidator, densify, point_at_fraction
+from ft_ompl.surface import FailureSurface, RecoveryPath, land_and_check, recover, refine_steep_level
+from ft_ompl.validation import PathValidator, point_at_fraction
 
 __all__ = ["LevelWalker"]
 
@@ -160,7 +160,7 @@ class LevelWalker:
         if v1 < v0:
             vs = vs[::-1]
         u, q = self._states(joint, value, vs, ends=u0)  # insertions never touch the ends: set once
-        for _ in range(19):
+        for _ in range(20):  # = surface._level_walk: 20 rounds, the steep refinement after them
             coarse = np.nonzero(np.abs(np.diff(q, axis=0)).max(axis=1) > res)[0]
             if coarse.size == 0:
                 return q
@@ -191,13 +191,4 @@ class LevelWalker:
         v1 = float(crossings[np.argmin(np.abs(crossings - nominal_v))])
         u_f = float(self.solve_u(joint, value, np.array([nominal_v]))[0])
         path = np.vstack([q_fail, self._walk(joint, value, nominal_v, v1, u_f)])
-        path[:, joint] = value
-        result = kin.solve_ik(goal, path[-1], locked_joint=joint, max_iterations=40)
-        if result.converged:
-            landing = result.q.copy()
-            landing[joint] = value
-            path = np.vstack([path, landing])
-        valid = validator.check_polyline(path) if result.converged else False
-        reason = "" if valid else ("no goal configuration on this level" if not result.converged
-                                   else "recovery path collides")
-        return RecoveryPath(joint=joint, value=value, t=t, configurations=densify(path, res), valid=valid, reason=reason)
+        return land_and_check(path, joint, value, t, validator=validator, kin=kin, goal=goal)

@@ -330,8 +330,15 @@ def recover(surface: FailureSurface, nominal_v: float, t: float, joint: int, *, 
         v1 = float(crossings[np.argmin(np.abs(crossings - nominal_v))])
         u_f = float(surface.solve_u(joint, value, np.array([nominal_v]))[0])
         path = np.vstack([q_fail, _level_walk(surface, joint, value, nominal_v, v1, u_f, res)])
+    return land_and_check(path, joint, value, t, validator=validator, kin=kin, goal=goal)
+
+
+def land_and_check(path: np.ndarray, joint: int, value: float, t: float, *, validator: PathValidator,
+                   kin: Kinematics, goal: TaskPoint) -> RecoveryPath:
+    """The end of every level-set recovery: the joint set exactly to `value` (rad) on the walked
+    states, a landing exactly on the goal manifold by IK of the locked arm, and the independent
+    check of the whole polyline at the validator's resolution."""
     path[:, joint] = value
-    # Land exactly on the goal manifold with the joint locked.
     result = kin.solve_ik(goal, path[-1], locked_joint=joint, max_iterations=40)
     if result.converged:
         landing = result.q.copy()
@@ -339,7 +346,8 @@ def recover(surface: FailureSurface, nominal_v: float, t: float, joint: int, *, 
         path = np.vstack([path, landing])
     valid = validator.check_polyline(path) if result.converged else False
     reason = "" if valid else ("no goal configuration on this level" if not result.converged else "recovery path collides")
-    return RecoveryPath(joint=joint, value=value, t=t, configurations=densify(path, res), valid=valid, reason=reason)
+    return RecoveryPath(joint=joint, value=value, t=t, configurations=densify(path, validator.resolution), valid=valid,
+                        reason=reason)
 
 
 def _level_walk(surface: FailureSurface, joint: int, value: float, v0: float, v1: float, u0: float,

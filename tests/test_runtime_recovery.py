@@ -243,6 +243,11 @@ def test_level_walker_is_surface_recover_bit_for_bit(which, request):
         assert np.array_equal(walker.level_crossings(joint, value), surface.level_crossings(joint, value))
 
     check()
+    kw = dict(validator=ctx.validator, kin=ctx.kinematics, goal=result.scenario.goal)
+    for t in (1e-12, 1e-9, 1.84e-8, 1e-6):  # locks a hair past θs: the steep-level refinement runs
+        for joint in prone:
+            fast, slow = walker.recover(vs[0], t, int(joint), **kw), recover(surface, vs[0], t, int(joint), **kw)
+            assert np.array_equal(fast.configurations, slow.configurations), (t, joint)
 
 
 @pytest.mark.parametrize("which", ["corridor", "panda"])
