@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from without_ompl import BLOCK_OMPL
 
 PACKAGE = Path(__file__).resolve().parent.parent / "ft_ompl"
 FORBIDDEN_IN_CORE = ("ompl", "meshcat", "matplotlib")
@@ -205,18 +206,7 @@ def test_root_api_names():
     assert out.stdout.split() == ["True", "certified", "0.1.0"]
 
 
-_WITHOUT_OMPL = """
-import sys
-
-class BlockOmpl:
-    '''As if OMPL were not installed.'''
-    def find_spec(self, name, path=None, target=None):
-        if name == "ompl" or name.startswith("ompl."):
-            raise ImportError(f"No module named {name!r} (blocked by the test)")
-        return None
-
-sys.meta_path.insert(0, BlockOmpl())
-import ft_ompl.planfile
+_WITHOUT_OMPL = BLOCK_OMPL + """import ft_ompl.planfile
 from ft_ompl.viz.content import load_view
 
 result = ft_ompl.planfile.load_plan(sys.argv[1])

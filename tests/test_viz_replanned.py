@@ -18,6 +18,7 @@ from ft_ompl.viz.content import load_view
 from ft_ompl.viz.meshcat_base import RECOVERY, REPLANNED
 from ft_ompl.viz.meshcat_scene import RecordingWindow, build_scene
 from ft_ompl.viz.replanned import REPLANNED_SOURCE
+from without_ompl import BLOCK_OMPL
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
 
@@ -163,17 +164,7 @@ def test_cli_reports_the_replanned_recovery(far_start_rrt, far_start_locks, tmp_
         assert len(err) == 1 and "--replan-budget" in err[0]
 
 
-_WITHOUT_OMPL = """
-import sys
-
-class BlockOmpl:
-    def find_spec(self, name, path=None, target=None):
-        if name == "ompl" or name.startswith("ompl."):
-            raise ImportError(f"No module named {name!r} (blocked by the test)")
-        return None
-
-sys.meta_path.insert(0, BlockOmpl())
-from ft_ompl.viz.content import load_view
+_WITHOUT_OMPL = BLOCK_OMPL + """from ft_ompl.viz.content import load_view
 
 fv = load_view(sys.argv[1], failure=(float(sys.argv[2]), int(sys.argv[3])), manifolds=False).failure
 print(fv.after is None, "replanning needs OMPL" in fv.note)
