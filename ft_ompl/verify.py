@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from ompl import base as ob
 from ompl import geometric as og
 
 from ft_ompl.continuum import ContinuumCheck, recheck_continuum
@@ -147,8 +148,23 @@ class VerifyReport:
         return out
 
 
+# The wall-clock safety net of a CPU-time replanning budget: a process starved for this long
+# (a stopped or swapped-out process, not mere load) still ends each replan.
+WALL_SAFETY_FACTOR = 20.0
+
+
+def replan_budget(time_limit: float, clock: str = "cpu") -> ob.PlannerTerminationCondition:
+    """The termination condition of one recovery replan: `time_limit` seconds of this process's
+    CPU time (clock="cpu", the default: the verdict does not depend on the machine's load), with a
+    wall-clock safety net of WALL_SAFETY_FACTOR × time_limit; or of wall-clock time (clock="wall")."""
+    if clock == "wall":
+        return termination_condition(time_limit, "wall")
+    return ob.plannerOrTerminationCondition(termination_condition(time_limit, clock),
+                                            termination_condition(WALL_SAFETY_FACTOR * time_limit, "wall"))
+
+
 def _replan(result: PlanResult, validator, goal_manifolds: list[SelfMotionManifold], q_fail: np.ndarray, joint: int,
-            time_limit: float, clock: str = "wall") -> tuple[bool, str]:
+            time_limit: float, clock: str = "cpu") -> tuple[bool, str]:
     """RRTConnect in the reduced space from q_fail to the post-failure goal."""
     sc = result.scenario
     robot = sc.robot
@@ -160,9 +176,9 @@ def _replan(result: PlanResult, validator, goal_manifolds: list[SelfMotionManifo
     ss = problem.setup
     planner = og.RRTConnect(problem.si)
     ss.setPlanner(planner)
-    solved = ss.solve(termination_condition(time_limit, clock))
+    solved = ss.solve(replan_budget(time_limit, clock))
     ok = bool(solved) and ss.haveExactSolutionPath()
-    return ok, "" if ok else f"RRTConnect found no recovery path in {time_limit:g} s"
+    return ok, "" if ok else f"RRTConnect found no recovery path in {time_limit:g} s ({clock} time)"
 
 
 def _check_certificate(result: PlanResult, validator: PathValidator) -> tuple[bool | None, str]:
@@ -192,13 +208,15 @@ def _check_certificate(result: PlanResult, validator: PathValidator) -> tuple[bo
 
 def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 200, seed: int = 0, time_limit: float = 0.5,
                 joints: list[int] | None = None, check_certificate: bool = True, progress: bool = False,
-                clock: str = "wall") -> VerifyReport:
+                clock: str = "cpu") -> VerifyReport:
     """Check a plan (a plan file's path or `PlanFile` as read, with what it stores, or an
     in-memory result: then only its nominal path is stored), then inject `injections`
     single-joint locks at random times along its nominal path. A bad file raises `PlanFileError`.
 
     Joints (0-based, default: the failure-prone ones) are cycled; times are uniform in [0, 1].
-    Each recovery gets `time_limit` seconds of wall-clock or (clock="cpu") CPU time.
+    Each recovery gets `time_limit` seconds of this process's CPU time (the default, so the verdict
+    does not depend on the machine's load; a wall-clock safety net of WALL_SAFETY_FACTOR ×
+    time_limit still ends a starved replan) or, with clock="wall", of wall-clock time.
     """
     t_start = time.perf_counter()
     if isinstance(plan, (str, Path)):

@@ -157,4 +157,4 @@ def add_verify(p: argparse.ArgumentParser) -> None:
     p.add_argument("plan", help="plan file written by ft-ompl plan --out")
     p.add_argument("--injections", type=int, default=200, help="number of injected failures (default 200)")
     p.add_argument("--seed", type=int, default=0, help="seed of the injection times (default 0)")
-    p.add_argument("--time-limit", type=float, default=0.5, help="time for each recovery replanning, s (default 0.5)")
+    p.add_argument("--time-limit", type=float, default=0.5, help="CPU time for each recovery replanning, s (default 0.5)")
