@@ -94,9 +94,13 @@ def obstacle_from_json(d: dict) -> Obstacle:
     raise ValueError(f"unknown obstacle type {kind!r}")
 
 
-def _box_arrays(boxes: list, d: int) -> tuple[np.ndarray, ...]:
+def _box_arrays(boxes: list, d: int) -> tuple[np.ndarray | None, ...]:
     """Centres (B, d), world-from-box rotations (B, d, d), half extents (B, d) and bounding
-    radii (B,) of boxes, for the kernels (planar boxes: the x-y block of the rotation)."""
+    radii (B,) of boxes, for the kernels (planar boxes: the x-y block of the rotation). Without
+    boxes all four are None: the kernels then prune their box code before compiling it (about
+    1.5 s of a cold cache's compiling for the box distance alone, issue 16)."""
+    if not boxes:
+        return (None, None, None, None)
     centers = np.array([b.center for b in boxes], dtype=float).reshape(-1, d)
     rots = np.array([np.array(b.rotation, dtype=float)[:d, :d] for b in boxes]).reshape(-1, d, d)
     half = 0.5 * np.array([b.size[:d] for b in boxes], dtype=float).reshape(-1, d)

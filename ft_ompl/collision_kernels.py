@@ -17,6 +17,11 @@ from ft_ompl.fk_kernels import chain_frames, chain_points
 
 __all__ = ["states_clearance", "states_link_clearance", "paths_free", "monotone_paths_free"]
 
+# stop_at_contact of the path kernels. A literal True would be typed Literal[bool](True) and
+# compile `_state_clearance` a second time beside states_clearance's runtime bool; numba types a
+# numpy bool global as a plain bool, so all three share one specialisation.
+_STOP = np.True_
+
 
 @njit(cache=True)
 def _seg_point_d2(a, b, c, d):
@@ -210,19 +215,20 @@ def _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr,
             best = _fold(best, d2, reach, stop_at_contact)
             if best < 0.0 and stop_at_contact:
                 return -1.0
-        for k in range(bc.shape[0]):
-            reach = rl
-            if stop_at_contact:
-                m2 = 0.0
-                for i in range(d):
-                    g = bc[k, i] - mid[i]
-                    m2 += g * g
-                if m2 > (half + reach + bradius[k]) * (half + reach + bradius[k]):
-                    continue
-            d2 = _seg_box_d2(a, b, bc[k], brot[k], bhalf[k], d)
-            best = _fold(best, d2, reach, stop_at_contact)
-            if best < 0.0 and stop_at_contact:
-                return -1.0
+        if bc is not None:  # no boxes: bc is None and the box code is not compiled
+            for k in range(bc.shape[0]):
+                reach = rl
+                if stop_at_contact:
+                    m2 = 0.0
+                    for i in range(d):
+                        g = bc[k, i] - mid[i]
+                        m2 += g * g
+                    if m2 > (half + reach + bradius[k]) * (half + reach + bradius[k]):
+                        continue
+                d2 = _seg_box_d2(a, b, bc[k], brot[k], bhalf[k], d)
+                best = _fold(best, d2, reach, stop_at_contact)
+                if best < 0.0 and stop_at_contact:
+                    return -1.0
         for k in range(cr.shape[0]):
             reach = rl + cr[k]
             d2 = _seg_seg_d2(a, b, c0[k], c1[k], d)
@@ -240,7 +246,7 @@ def _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr,
 
 
 @njit(cache=True)
-def states_clearance(q, stop_at_contact, planar, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr,
+def states_clearance(q, stop_at_contact, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr,
                      c0, c1, cr, bc, brot, bhalf, bradius):
     """(N,) clearance of configurations (N, n); with stop_at_contact only its sign is
     meaningful (-1 at the first contact), which is all a yes/no check needs."""
@@ -248,14 +254,14 @@ def states_clearance(q, stop_at_contact, planar, links, rp, tp, axes, tip_p, d, 
     pts = np.empty((n + 2, d))
     out = np.empty(count)
     for k in range(count):
-        chain_points(q[k], planar, links, rp, tp, axes, tip_p, pts)
+        chain_points(q[k], links, rp, tp, axes, tip_p, pts)
         out[k] = _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius,
                                   stop_at_contact)
     return out
 
 
 @njit(cache=True)
-def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr,
+def states_link_clearance(q, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr,
                           bc, brot, bhalf, bradius):
     """(N, L + S + n·L) per configuration of q (N, n): column k < L is capsule k's smallest
     signed distance to the obstacles (inf without obstacles); column L + s the signed distance of
@@ -274,8 +280,8 @@ def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link
     tip = np.empty(3)
     out = np.full((count, nl + ns + n * nl), np.inf)
     for row in range(count):
-        if planar:
-            chain_points(q[row], planar, links, rp, tp, axes, tip_p, pts)
+        if rp is None:
+            chain_points(q[row], links, rp, tp, axes, tip_p, pts)
         else:
             chain_frames(q[row], rp, tp, axes, tip_p, origins, zs, rot, tip, True)
             for i in range(d):
@@ -294,9 +300,10 @@ def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link
             for k in range(sr.shape[0]):
                 if _gap(sc[k], mid, d) - half - rl - sr[k] < best:
                     best = min(best, np.sqrt(_seg_point_d2(a, b, sc[k], d)) - rl - sr[k])
-            for k in range(bc.shape[0]):
-                if _gap(bc[k], mid, d) - half - rl - bradius[k] < best:
-                    best = min(best, np.sqrt(_seg_box_d2(a, b, bc[k], brot[k], bhalf[k], d)) - rl)
+            if bc is not None:
+                for k in range(bc.shape[0]):
+                    if _gap(bc[k], mid, d) - half - rl - bradius[k] < best:
+                        best = min(best, np.sqrt(_seg_box_d2(a, b, bc[k], brot[k], bhalf[k], d)) - rl)
             for k in range(cr.shape[0]):
                 best = min(best, np.sqrt(_seg_seg_d2(a, b, c0[k], c1[k], d)) - rl - cr[k])
             out[row, li] = best
@@ -306,7 +313,7 @@ def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link
                     o = pts[j + 1]
                     for p in (a, b):
                         r2 = 0.0
-                        if planar:
+                        if rp is None:
                             for i in range(d):
                                 r2 += (p[i] - o[i]) * (p[i] - o[i])
                         else:
@@ -327,7 +334,7 @@ def states_link_clearance(q, planar, links, rp, tp, axes, tip_p, d, link_a, link
 
 
 @njit(cache=True)
-def paths_free(states, order, planar, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1,
+def paths_free(states, order, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1,
                cr, bc, brot, bhalf, bradius):
     """(P,) bool for paths (P, U, n): states visited in `order` (coarse first), stopping at
     the first contact of each path. Also returns how many states were checked."""
@@ -337,16 +344,16 @@ def paths_free(states, order, planar, links, rp, tp, axes, tip_p, d, link_a, lin
     checked = 0
     for p in range(count):
         for idx in range(order.shape[0]):
-            chain_points(states[p, order[idx]], planar, links, rp, tp, axes, tip_p, pts)
+            chain_points(states[p, order[idx]], links, rp, tp, axes, tip_p, pts)
             checked += 1
-            if _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius, True) <= 0.0:
+            if _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius, _STOP) <= 0.0:
                 out[p] = False
                 break
     return out, checked
 
 
 @njit(cache=True)
-def monotone_paths_free(theta, goals, shape_joint, s0, s1, count, order, lo, hi, planar, links, rp, tp, axes, tip_p,
+def monotone_paths_free(theta, goals, shape_joint, s0, s1, count, order, lo, hi, links, rp, tp, axes, tip_p,
                         d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius):
     """(P,) bool for monotone paths θ -> goals[p] (see ft_ompl.monotonic: every joint linear in
     u except `shape_joint[p]` (-1: none), a Hermite curve with end slopes s0[p], s1[p]), sampled
@@ -379,9 +386,9 @@ def monotone_paths_free(theta, goals, shape_joint, s0, s1, count, order, lo, hi,
             if not inside:
                 out[p] = False
                 break
-            chain_points(q, planar, links, rp, tp, axes, tip_p, pts)
+            chain_points(q, links, rp, tp, axes, tip_p, pts)
             if _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf, bradius,
-                                True) <= 0.0:
+                                _STOP) <= 0.0:
                 out[p] = False
                 break
     return out, checked

@@ -74,13 +74,15 @@ def chain_frames(q, rp, tp, axes, tip_p, origins, zs, rot, tip, with_axes):
 
 
 @njit(cache=True)
-def chain_points(q, planar, links, rp, tp, axes, tip_p, out):
+def chain_points(q, links, rp, tp, axes, tip_p, out):
     """Chain points (n + 2, d) of one configuration into out: base, joint origins 1..n, tip.
 
     Planar arms (d = 2) use the closed-form chain of their link lengths (angles summed along
-    the chain), spatial arms `chain_frames`."""
+    the chain), spatial arms `chain_frames`. Planar arms pass rp (and tp, axes, tip_p) as None:
+    numba prunes a branch on `is None` before typing, so a planar arm's kernels never compile
+    `chain_frames` (on a cold cache that is seconds of compiling, issue 16)."""
     n = q.shape[0]
-    if planar:
+    if rp is None:
         x = 0.0
         y = 0.0
         phi = 0.0

@@ -72,8 +72,11 @@ class KernelData:
 
     @property
     def points(self) -> tuple:
-        """(planar, links, rot, trans, axes, tip_trans): the arguments of `fk_kernels.chain_points`."""
-        return (self.planar, self.links, self.rot, self.trans, self.axes, self.tip_trans)
+        """(links, rot, trans, axes, tip_trans): the arguments of `fk_kernels.chain_points`; the
+        last four are None for planar arms (the kernels then compile the closed form only)."""
+        if self.planar:
+            return (self.links, None, None, None, None)
+        return (self.links, self.rot, self.trans, self.axes, self.tip_trans)
 
     def capsules(self, self_collision: bool = True) -> tuple:
         """(dim, link_a, link_r, pair_i, pair_j) for the collision kernels; without

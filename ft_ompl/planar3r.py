@@ -186,7 +186,7 @@ def resample(l1, l2, l3, x, y, phi, elbow, step, closed):
     total = s[n - 1]
     if total < 1e-12:
         return q[:1].copy()
-    count = max(1, int(np.round(total / step)))
+    count = max(1, int(np.rint(total / step)))  # np.round(x) is rint, without its compiling
     size = count if closed else count + 1
     out = np.empty((size, 3))
     k = 0

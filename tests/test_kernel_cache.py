@@ -68,7 +68,8 @@ def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
 
     The same runs check the plan's timings (issue 16): on the cold cache, compiling happens in the
     kernel warm-up, none inside the planning, whose time stays comparable to the second run's
-    (a fresh interpreter on the now warm cache, where the warm-up only loads)."""
+    (a fresh interpreter on the now warm cache, where the warm-up only loads); and the cold run
+    compiles each kernel once, and none that a planar arm among disks does not need."""
     site = tmp_path / "site"
     shutil.copytree(ROOT / "ft_ompl", site / "ft_ompl", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     before = sorted(str(p.relative_to(site)) for p in site.rglob("*"))
@@ -79,8 +80,9 @@ def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
                      PYTHONDONTWRITEBYTECODE="1")
     code = ("import json, sys, ft_ompl; from ft_ompl.scenario import load_scenario; from ft_ompl.methods import plan; "
             f"assert ft_ompl.__file__.startswith({str(site)!r}), ft_ompl.__file__; "
+            "from ft_ompl.kernel_cache import CompileClock; clock = CompileClock().__enter__(); "
             f"r = plan(load_scenario({str(ROOT / 'scenarios' / 'planar3r_corridor.toml')!r})); "
-            "print(json.dumps({'status': r.status.value, 'timings_ms': r.timings_ms}))")
+            "print(json.dumps({'status': r.status.value, 'timings_ms': r.timings_ms, 'kernels': clock.kernels}))")
     runs = []
     try:
         for _ in ("cold", "warm"):
@@ -97,6 +99,13 @@ def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
     cached = list((cache_home / "ft_ompl" / "numba").rglob("*.nbi"))
     assert len(cached) >= 5, "the kernels were not cached in the user's cache folder"
     cold, warm = (r["timings_ms"] for r in runs)
+    # What the cold run compiled (issue 16): one specialisation of every kernel, and nothing of
+    # what a planar arm among disks does not run (the spatial chain, the box distance).
+    ours = {name.rpartition(".")[2]: count for name, (count, _) in runs[0]["kernels"].items()
+            if name.startswith("ft_ompl.")}
+    assert {"states_clearance", "_state_clearance", "monotone_paths_free", "resample"} <= set(ours), ours
+    assert max(ours.values()) == 1, ours
+    assert not {"chain_frames", "mul33", "rotation_about", "_seg_box_d2"} & set(ours), ours
     assert cold["warm_up_compile"] > 1000.0, cold  # the cache was cold: the warm-up compiled
     assert cold["compile"] == 0.0 and warm["compile"] == 0.0, (cold, warm)  # nothing left to the planning
     assert warm["warm_up_compile"] == 0.0, warm  # the second run loaded every kernel from the cache
