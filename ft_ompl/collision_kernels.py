@@ -278,7 +278,7 @@ def states_link_clearance(q, links, rp, tp, axes, tip_p, d, link_a, link_r, pair
     zs = np.empty((n, 3))
     rot = np.empty((3, 3))
     tip = np.empty(3)
-    out = np.full((count, nl + ns + n * nl), np.inf)
+    out = np.empty((count, nl + ns + n * nl))  # every entry is written below
     for row in range(count):
         if rp is None:
             chain_points(q[row], links, rp, tp, axes, tip_p, pts)
@@ -340,9 +340,10 @@ def paths_free(states, order, links, rp, tp, axes, tip_p, d, link_a, link_r, pai
     the first contact of each path. Also returns how many states were checked."""
     count, length, n = states.shape
     pts = np.empty((n + 2, d))
-    out = np.ones(count, dtype=np.bool_)
+    out = np.empty(count, dtype=np.bool_)  # np.empty, not np.ones: one allocator to compile
     checked = 0
     for p in range(count):
+        out[p] = True
         for idx in range(order.shape[0]):
             chain_points(states[p, order[idx]], links, rp, tp, axes, tip_p, pts)
             checked += 1
@@ -363,9 +364,10 @@ def monotone_paths_free(theta, goals, shape_joint, s0, s1, count, order, lo, hi,
     n = theta.shape[0]
     pts = np.empty((n + 2, d))
     q = np.empty(n)
-    out = np.ones(goals.shape[0], dtype=np.bool_)
+    out = np.empty(goals.shape[0], dtype=np.bool_)
     checked = 0
     for p in range(goals.shape[0]):
+        out[p] = True
         j = shape_joint[p]
         for idx in range(order.shape[0]):
             k = order[idx]

@@ -177,7 +177,8 @@ def resample(l1, l2, l3, x, y, phi, elbow, step, closed):
                         q2[j, i] = nearest_angle(tmp[i], q[k, i])
                     j += 1
         phi, elbow, q, n = phi2, el2, q2, n + extra
-    s = np.zeros(n)
+    s = np.empty(n)  # np.empty, not np.zeros: one allocator to compile
+    s[0] = 0.0
     for k in range(n - 1):
         d2 = 0.0
         for i in range(3):
