@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from ft_ompl.angles import wrap_angle
-from ft_ompl.fk_kernels import chain_frames, mul33
+from ft_ompl.fk_kernels import AXES, chain_frames, mul33
 
 __all__ = ["error_and_jacobian", "initial_tangent", "trace_run", "limit_crossing", "near_polyline",
            "track_locked_batch", "track_locked_planar", "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR",
@@ -38,7 +38,7 @@ def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, tar
     origins = np.empty((n, 3))
     zs = np.empty((n, 3))
     tip = np.empty(3)
-    chain_frames(q, rp, tp, axes, tip_p, origins, zs, rot, tip, True)
+    chain_frames(q, rp, tp, axes, tip_p, origins, zs, rot, tip, AXES)
     m = 2 if kind == 0 else (3 if kind == 1 else 6)
     k_pos = 2 if kind == 0 else 3
     err = np.empty(m)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ft_ompl.fk_kernels import chain_frames, chain_points
+from ft_ompl.fk_kernels import AXES, chain_frames, chain_points
 
 __all__ = ["states_clearance", "states_link_clearance", "paths_free", "monotone_paths_free"]
 
@@ -283,7 +283,7 @@ def states_link_clearance(q, links, rp, tp, axes, tip_p, d, link_a, link_r, pair
         if rp is None:
             chain_points(q[row], links, rp, tp, axes, tip_p, pts)
         else:
-            chain_frames(q[row], rp, tp, axes, tip_p, origins, zs, rot, tip, True)
+            chain_frames(q[row], rp, tp, axes, tip_p, origins, zs, rot, tip, AXES)
             for i in range(d):
                 pts[0, i] = 0.0
                 pts[n + 1, i] = tip[i]

@@ -17,7 +17,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["mul33", "rotation_about", "chain_frames", "chain_points", "chain_frames_batch"]
+__all__ = ["mul33", "rotation_about", "chain_frames", "chain_points", "chain_frames_batch", "AXES", "NO_AXES"]
+
+# chain_frames' with_axes, as every caller passes it: numpy bool globals are typed as a plain bool,
+# literal True and False as two types, each a specialisation of chain_frames to compile (issue 16).
+AXES, NO_AXES = np.True_, np.False_
 
 
 @njit(cache=True)
@@ -101,7 +105,7 @@ def chain_points(q, links, rp, tp, axes, tip_p, out):
     out[0, 0] = 0.0
     out[0, 1] = 0.0
     out[0, 2] = 0.0
-    chain_frames(q, rp, tp, axes, tip_p, out[1 : n + 1], out[:0], rot, out[n + 1], False)
+    chain_frames(q, rp, tp, axes, tip_p, out[1 : n + 1], out[:0], rot, out[n + 1], NO_AXES)
 
 
 @njit(cache=True)
@@ -116,6 +120,6 @@ def chain_frames_batch(q, rp, tp, axes, tip_r, tip_p):
     tip_rots = np.empty((count, 3, 3))
     rot = np.empty((3, 3))
     for b in range(count):
-        chain_frames(q[b], rp, tp, axes, tip_p, origins[b], zs[b], rot, tips[b], True)
+        chain_frames(q[b], rp, tp, axes, tip_p, origins[b], zs[b], rot, tips[b], AXES)
         mul33(rot, tip_r, tip_rots[b])
     return origins, tips, tip_rots, zs

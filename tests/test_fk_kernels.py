@@ -129,3 +129,26 @@ def test_locked_arm_tracking_kernel_on_a_spatial_arm(catalog, rng, name):
         # residual errors over the smallest singular value of the locked arm's Jacobian.
         assert np.linalg.norm(out[0] - ref.q) <= 2.0 * (1e-10 + 1e-13) / sigma_min(ref.q, target, locked[b])
     assert tested >= 12
+
+
+
+def test_chain_frames_has_one_specialisation_for_all_its_callers(tmp_path):
+    """Every caller passes with_axes typed as a plain bool (issue 16): compiled on an empty cache
+    (a fresh interpreter), the collision kernels' chain points (no axes) and the task error and
+    Jacobian (axes) of a spatial arm leave chain_frames with one signature; a literal True or
+    False in a caller adds a Literal[bool] one, a second compile of chain_frames."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import numpy as np; from numba import types; from ft_ompl import chain_kernels, fk_kernels; "
+            "from ft_ompl.robots import CATALOG; robot = CATALOG['pa10'](); data = robot.kernel_data; "
+            "q = np.zeros(robot.n); pts = np.empty((robot.n + 2, 3)); "
+            "fk_kernels.chain_points(q, *data.points, pts); "
+            "chain_kernels.error_and_jacobian(q, *data.chain[:5], data.task, data.scale, np.zeros(3), np.eye(3)); "
+            "s = fk_kernels.chain_frames.signatures; print(len(s), s[0][-1] == types.boolean if s else None)")
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "FT_OMPL_CACHE_DIR")}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["1", "True"], out.stdout
