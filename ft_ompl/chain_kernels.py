@@ -21,7 +21,7 @@ from numba import njit
 from ft_ompl.angles import wrap_angle
 from ft_ompl.fk_kernels import AXES, chain_frames, mul33
 
-__all__ = ["error_and_jacobian", "initial_tangent", "trace_run", "limit_crossing", "near_polyline",
+__all__ = ["error_and_jacobian", "error_and_jacobian_into", "initial_tangent", "trace_run", "limit_crossing", "near_polyline",
            "track_locked_batch", "track_locked_planar", "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR",
            "REASON_MAX", "IK_TOL"]
 
@@ -34,15 +34,21 @@ def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, tar
     (rows: positions / scale, then L·J_ω for pose tasks, with L the rate matrix of the
     cross-product orientation error)."""
     n = q.shape[0]
-    rot = np.empty((3, 3))
-    origins = np.empty((n, 3))
-    zs = np.empty((n, 3))
-    tip = np.empty(3)
-    chain_frames(q, rp, tp, axes, tip_p, origins, zs, rot, tip, AXES)
     m = 2 if kind == 0 else (3 if kind == 1 else 6)
+    err, jac = np.empty(m), np.empty((m, n))
+    error_and_jacobian_into(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, np.empty((n, 3)),
+                            np.empty((n, 3)), np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3)), err, jac)
+    return err, jac
+
+
+@njit(cache=True)
+def error_and_jacobian_into(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, origins, zs, rot, tip,
+                            frame, lmat, err, jac):
+    """`error_and_jacobian` into preallocated outputs err (m,), jac (m, n) and work arrays
+    origins, zs (n, 3), rot, frame, lmat (3, 3), tip (3,): for loops that call it per step."""
+    n = q.shape[0]
+    chain_frames(q, rp, tp, axes, tip_p, origins, zs, rot, tip, AXES)
     k_pos = 2 if kind == 0 else 3
-    err = np.empty(m)
-    jac = np.empty((m, n))
     for i in range(k_pos):
         err[i] = (target_p[i] - tip[i]) / scale
     for j in range(n):
@@ -53,9 +59,10 @@ def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, tar
         if k_pos == 3:
             jac[2, j] = (zx * ly - zy * lx) / scale
     if kind == 2:
-        frame = np.empty((3, 3))
         mul33(rot, tip_r, frame)
-        lmat = np.zeros((3, 3))
+        for i in range(3):
+            for j in range(3):
+                lmat[i, j] = 0.0
         for a in range(3):
             r0, r1, r2 = frame[0, a], frame[1, a], frame[2, a]
             d0, d1, d2 = target_r[0, a], target_r[1, a], target_r[2, a]
@@ -72,7 +79,6 @@ def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, tar
         for j in range(n):
             for i in range(3):
                 jac[3 + i, j] = lmat[i, 0] * zs[j, 0] + lmat[i, 1] * zs[j, 1] + lmat[i, 2] * zs[j, 2]
-    return err, jac
 
 
 @njit(cache=True)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ft_ompl.fk_kernels import chain_frames, mul33
+from ft_ompl.chain_kernels import error_and_jacobian_into
 
 __all__ = ["track_locked_pose", "box_bound"]
 
@@ -33,39 +33,9 @@ __all__ = ["track_locked_pose", "box_bound"]
 @njit(cache=True)
 def _error_jacobian(x, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, origins, zs, rot, tip, frame,
                     lmat, err, jac):
-    """`chain_kernels.error_and_jacobian` into preallocated err (m,) and jac (m, n); returns |e|."""
-    n = x.shape[0]
-    chain_frames(x, rp, tp, axes, tip_p, origins, zs, rot, tip, True)
-    k_pos = 2 if kind == 0 else 3
-    for i in range(k_pos):
-        err[i] = (target_p[i] - tip[i]) / scale
-    for j in range(n):
-        lx, ly, lz = tip[0] - origins[j, 0], tip[1] - origins[j, 1], tip[2] - origins[j, 2]
-        zx, zy, zz = zs[j, 0], zs[j, 1], zs[j, 2]
-        jac[0, j] = (zy * lz - zz * ly) / scale
-        jac[1, j] = (zz * lx - zx * lz) / scale
-        if k_pos == 3:
-            jac[2, j] = (zx * ly - zy * lx) / scale
-    if kind == 2:
-        mul33(rot, tip_r, frame)
-        for i in range(3):
-            for j in range(3):
-                lmat[i, j] = 0.0
-        for a in range(3):
-            r0, r1, r2 = frame[0, a], frame[1, a], frame[2, a]
-            d0, d1, d2 = target_r[0, a], target_r[1, a], target_r[2, a]
-            err[3] = (err[3] if a else 0.0) + 0.5 * (r1 * d2 - r2 * d1)
-            err[4] = (err[4] if a else 0.0) + 0.5 * (r2 * d0 - r0 * d2)
-            err[5] = (err[5] if a else 0.0) + 0.5 * (r0 * d1 - r1 * d0)
-            dr = d0 * r0 + d1 * r1 + d2 * r2
-            for i in range(3):
-                ri = r0 if i == 0 else (r1 if i == 1 else r2)
-                for j in range(3):
-                    dj = d0 if j == 0 else (d1 if j == 1 else d2)
-                    lmat[i, j] -= 0.5 * (ri * dj - (dr if i == j else 0.0))
-        for j in range(n):
-            for i in range(3):
-                jac[3 + i, j] = lmat[i, 0] * zs[j, 0] + lmat[i, 1] * zs[j, 1] + lmat[i, 2] * zs[j, 2]
+    """`chain_kernels.error_and_jacobian_into`; returns |e|."""
+    error_and_jacobian_into(x, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, origins, zs, rot, tip,
+                            frame, lmat, err, jac)
     e = 0.0
     for i in range(err.shape[0]):
         e += err[i] * err[i]
