@@ -19,6 +19,7 @@ from ft_ompl.kinematics import TaskPoint, task_points_batch
 from ft_ompl.pipeline import make_validator
 from ft_ompl.result import PlanStatus
 from ft_ompl.scenario import scenario_from_dict
+from ft_ompl.verify import verify_plan
 
 from conftest import random_configurations
 
@@ -179,6 +180,11 @@ def test_pa10_down_is_still_certified_and_its_alternates_hold():
             assert rec.valid, rec.reason
             assert np.all(rec.configurations[:, joint] == rec.configurations[0, joint])
             assert task_errors_batch(sc.robot, rec.configurations[-1:], sc.goal)[0] < 1e-9
+            assert sc.robot.within_limits(rec.configurations).all()
+    # Issue 15: a certified spatial plan survives >= 50 reduced-space injections, and the
+    # certificate's own recovery at each of those locks holds too.
+    report = verify_plan(result, injections=50, seed=2, time_limit=1.0, clock="cpu")
+    assert report.recovered == 50 and report.certificate_recovered == 50 and report.survived
 
 
 
