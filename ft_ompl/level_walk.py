@@ -10,7 +10,8 @@ expressions in the same order, so the same states to the last bit, see
 evaluated row by row, so a state does not depend on the others in the array). The nominal
 paths S(·, v) at the resolution are kept per v (`LevelWalker.path`). Everything else — the
 cases of a joint that never moves or is locked at θs, the landing on the goal manifold, the
-collision check, the densification — is `surface.recover`'s own code path or the same calls.
+collision check, the densification — is `surface.recover` itself, called with the walker as its
+`level` (the four level-set operations: `path`, `level_crossings`, `solve_u`, `walk`).
 
 Units: radians; v and u are the surface's unitless parameters.
 """
@@ -21,8 +22,8 @@ import numpy as np
 from numba import njit
 
 from ft_ompl.kinematics import Kinematics, TaskPoint
-from ft_ompl.surface import FailureSurface, RecoveryPath, land_and_check, recover, refine_steep_level
-from ft_ompl.validation import PathValidator, point_at_fraction
+from ft_ompl.surface import FailureSurface, RecoveryPath, recover, refine_steep_level
+from ft_ompl.validation import PathValidator
 
 __all__ = ["LevelWalker"]
 
@@ -151,7 +152,7 @@ class LevelWalker:
         out = np.where(at, sf.v[:-1], inner)[take]
         return np.append(out, sf.v[-1]) if g[-1] == 0.0 else out
 
-    def _walk(self, joint: int, value: float, v0: float, v1: float, u0: float) -> np.ndarray:
+    def walk(self, joint: int, value: float, v0: float, v1: float, u0: float) -> np.ndarray:
         """`ft_ompl.surface._level_walk`: S(u(v), v) for v from v0 to v1 with S_joint = value,
         refined to the resolution; each round evaluates only the states it inserts."""
         sf, res = self.surface, self.resolution
@@ -172,23 +173,7 @@ class LevelWalker:
 
     def recover(self, nominal_v: float, t: float, joint: int, *, validator: PathValidator, kin: Kinematics,
                 goal: TaskPoint) -> RecoveryPath:
-        """`ft_ompl.surface.recover(surface, nominal_v, t, joint, ...)`: the same RecoveryPath."""
-        sf, res = self.surface, self.resolution
-        if validator.resolution != res:
-            return recover(sf, nominal_v, t, joint, validator=validator, kin=kin, goal=goal)
-        nominal = self.path(nominal_v)
-        q_fail, _ = point_at_fraction(nominal, t)
-        value = float(q_fail[joint])
-        theta_j = float(sf.theta_s[joint])
-        tol = 1e-12 * max(1.0, abs(value))
-        if abs(nominal[-1][joint] - theta_j) <= tol or abs(value - theta_j) <= tol:
-            # A joint the path never moves, or locked at θs: surface.recover's other cases (rare).
-            return recover(sf, nominal_v, t, joint, validator=validator, kin=kin, goal=goal)
-        crossings = self.level_crossings(joint, value)
-        if crossings.size == 0:
-            return RecoveryPath(joint=joint, value=value, t=t, configurations=q_fail[None], valid=False,
-                                reason="the window has no goal configuration with this joint value")
-        v1 = float(crossings[np.argmin(np.abs(crossings - nominal_v))])
-        u_f = float(self.solve_u(joint, value, np.array([nominal_v]))[0])
-        path = np.vstack([q_fail, self._walk(joint, value, nominal_v, v1, u_f)])
-        return land_and_check(path, joint, value, t, validator=validator, kin=kin, goal=goal)
+        """`ft_ompl.surface.recover(surface, nominal_v, t, joint, ...)`: the same RecoveryPath,
+        walked with this walker's compiled level-set operations."""
+        level = self if validator.resolution == self.resolution else None
+        return recover(self.surface, nominal_v, t, joint, validator=validator, kin=kin, goal=goal, level=level)

@@ -300,14 +300,36 @@ def _find_shape(validator: PathValidator, theta: np.ndarray, goal: np.ndarray, j
     return None
 
 
+class _NumpyLevel:
+    """The level-set operations `recover` walks with, in numpy. The run-time
+    `ft_ompl.level_walk.LevelWalker` has the same four methods, compiled, with the same results
+    to the last bit, and passes itself as `recover`'s `level`."""
+
+    def __init__(self, surface: FailureSurface, resolution: float) -> None:
+        self.surface, self.resolution = surface, resolution
+
+    def path(self, v: float) -> np.ndarray:
+        return self.surface.path(v, self.resolution)
+
+    def level_crossings(self, joint: int, value: float) -> np.ndarray:
+        return self.surface.level_crossings(joint, value)
+
+    def solve_u(self, joint: int, value: float, v: np.ndarray) -> np.ndarray:
+        return self.surface.solve_u(joint, value, v)
+
+    def walk(self, joint: int, value: float, v0: float, v1: float, u0: float) -> np.ndarray:
+        return _level_walk(self.surface, joint, value, v0, v1, u0, self.resolution)
+
+
 def recover(surface: FailureSurface, nominal_v: float, t: float, joint: int, *, validator: PathValidator,
-            kin: Kinematics, goal: TaskPoint) -> RecoveryPath:
+            kin: Kinematics, goal: TaskPoint, level=None) -> RecoveryPath:
     """Lock `joint` at the configuration reached at fraction t (by joint-space length) of the
     nominal path S(·, nominal_v) as executed (sampled at the resolution and followed linearly),
     and follow the level set S_joint = const to the goal edge, then onto the goal manifold (IK of
-    the locked arm from the window polyline point)."""
-    res = validator.resolution
-    nominal = surface.path(nominal_v, res)
+    the locked arm from the window polyline point). `level`: the level-set operations at the
+    validator's resolution (default numpy; `LevelWalker` for the run-time's compiled ones)."""
+    level = level or _NumpyLevel(surface, validator.resolution)
+    nominal = level.path(nominal_v)
     q_fail, k = point_at_fraction(nominal, t)
     value = float(q_fail[joint])
     theta_j = float(surface.theta_s[joint])
@@ -320,16 +342,16 @@ def recover(surface: FailureSurface, nominal_v: float, t: float, joint: int, *, 
     elif abs(value - theta_j) <= tol:
         # Locked at its start value (the failure is at θs): take the path of the window's crossing.
         v1 = float(surface.v[surface.crossing[joint]]) if joint in surface.crossing else float(
-            surface.level_crossings(joint, value)[0])
-        path = np.vstack([q_fail, surface.path(v1, res)])
+            level.level_crossings(joint, value)[0])
+        path = np.vstack([q_fail, level.path(v1)])
     else:
-        crossings = surface.level_crossings(joint, value)
+        crossings = level.level_crossings(joint, value)
         if crossings.size == 0:
             return RecoveryPath(joint=joint, value=value, t=t, configurations=q_fail[None], valid=False,
                                 reason="the window has no goal configuration with this joint value")
         v1 = float(crossings[np.argmin(np.abs(crossings - nominal_v))])
-        u_f = float(surface.solve_u(joint, value, np.array([nominal_v]))[0])
-        path = np.vstack([q_fail, _level_walk(surface, joint, value, nominal_v, v1, u_f, res)])
+        u_f = float(level.solve_u(joint, value, np.array([nominal_v]))[0])
+        path = np.vstack([q_fail, level.walk(joint, value, nominal_v, v1, u_f)])
     return land_and_check(path, joint, value, t, validator=validator, kin=kin, goal=goal)
 
 
