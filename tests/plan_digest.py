@@ -22,6 +22,7 @@ import numpy as np
 FIXTURE = Path(__file__).parent / "fixtures" / "plan_digests.json"
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = 64  # arrays with at most this many numbers are kept whole
+COUNTER_RTOL = 1e-3  # work counters of 1,000 and more (see `mismatches`)
 
 
 def _numeric(x) -> np.ndarray | None:
@@ -72,9 +73,20 @@ def mismatches(expected, actual, path: str = "", rtol: float = 1e-9) -> list[str
         if not (isinstance(expected, (int, float)) and isinstance(actual, (int, float))
                 and math.isclose(expected, actual, rel_tol=rtol, abs_tol=1e-9)):
             out.append(f"{path}: {expected!r} != {actual!r}")
+    elif _work_counter(path, expected, actual):
+        # How many states a search checked can move by a few between machines (a float tie in
+        # a bisection); the plan it found may not, and is compared above exactly.
+        if not math.isclose(expected, actual, rel_tol=COUNTER_RTOL):
+            out.append(f"{path}: {expected!r} != {actual!r} (a work counter, compared to {COUNTER_RTOL:.0e})")
     elif expected != actual:
         out.append(f"{path}: {expected!r} != {actual!r}")
     return out
+
+
+def _work_counter(path: str, expected, actual) -> bool:
+    """A large integer statistic (states or evaluations counted), not an output of the plan."""
+    return (path.startswith(".stats.") and all(isinstance(v, int) and not isinstance(v, bool) for v in (expected, actual))
+            and max(abs(expected), abs(actual)) >= 1000)
 
 
 def cases() -> list[tuple[str, str]]:

@@ -23,3 +23,15 @@ def test_digest_notices_a_moved_configuration():
     moved = json.loads(json.dumps(d))
     moved["surface"]["paths"]["sums"][3] += 1e-6
     assert mismatches(d, moved) and not mismatches(d, json.loads(json.dumps(d)))
+
+
+def test_digest_tolerates_a_few_more_states_checked_but_not_a_changed_count():
+    d = EXPECTED["pa10_down.toml:surface"]
+    changed = json.loads(json.dumps(d))
+    changed["stats"]["states_checked"] += 4  # what another machine's float ties gave
+    assert not mismatches(d, changed)
+    changed["stats"]["states_checked"] += d["stats"]["states_checked"] // 100
+    assert mismatches(d, changed)
+    small = json.loads(json.dumps(d))
+    small["stats"]["windows_tried"] += 1  # small counts are exact
+    assert mismatches(d, small)
