@@ -3,9 +3,8 @@
 Joints without limits wrap: their values are equal modulo 2π. Joints with limits do not.
 `wraps` is always an (n,) bool array (see `Robot.wraps`).
 
-`wrap_angle` and `nearest_angle` are the scalar, compiled (numba) forms of `wrap_to_pi` and
-`nearest_representative` for use inside kernels; they compute the same expressions in the same
-order, so kernel and numpy results agree bit for bit.
+`wrap_angle` is the scalar, compiled (numba) form of `wrap_to_pi` for use inside kernels; it
+computes the same expression in the same order, so kernel and numpy results agree bit for bit.
 """
 
 from __future__ import annotations
@@ -13,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["TWO_PI", "wrap_to_pi", "torus_difference", "torus_distance", "nearest_representative", "wrap_angle",
-           "nearest_angle"]
+__all__ = ["TWO_PI", "wrap_to_pi", "torus_difference", "torus_distance", "nearest_representative", "wrap_angle"]
 
 TWO_PI = 2.0 * np.pi
 
@@ -44,10 +42,3 @@ def nearest_representative(q: np.ndarray, reference: np.ndarray, wraps: np.ndarr
 def wrap_angle(x: float) -> float:
     """One angle (rad) mapped into [-π, π) (compiled `wrap_to_pi`)."""
     return (x + np.pi) % (2.0 * np.pi) - np.pi
-
-
-@njit(cache=True)
-def nearest_angle(value: float, reference: float) -> float:
-    """`value` shifted by a multiple of 2π to lie within π of `reference` (compiled
-    `nearest_representative` for one wrapping joint)."""
-    return reference + wrap_angle(value - reference)

@@ -4,7 +4,7 @@
 The wrist w = x − l3 (cos φ, sin φ) is reached by the two-link arm (l1, l2) on either elbow
 branch (elbow = ±1: q2 = ±arccos(...)). This module is the one home of that closed form; the
 self-motion tracer (`ft_ompl.selfmotion.planar3r_manifolds`, its fast path and the generic
-tracer's test oracle), its compiled resampler (`resample`) and the workspace preimage
+tracer's test oracle), its resampler (`resample`) and the workspace preimage
 (`ft_ompl.workspace.preimage`) and the workspace's candidate boundaries
 (`ft_ompl.workspace.candidates`: tip positions, singular sub-arm configurations) all use it.
 
@@ -16,13 +16,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from ft_ompl.angles import TWO_PI, nearest_angle, wrap_to_pi
+from ft_ompl.angles import TWO_PI, wrap_to_pi
 
 __all__ = ["phi_intervals", "wrist_through_base", "configurations", "elbow_cosine", "shoulder_angle",
-           "tip", "singular_partner",
-           "configuration_into", "resample"]
+           "tip", "singular_partner", "resample"]
 
 
 def phi_intervals(links: tuple[float, float, float], x: np.ndarray) -> list[tuple[float, float]] | None:
@@ -113,94 +111,41 @@ def singular_partner(links: tuple[float, float, float], j: int, v: np.ndarray) -
     return 1, 0, [wrap_to_pi(a), wrap_to_pi(a + math.pi)]
 
 
-# --- compiled: the curve resampled at equal joint-space arc length -----------------------------------
+# --- the curve resampled at equal joint-space arc length ---------------------------------------------
 
 
-@njit(cache=True)
-def configuration_into(l1, l2, l3, x, y, phi, elbow, out):
-    """The configuration (3,) into out for the end-link angle phi on elbow branch elbow (±1)
-    (compiled `configurations` for one angle)."""
-    wx = x - l3 * np.cos(phi)
-    wy = y - l3 * np.sin(phi)
-    c2 = min(1.0, max(-1.0, (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)))
-    q2 = elbow * np.arccos(c2)
-    q1 = np.arctan2(wy, wx) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    out[0] = q1
-    out[1] = q2
-    out[2] = phi - q1 - q2
-
-
-@njit(cache=True)
-def resample(l1, l2, l3, x, y, phi, elbow, step, closed):
-    """Samples (K, 3) at equal joint-space arc length ~ step along the closed-form curve through
-    the end-link angles `phi` on elbow branches `elbow` (±1), continuous (unwrapped).
+def resample(links: tuple[float, float, float], x: np.ndarray, phi: np.ndarray, elbow: np.ndarray, step: float,
+             closed: bool) -> np.ndarray:
+    """Samples (K, 3) at equal joint-space arc length ~ step (rad) along the closed-form curve
+    through the end-link angles `phi` (rad) on elbow branches `elbow` (±1), continuous (unwrapped).
 
     The φ grid is refined where a chord exceeds step/2 (q1 turns fast when the wrist passes near
-    the base); samples are then placed by arc length and evaluated exactly."""
-    n = phi.shape[0]
-    q = np.empty((n, 3))
-    tmp = np.empty(3)
-    for k in range(n):
-        configuration_into(l1, l2, l3, x, y, phi[k], elbow[k], q[k])
-        if k:
-            for i in range(3):
-                q[k, i] = nearest_angle(q[k, i], q[k - 1, i])
+    the base); samples are then placed by arc length and evaluated exactly. numpy, not a compiled
+    kernel: a few batched passes over a few hundred samples cost no more than the kernel did,
+    without its 1.4 s of compiling on a first run (issue 16)."""
+    q = configurations(links, x, phi, elbow)
+    # Unwrapped: each sample the copy nearest its predecessor, an exact multiple of 2π away.
+    q[1:] -= TWO_PI * np.cumsum(np.round(np.diff(q, axis=0) / TWO_PI), axis=0)
     for _ in range(16):
-        extra = 0
-        for k in range(n - 1):
-            d2 = 0.0
-            for i in range(3):
-                d2 += (q[k + 1, i] - q[k, i]) ** 2
-            if elbow[k] == elbow[k + 1] and d2 > 0.25 * step * step:
-                extra += 1
-        if extra == 0:
+        dq = np.diff(q, axis=0)
+        gap = np.flatnonzero((elbow[:-1] == elbow[1:]) & ((dq * dq).sum(axis=1) > 0.25 * step * step))
+        if not gap.size:
             break
-        phi2 = np.empty(n + extra)
-        el2 = np.empty(n + extra)
-        q2 = np.empty((n + extra, 3))
-        j = 0
-        for k in range(n):
-            phi2[j] = phi[k]
-            el2[j] = elbow[k]
-            for i in range(3):  # element-wise: an array-slice copy costs seconds of compiling
-                q2[j, i] = q[k, i]
-            j += 1
-            if k < n - 1:
-                d2 = 0.0
-                for i in range(3):
-                    d2 += (q[k + 1, i] - q[k, i]) ** 2
-                if elbow[k] == elbow[k + 1] and d2 > 0.25 * step * step:
-                    phi2[j] = 0.5 * (phi[k] + phi[k + 1])
-                    el2[j] = elbow[k]
-                    configuration_into(l1, l2, l3, x, y, phi2[j], el2[j], tmp)
-                    for i in range(3):
-                        q2[j, i] = nearest_angle(tmp[i], q[k, i])
-                    j += 1
-        phi, elbow, q, n = phi2, el2, q2, n + extra
-    s = np.empty(n)  # np.empty, not np.zeros: one allocator to compile
-    s[0] = 0.0
-    for k in range(n - 1):
-        d2 = 0.0
-        for i in range(3):
-            d2 += (q[k + 1, i] - q[k, i]) ** 2
-        s[k + 1] = s[k] + np.sqrt(d2)
-    total = s[n - 1]
+        mid_phi = 0.5 * (phi[gap] + phi[gap + 1])
+        mid_q = q[gap] + wrap_to_pi(configurations(links, x, mid_phi, elbow[gap]) - q[gap])
+        phi = np.insert(phi, gap + 1, mid_phi)
+        q = np.insert(q, gap + 1, mid_q, axis=0)
+        elbow = np.insert(elbow, gap + 1, elbow[gap])
+    dq = np.diff(q, axis=0)
+    s = np.concatenate([[0.0], np.cumsum(np.sqrt((dq * dq).sum(axis=1)))])
+    total = s[-1]
     if total < 1e-12:
         return q[:1].copy()
-    count = max(1, int(np.rint(total / step)))  # np.round(x) is rint, without its compiling
-    size = count if closed else count + 1
-    out = np.empty((size, 3))
-    k = 0
-    for m in range(size):
-        target = total * m / count
-        while k < n - 2 and s[k + 1] <= target:
-            k += 1
-        seg = s[k + 1] - s[k]
-        frac = (target - s[k]) / seg if seg > 0 else 0.0
-        phi_t = phi[k] + frac * (phi[k + 1] - phi[k])
-        el = elbow[k] if (elbow[k] == elbow[k + 1] or frac < 0.5) else elbow[k + 1]
-        configuration_into(l1, l2, l3, x, y, phi_t, el, tmp)
-        for i in range(3):
-            ref = q[k, i] + frac * (q[k + 1, i] - q[k, i])
-            out[m, i] = nearest_angle(tmp[i], ref)
-    return out
+    count = max(1, int(np.rint(total / step)))
+    target = total * np.arange(count if closed else count + 1) / count
+    k = np.searchsorted(s[1:-1], target, side="right")  # s[k] <= target < s[k + 1], k <= len(s) - 2
+    seg = s[k + 1] - s[k]
+    frac = np.divide(target - s[k], seg, out=np.zeros_like(seg), where=seg > 0)
+    el = np.where((elbow[k] == elbow[k + 1]) | (frac < 0.5), elbow[k], elbow[k + 1])
+    ref = q[k] + frac[:, None] * (q[k + 1] - q[k])
+    return ref + wrap_to_pi(configurations(links, x, phi[k] + frac * (phi[k + 1] - phi[k]), el) - ref)

@@ -272,11 +272,10 @@ def trace_manifolds(
 
 def _resample(links, x, branches: list[tuple[np.ndarray, float]], step: float, closed: bool) -> np.ndarray:
     """Samples at equal joint-space arc length ~ step along the concatenated (φ, branch) pieces
-    (compiled: `planar3r.resample`)."""
+    (`planar3r.resample`)."""
     phi = np.concatenate([p for p, _ in branches])
     elbow = np.concatenate([np.full(len(p), float(e)) for p, e in branches])
-    l1, l2, l3 = (float(v) for v in links)
-    return planar3r.resample(l1, l2, l3, float(x[0]), float(x[1]), phi, elbow, float(step), bool(closed))
+    return planar3r.resample(links, x, phi, elbow, step, closed)
 
 
 def planar3r_manifolds(robot: Robot, target: TaskPoint, *, step: float = math.radians(2.0),

@@ -103,7 +103,7 @@ def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
     # what a planar arm among disks does not run (the spatial chain, the box distance).
     ours = {name.rpartition(".")[2]: count for name, (count, _) in runs[0]["kernels"].items()
             if name.startswith("ft_ompl.")}
-    assert {"states_clearance", "_state_clearance", "monotone_paths_free", "resample"} <= set(ours), ours
+    assert {"states_clearance", "_state_clearance", "monotone_paths_free"} <= set(ours), ours
     assert max(ours.values()) == 1, ours
     assert not {"chain_frames", "mul33", "rotation_about", "_seg_box_d2"} & set(ours), ours
     assert cold["warm_up_compile"] > 1000.0, cold  # the cache was cold: the warm-up compiled
