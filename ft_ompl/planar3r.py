@@ -121,21 +121,12 @@ def resample(links: tuple[float, float, float], x: np.ndarray, phi: np.ndarray, 
 
     The φ grid is refined where a chord exceeds step/2 (q1 turns fast when the wrist passes near
     the base); samples are then placed by arc length and evaluated exactly. numpy, not a compiled
-    kernel: a few batched passes over a few hundred samples cost no more than the kernel did,
-    without its 1.4 s of compiling on a first run (issue 16)."""
+    kernel (issue 16): a first run no longer spends 1.4 s compiling it, for ~1 ms more per curve
+    (1.2 ms against the kernel's 0.4 at a 1° step; a few curves per plan)."""
     q = configurations(links, x, phi, elbow)
     # Unwrapped: each sample the copy nearest its predecessor, an exact multiple of 2π away.
     q[1:] -= TWO_PI * np.cumsum(np.round(np.diff(q, axis=0) / TWO_PI), axis=0)
-    for _ in range(16):
-        dq = np.diff(q, axis=0)
-        gap = np.flatnonzero((elbow[:-1] == elbow[1:]) & ((dq * dq).sum(axis=1) > 0.25 * step * step))
-        if not gap.size:
-            break
-        mid_phi = 0.5 * (phi[gap] + phi[gap + 1])
-        mid_q = q[gap] + wrap_to_pi(configurations(links, x, mid_phi, elbow[gap]) - q[gap])
-        phi = np.insert(phi, gap + 1, mid_phi)
-        q = np.insert(q, gap + 1, mid_q, axis=0)
-        elbow = np.insert(elbow, gap + 1, elbow[gap])
+    phi, elbow, q = _refine(links, x, phi, elbow, q, 0.25 * step * step)
     dq = np.diff(q, axis=0)
     s = np.concatenate([[0.0], np.cumsum(np.sqrt((dq * dq).sum(axis=1)))])
     total = s[-1]
@@ -149,3 +140,37 @@ def resample(links: tuple[float, float, float], x: np.ndarray, phi: np.ndarray, 
     el = np.where((elbow[k] == elbow[k + 1]) | (frac < 0.5), elbow[k], elbow[k + 1])
     ref = q[k] + frac[:, None] * (q[k + 1] - q[k])
     return ref + wrap_to_pi(configurations(links, x, phi[k] + frac * (phi[k + 1] - phi[k]), el) - ref)
+
+
+def _refine(links, x, phi: np.ndarray, elbow: np.ndarray, q: np.ndarray, chord2: float):
+    """The grid with midpoints inserted, up to 16 rounds, into every interval (same branch at
+    both ends) whose squared chord exceeds chord2: only the intervals split in the previous
+    round are tested again, and the new points are put in order once, by dyadic keys."""
+    key = np.arange(len(phi), dtype=np.int64) << 17  # 16 halvings of a unit gap stay integers
+    left = np.flatnonzero(elbow[:-1] == elbow[1:])
+    a = (phi[left], q[left], key[left])
+    b = (phi[left + 1], q[left + 1], key[left + 1])
+    el = elbow[left]
+    new = []
+    for _ in range(16):
+        d = b[1] - a[1]
+        split = np.flatnonzero((d * d).sum(axis=1) > chord2)
+        if not split.size:
+            break
+        a = tuple(v[split] for v in a)
+        b = tuple(v[split] for v in b)
+        el = el[split]
+        mid_phi = 0.5 * (a[0] + b[0])
+        mid = (mid_phi, a[1] + wrap_to_pi(configurations(links, x, mid_phi, el) - a[1]), (a[2] + b[2]) >> 1)
+        new.append((mid, el))
+        # The halves: [a, mid] then [mid, b].
+        a = tuple(np.concatenate([u, m]) for u, m in zip(a, mid))
+        b = tuple(np.concatenate([m, v]) for m, v in zip(mid, b))
+        el = np.concatenate([el, el])
+    if not new:
+        return phi, elbow, q
+    order = np.argsort(np.concatenate([key] + [m[2] for m, _ in new]), kind="stable")
+    phi = np.concatenate([phi] + [m[0] for m, _ in new])[order]
+    q = np.concatenate([q] + [m[1] for m, _ in new])[order]
+    elbow = np.concatenate([elbow] + [e for _, e in new])[order]
+    return phi, elbow, q
