@@ -222,10 +222,14 @@ class CollisionChecker:
             self._fcl_boxes = [_fcl_obstacle(b, robot.is_planar) for b in self._boxes]
         self.checks = 0  # configurations checked, for statistics
         c = np.ascontiguousarray
-        # The kernels' arguments: the robot's record (chain, capsules), then the obstacles.
+        # The kernels' arguments: the robot's record (chain, capsules), then the obstacles. Kinds
+        # that are absent are None, so the kernels compile no code for them (issue 16): no box
+        # distance without boxes, no segment-segment distance without capsule obstacles and
+        # self-collision pairs (planar arms have none).
+        pairs = (self._pair_i, self._pair_j) if self._pair_i.size else (None, None)
+        caps = (c(self._cap_p0), c(self._cap_p1), c(self._cap_r)) if capsules else (None, None, None)
         self._kernel = (
-            *data.points, *data.capsules(self_collision),
-            c(self._sphere_c), c(self._sphere_r), c(self._cap_p0), c(self._cap_p1), c(self._cap_r),
+            *data.points, data.dim, self._link_a, self._link_r, *pairs, c(self._sphere_c), c(self._sphere_r), *caps,
             *_box_arrays(self._boxes, d),
         )
 
@@ -240,6 +244,12 @@ class CollisionChecker:
 
     def clearance(self, q: np.ndarray) -> float:
         return float(self.clearance_batch(np.asarray(q, dtype=float)[None])[0])
+
+    def compile_state_check(self) -> None:
+        """Compile (or load) the kernels' shared per-state check alone
+        (`collision_kernels.compile_state_check`); nothing with the numpy backend."""
+        if self.backend == "kernel":
+            collision_kernels.compile_state_check(self.robot.n, *self._kernel)
 
     # --- batches -----------------------------------------------------------------------------
     def is_free_batch(self, q: np.ndarray) -> np.ndarray:

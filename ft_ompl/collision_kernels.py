@@ -15,7 +15,7 @@ from numba import njit
 
 from ft_ompl.fk_kernels import AXES, chain_frames, chain_points
 
-__all__ = ["states_clearance", "states_link_clearance", "paths_free", "monotone_paths_free"]
+__all__ = ["states_clearance", "states_link_clearance", "paths_free", "monotone_paths_free", "compile_state_check"]
 
 # stop_at_contact of the path kernels. A literal True would be typed Literal[bool](True) and
 # compile `_state_clearance` a second time beside states_clearance's runtime bool; numba types a
@@ -229,19 +229,21 @@ def _state_clearance(pts, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr,
                 best = _fold(best, d2, reach, stop_at_contact)
                 if best < 0.0 and stop_at_contact:
                     return -1.0
-        for k in range(cr.shape[0]):
-            reach = rl + cr[k]
-            d2 = _seg_seg_d2(a, b, c0[k], c1[k], d)
+        if cr is not None:  # no capsule obstacles: c0, c1, cr are None and this is not compiled
+            for k in range(cr.shape[0]):
+                reach = rl + cr[k]
+                d2 = _seg_seg_d2(a, b, c0[k], c1[k], d)
+                best = _fold(best, d2, reach, stop_at_contact)
+                if best < 0.0 and stop_at_contact:
+                    return -1.0
+    if pair_i is not None:  # no self-collision pairs: pair_i, pair_j are None
+        for k in range(pair_i.shape[0]):
+            i, j = pair_i[k], pair_j[k]
+            reach = link_r[i] + link_r[j]
+            d2 = _seg_seg_d2(pts[link_a[i]], pts[link_a[i] + 1], pts[link_a[j]], pts[link_a[j] + 1], d)
             best = _fold(best, d2, reach, stop_at_contact)
             if best < 0.0 and stop_at_contact:
                 return -1.0
-    for k in range(pair_i.shape[0]):
-        i, j = pair_i[k], pair_j[k]
-        reach = link_r[i] + link_r[j]
-        d2 = _seg_seg_d2(pts[link_a[i]], pts[link_a[i] + 1], pts[link_a[j]], pts[link_a[j] + 1], d)
-        best = _fold(best, d2, reach, stop_at_contact)
-        if best < 0.0 and stop_at_contact:
-            return -1.0
     return best
 
 
@@ -271,7 +273,9 @@ def states_link_clearance(q, links, rp, tp, axes, tip_p, d, link_a, link_r, pair
     the continuum bounds (`ft_ompl.continuum`)."""
     count, n = q.shape
     nl = link_a.shape[0]
-    ns = pair_i.shape[0]
+    ns = 0
+    if pair_i is not None:
+        ns = pair_i.shape[0]
     pts = np.empty((n + 2, d))
     mid = np.empty(d)
     origins = np.empty((n, 3))
@@ -304,8 +308,9 @@ def states_link_clearance(q, links, rp, tp, axes, tip_p, d, link_a, link_r, pair
                 for k in range(bc.shape[0]):
                     if _gap(bc[k], mid, d) - half - rl - bradius[k] < best:
                         best = min(best, np.sqrt(_seg_box_d2(a, b, bc[k], brot[k], bhalf[k], d)) - rl)
-            for k in range(cr.shape[0]):
-                best = min(best, np.sqrt(_seg_seg_d2(a, b, c0[k], c1[k], d)) - rl - cr[k])
+            if cr is not None:
+                for k in range(cr.shape[0]):
+                    best = min(best, np.sqrt(_seg_seg_d2(a, b, c0[k], c1[k], d)) - rl - cr[k])
             out[row, li] = best
             for j in range(n):
                 lever = 0.0
@@ -326,10 +331,11 @@ def states_link_clearance(q, links, rp, tp, axes, tip_p, d, link_a, link_r, pair
                         lever = max(lever, np.sqrt(r2))
                     lever += rl
                 out[row, nl + ns + j * nl + li] = lever
-        for k in range(ns):
-            i, j = pair_i[k], pair_j[k]
-            d2 = _seg_seg_d2(pts[link_a[i]], pts[link_a[i] + 1], pts[link_a[j]], pts[link_a[j] + 1], d)
-            out[row, nl + k] = np.sqrt(d2) - link_r[i] - link_r[j]
+        if pair_i is not None:
+            for k in range(ns):
+                i, j = pair_i[k], pair_j[k]
+                d2 = _seg_seg_d2(pts[link_a[i]], pts[link_a[i] + 1], pts[link_a[j]], pts[link_a[j] + 1], d)
+                out[row, nl + k] = np.sqrt(d2) - link_r[i] - link_r[j]
     return out
 
 
@@ -394,3 +400,14 @@ def monotone_paths_free(theta, goals, shape_joint, s0, s1, count, order, lo, hi,
                 out[p] = False
                 break
     return out, checked
+
+
+def compile_state_check(n, links, rp, tp, axes, tip_p, d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot,
+                        bhalf, bradius) -> None:
+    """Compile (or load from the cache) the per-state check every batch kernel above calls, on
+    its own and with the argument types they pass it, for an arm of n joints (the arguments after
+    n are the batch kernels' own). The warm-up's helper process (`ft_ompl.kernel_helper`)
+    compiles it first, so that the batch kernels compiled in either process load it instead of
+    compiling it each."""
+    _state_clearance(np.zeros((n + 2, d)), d, link_a, link_r, pair_i, pair_j, sc, sr, c0, c1, cr, bc, brot, bhalf,
+                     bradius, True)
