@@ -5,7 +5,9 @@ folder that starts empty, so the first run compiles every kernel it uses and the
 them from that folder:
 
 - `ft-ompl plan scenarios/planar3r_corridor.toml`, cold then warm: wall-clock seconds of the
-  whole command, and the plan's own kernel warm-up and planning times (`timings_ms`);
+  whole command, and the plan's own kernel warm-up and planning times (`timings_ms`); cold with
+  the helper process that compiles part of the kernels meanwhile (`ft_ompl.kernel_helper`, as a
+  user runs it) and, for comparison, cold without it (`FT_OMPL_WARMUP_HELPER=0`);
 - the README's first command (`plan --out plan.json && verify plan.json`), cold then warm;
 - what the cold plan compiled, per kernel (specialisations and seconds, `CompileClock`), and
   where verify's time goes: its 200 reduced-space replans timed by part (the post-failure goal
@@ -58,7 +60,8 @@ def _run(argv: list[str], env: dict, cwd: Path) -> tuple[float, str]:
 
 
 def _env(cache: Path) -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "FT_OMPL_CACHE_DIR")}
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "FT_OMPL_CACHE_DIR",
+                                                             "FT_OMPL_WARMUP_HELPER")}
     env["NUMBA_CACHE_DIR"] = str(cache)
     return env
 
@@ -142,24 +145,32 @@ def bench_coldstart(*, seed: int = 0, install: bool = False) -> dict:
         cli = [python, "-m", "ft_ompl.cli"]
         scenario = str(ROOT / CORRIDOR)
         plan_json = str(tmp / "plan.json")
-        # 1. plan alone, cold then warm (its own cache folder).
+        # 1. `ft-ompl plan` alone, cold then warm (its own cache folder), as a user runs it: on
+        # the cold cache with the helper process compiling part of the kernels meanwhile.
         env = _env(tmp / "numba_plan")
         for run in ("cold", "warm"):
-            wall, stdout = _run([python, "-c", _PLAN_AND_COUNT, scenario], env, tmp)
-            got = json.loads(stdout.strip().splitlines()[-1])
-            t = got["timings_ms"]
+            wall, stdout = _run([*cli, "plan", scenario, "--json"], env, tmp)
+            t = json.loads(stdout)["timings_ms"]
             out[f"plan_{run}_s"] = wall
             out[f"plan_{run}_warm_up_ms"] = t["warm_up"]
+            out[f"plan_{run}_warm_up_compile_ms"] = t["warm_up_compile"]
+            out[f"plan_{run}_helper_wait_ms"] = t.get("warm_up_helper_wait", 0.0)
             out[f"plan_{run}_planning_ms"] = t["plan_total"]
             out[f"plan_{run}_compile_inside_planning_ms"] = t["compile"]
-            if run == "cold":
-                out["package"] = str(Path(got["package"]).parent)  # the fresh install, with install=True
-                out["plan_cold_compile_s"] = got["compile_s"]
-                kernels = sorted(got["kernels"].items(), key=lambda kv: -kv[1][1])
-                out["plan_cold_kernels"] = "; ".join(f"{k.rpartition('.')[2]} {n}x {s:.1f}s"
-                                                     for k, (n, s) in kernels if k.startswith("ft_ompl."))
         out["plan_cold_over_warm"] = out["plan_cold_s"] / out["plan_warm_s"]
         out["plan_cold_over_warm_planning"] = out["plan_cold_planning_ms"] / out["plan_warm_planning_ms"]
+        # The same cold run without the helper (one process compiles everything), and what it
+        # compiled, per kernel (the library's plan, in a fresh cache folder each).
+        serial = dict(_env(tmp / "numba_serial"), FT_OMPL_WARMUP_HELPER="0")
+        out["plan_cold_serial_s"], _ = _run([*cli, "plan", scenario, "--json"], serial, tmp)
+        out["plan_cold_serial_over_warm"] = out["plan_cold_serial_s"] / out["plan_warm_s"]
+        _, stdout = _run([python, "-c", _PLAN_AND_COUNT, scenario], _env(tmp / "numba_count"), tmp)
+        got = json.loads(stdout.strip().splitlines()[-1])
+        out["package"] = str(Path(got["package"]).parent)  # the fresh install, with install=True
+        out["plan_cold_compile_s"] = got["compile_s"]
+        kernels = sorted(got["kernels"].items(), key=lambda kv: -kv[1][1])
+        out["plan_cold_kernels"] = "; ".join(f"{k.rpartition('.')[2]} {n}x {s:.1f}s"
+                                             for k, (n, s) in kernels if k.startswith("ft_ompl."))
         # 2. the README's first command (without its pip install), cold then warm (a new cache folder).
         env = _env(tmp / "numba_readme")
         for run in ("cold", "warm"):

@@ -8,6 +8,15 @@ validator and its self-motion tracer once on throw-away inputs of the types the 
 use, so the timings of the planning that follows (and its time limit) are the same on a first
 and a later run. What is left to compile afterwards shows up as `timings_ms["compile"]` of the
 plan (`ft_ompl.methods.plan`).
+
+With a helper process (`ft_ompl.kernel_helper`, started by the command line on a cold cache)
+the warm-up is split into steps (`STEPS`): the helper compiles `HELPER_STEPS` of the robot's
+kind into the shared cache while this process compiles the others, then this process warms up
+everything as without a helper, which then mostly loads. The split follows what the kernels
+share: every batch collision kernel calls one per-state check (`_state_clearance`, a third of
+their compile time), which the helper compiles first ("shared"); this process starts with what
+does not call it (the continuum's link clearances; the spatial tracer) and waits for "shared"
+before the steps that do.
 """
 
 from __future__ import annotations
@@ -19,12 +28,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ft_ompl.kernel_cache import CompileClock
+from ft_ompl.kernel_helper import ALL, WarmUpHelper
+from ft_ompl.monotonic import Shapes
 from ft_ompl.pipeline import make_validator
 from ft_ompl.scenario import Scenario
 from ft_ompl.selfmotion import trace_manifolds
 from ft_ompl.validation import PathValidator
 
-__all__ = ["KernelWarmUp", "warm_up"]
+__all__ = ["KernelWarmUp", "warm_up", "STEPS", "HELPER_STEPS", "helper_steps", "run_step"]
 
 # A coarse trace reaches every tracer kernel at a fraction of a real trace's cost.
 _TRACE_STEP = math.radians(20.0)
@@ -32,29 +43,73 @@ _TRACE_SEEDS = 2
 _GRID_STEP = math.radians(10.0)  # the coarse grid `ft_ompl.recoverability.bench` warms up on
 
 
+# The warm-up steps, each a set of kernels (see `run_step`), those that do not call the shared
+# per-state check first, and those that do.
+STEPS = ("shared", "continuum", "trace", "states", "paths")
+_NEEDS_SHARED = ("states", "paths")
+# What a helper process takes, by the robot's kind (measured on the bundled scenarios: planar,
+# the per-state check and the state batches against the continuum's link clearances and the
+# monotone paths; spatial, the collision kernels against the continuation tracer).
+HELPER_STEPS = {"planar": ("shared", "states"), "spatial": ("shared", "states", "paths", "continuum")}
+
+
+def helper_steps(scenario: Scenario, method: str = "surface") -> tuple[str, ...]:
+    """The steps a helper process compiles for planning `scenario` by `method`."""
+    return HELPER_STEPS["planar" if scenario.robot.is_planar else "spatial"]
+
+
+def run_step(step: str, scenario: Scenario, validator: PathValidator) -> None:
+    """Call the kernels of one warm-up step once, on throw-away inputs of the planning's types
+    (a validator made with warm_up=False; its statistics are not kept)."""
+    n = scenario.robot.n
+    q = np.zeros((1, n))
+    if step == "shared":
+        validator.checker.compile_state_check()
+    elif step == "states":
+        validator.states_valid(q)
+        validator.clearance(q)
+    elif step == "paths":
+        validator.check_paths(q[0], q + validator.resolution * 3, Shapes.linear(1), certify=False)
+    elif step == "continuum":
+        validator.group_clearance(q)
+    elif step == "trace":
+        _coarse_trace(scenario)
+    else:
+        raise ValueError(f"unknown warm-up step {step!r}; choose from {', '.join(STEPS)}")
+
+
+def _coarse_trace(scenario: Scenario) -> None:
+    trace_manifolds(scenario.robot, scenario.start, step=_TRACE_STEP, seeds=_TRACE_SEEDS, rng=np.random.default_rng(0))
+
+
 @dataclass(frozen=True)
 class KernelWarmUp:
     """The outcome of `warm_up`: the scenario's validator (its kernels warmed up, its statistics
-    untouched) for the planning to reuse; the step's wall-clock seconds, and the part of them numba
-    spent compiling (0 on a warm cache: the kernels were only loaded)."""
+    untouched) for the planning to reuse; the step's wall-clock seconds, the part of them numba
+    spent compiling in this process (0 on a warm cache: the kernels were only loaded), and the
+    part spent waiting for a helper process compiling the rest (0 without one)."""
 
     validator: PathValidator
     seconds: float
     compile_seconds: float
+    helper_wait_seconds: float = 0.0
 
 
-def warm_up(scenario: Scenario, method: str = "surface") -> KernelWarmUp:
+def warm_up(scenario: Scenario, method: str = "surface", *, helper: WarmUpHelper | None = None) -> KernelWarmUp:
     """Load or compile the kernels a plan of `scenario` by `method` runs: the collision/limit
     checks of its validator (`PathValidator.warm_up`) and the self-motion tracer (the planar 3R
     closed form or the continuation tracer and its IK seeds), on a coarse trace of the start task
     point with a generator of its own (the planning's random stream is not touched); for "pk" also
     the locked-arm tracking, for "grid" the recoverability-map kernels, on a coarse grid of the
-    same scenario."""
+    same scenario. With a `helper` (started by `ft_ompl.kernel_helper.start_helper` for this
+    scenario and method), its steps are compiled there meanwhile (see the module docstring)."""
     t0 = time.perf_counter()
+    waited = 0.0
     with CompileClock() as clock:
+        if helper is not None:
+            waited = _beside_helper(scenario, method, helper, clock)
         validator = make_validator(scenario)
-        trace_manifolds(scenario.robot, scenario.start, step=_TRACE_STEP, seeds=_TRACE_SEEDS,
-                        rng=np.random.default_rng(0))
+        _coarse_trace(scenario)
         if method == "pk":
             from ft_ompl.baselines.pk_stages import track_locked
 
@@ -64,4 +119,29 @@ def warm_up(scenario: Scenario, method: str = "surface") -> KernelWarmUp:
             from ft_ompl.recoverability.planner import search_grid
 
             search_grid(scenario, MapOptions(h=_GRID_STEP))
-    return KernelWarmUp(validator=validator, seconds=time.perf_counter() - t0, compile_seconds=clock.seconds)
+    if helper is not None:
+        helper.mark_warm()
+        helper.finish(wait=False)
+    return KernelWarmUp(validator=validator, seconds=time.perf_counter() - t0,
+                        compile_seconds=clock.seconds, helper_wait_seconds=waited)
+
+
+def _beside_helper(scenario: Scenario, method: str, helper: WarmUpHelper, clock: CompileClock) -> float:
+    """This process's steps while the helper compiles its own; then the helper's last step
+    (waited for if this process had to compile, else the helper is stopped: the cache was warm).
+    Returns the seconds spent waiting for it."""
+    theirs = helper_steps(scenario, method)
+    scratch = make_validator(scenario, warm_up=False)
+    waited = 0.0
+    for step in (s for s in STEPS if s not in theirs):
+        if step in _NEEDS_SHARED and "shared" in theirs:
+            t = time.perf_counter()
+            helper.wait_for("shared")
+            waited += time.perf_counter() - t
+        run_step(step, scenario, scratch)
+    t = time.perf_counter()
+    if clock.seconds > 0.0:
+        helper.wait_for(ALL)  # its kernels are in the cache (it may still be exiting)
+    else:
+        helper.finish(wait=False)  # the cache was warm: nothing to wait for
+    return waited + time.perf_counter() - t

@@ -31,6 +31,7 @@ import numpy as np
 from ompl import geometric as og
 
 from ft_ompl.kernel_cache import CompileClock
+from ft_ompl.kernel_helper import WarmUpHelper
 from ft_ompl.kernel_warmup import warm_up
 from ft_ompl.ompl_bridge import FailureSurfacePlanner, GridPlanner, LazyRecoverabilityPlanner, ParedisKhoslaPlanner
 from ft_ompl.ompl_bridge.planners import termination_condition
@@ -130,17 +131,20 @@ def run_method(scenario: Scenario, ctx: ScenarioSetup, method: str, time_limit: 
     return result
 
 
-def plan(scenario: Scenario, method: str = "surface", *, time_limit: float | None = None) -> PlanResult:
+def plan(scenario: Scenario, method: str = "surface", *, time_limit: float | None = None,
+         helper: WarmUpHelper | None = None) -> PlanResult:
     """Plan a scenario with one of `METHODS`; `time_limit` (s) defaults to the scenario's.
 
     The kernels are warmed up first (`ft_ompl.kernel_warmup`: loaded, or compiled on a cold
-    cache), before the setup and the planner's clock: timings_ms["warm_up"] is that step
-    ("warm_up_compile" the part of it numba spent compiling), "compile" what numba still compiled
-    after it, and "plan_total" the setup and the
-    planning without the warm-up, comparable between a first and a later run (all ms)."""
+    cache, with a `helper` process compiling part of them meanwhile if one was started for this
+    scenario: `ft_ompl.kernel_helper.start_helper`), before the setup and the planner's clock:
+    timings_ms["warm_up"] is that step ("warm_up_compile" the part of it numba spent compiling
+    in this process, "warm_up_helper_wait" the part spent waiting for the helper), "compile" what
+    numba still compiled after it, and "plan_total" the setup and the planning without the
+    warm-up, comparable between a first and a later run (all ms)."""
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
-    warm = warm_up(scenario, method)
+    warm = warm_up(scenario, method, helper=helper)
     t0 = time.perf_counter()
     with CompileClock() as late:
         ctx = scenario_setup(scenario, validator=warm.validator)
@@ -153,6 +157,8 @@ def plan(scenario: Scenario, method: str = "surface", *, time_limit: float | Non
     result.timings_ms["plan_total"] = 1e3 * (time.perf_counter() - t0)
     result.timings_ms["warm_up"] = 1e3 * warm.seconds
     result.timings_ms["warm_up_compile"] = 1e3 * warm.compile_seconds
+    if helper is not None:
+        result.timings_ms["warm_up_helper_wait"] = 1e3 * warm.helper_wait_seconds
     result.timings_ms["compile"] = 1e3 * late.seconds
     if late.kernels:  # a kernel the warm-up does not reach: name it, so it can be added there
         log.info("compiled inside the planning (not by the warm-up): %s", ", ".join(sorted(late.kernels)))

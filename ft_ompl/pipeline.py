@@ -37,13 +37,15 @@ __all__ = ["FailurePlan", "plan_surface", "make_validator", "ScenarioManifolds",
 log = logging.getLogger(__name__)
 
 
-def make_validator(scenario: Scenario, *, conservative: bool | None = None) -> PathValidator:
+def make_validator(scenario: Scenario, *, conservative: bool | None = None, warm_up: bool = True) -> PathValidator:
     """The core path validator of a scenario (collision checker + limits + resolution), its
-    compiled kernels warmed up (so no planner's time limit pays for compiling them)."""
+    compiled kernels warmed up (so no planner's time limit pays for compiling them; warm_up=False
+    leaves that to the caller, as `ft_ompl.kernel_warmup` does step by step)."""
     checker = CollisionChecker(scenario.robot, scenario.obstacles)
     validator = PathValidator(robot=scenario.robot, checker=checker, resolution=scenario.planner.collision_resolution,
                               conservative=scenario.planner.conservative if conservative is None else conservative)
-    validator.warm_up(np.zeros((1, scenario.robot.n)))
+    if warm_up:
+        validator.warm_up(np.zeros((1, scenario.robot.n)))
     return validator
 
 

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from ft_ompl.cli.common import InputError, add_scenario
+from ft_ompl.kernel_helper import WarmUpHelper, start_helper
 from ft_ompl.scenario import load_scenario
 
 __all__ = ["cmd_plan", "add_plan", "cmd_verify", "add_verify"]
@@ -15,6 +16,17 @@ __all__ = ["cmd_plan", "add_plan", "cmd_verify", "add_verify"]
 
 
 def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
+    # First, before the heavy imports: on a cold kernel cache a second process starts compiling
+    # part of the kernels while this one imports OMPL and compiles the rest (issue 16).
+    helper = start_helper(args.scenario, method=args.method, conservative=args.continuum)
+    try:
+        return _plan(args, helper)
+    finally:
+        if helper is not None:
+            helper.finish(wait=False)  # (already ended, unless planning failed before the warm-up)
+
+
+def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, str]:
     from ft_ompl.methods import plan
     from ft_ompl.planfile import plan_to_json, save_plan
 
@@ -33,7 +45,7 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
                              grid_refine=sc.planner.grid_refine if args.grid_refine is None else args.grid_refine)
     if args.continuum is not None:
         sc = sc.with_planner(conservative=args.continuum)
-    result = plan(sc, args.method, time_limit=args.time_limit)
+    result = plan(sc, args.method, time_limit=args.time_limit, helper=helper)
     if args.trajectory and result.path is not None:
         from ft_ompl.trajectory import plan_trajectory
 
@@ -75,11 +87,14 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
     elif sc.planner.conservative and st.get("continuum_last_failure"):
         lines.append(f"  continuum: last failure: {st['continuum_last_failure']}")
     t = dict(result.timings_ms)
-    warm, compiling, late = (t.pop(k, None) for k in ("warm_up", "warm_up_compile", "compile"))
+    warm, compiling, waited, late = (t.pop(k, None) for k in ("warm_up", "warm_up_compile", "warm_up_helper_wait",
+                                                              "compile"))
     lines.append("  time (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()))
     if warm is not None:  # kept apart: on a cold kernel cache it is mostly numba compiling
         lines.append(f"  kernel warm-up (ms, before the planner's clock): {warm:.1f}, of which compiling "
-                     f"{compiling or 0.0:.1f}" + (f"; compiled inside the planning: {late:.1f}" if late else ""))
+                     f"{compiling or 0.0:.1f}" + (f" and waiting {waited:.1f} for the helper process compiling the rest"
+                                                  if waited else "")
+                     + (f"; compiled inside the planning: {late:.1f}" if late else ""))
     if args.out:
         lines.append(f"  plan written to {args.out} ({'full' if args.full else 'compact'} layout)")
     if args.plot:
