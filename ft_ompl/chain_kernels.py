@@ -11,6 +11,13 @@ form lives in `ft_ompl.planar3r`.
 
 Task kinds: 0 planar (x, y), 1 position, 2 pose (position + cross-product orientation error).
 Errors are unitless: positions divided by `scale` (the arm's reach).
+
+Compile cost (issue 16): the kernels use no numba np.linalg (LAPACK), `@` / np.dot (BLAS),
+np.cross or array slice assignment (whose shape-mismatch error formats strings): each of those
+is seconds of compiling on an empty cache. Their small-matrix replacements are in
+`ft_ompl.small_linalg`; vectors are copied by loops. Every kernel is called with one set of
+argument types per robot kind, so it compiles once (flags such as `_tangent`'s has_previous
+are numpy bool globals, typed as a plain bool; literal True and False would be two types).
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ from numba import njit
 
 from ft_ompl.angles import wrap_angle
 from ft_ompl.fk_kernels import AXES, chain_frames, mul33
+from ft_ompl.small_linalg import dot, lu_det, lu_factor, lu_solve, null_basis
 
 __all__ = ["error_and_jacobian", "error_and_jacobian_into", "initial_tangent", "trace_run", "limit_crossing", "near_polyline",
            "track_locked_batch", "track_locked_planar", "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR",
@@ -27,6 +35,8 @@ __all__ = ["error_and_jacobian", "error_and_jacobian_into", "initial_tangent", "
 
 REASON_CLOSED, REASON_LIMIT, REASON_SINGULAR, REASON_MAX = 0, 1, 2, 3
 IK_TOL = 1e-12
+# `_tangent`'s has_previous, as its callers pass it (one specialisation, see the module docstring).
+_PREVIOUS, _NO_PREVIOUS = np.True_, np.False_
 
 @njit(cache=True)
 def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r):
@@ -83,47 +93,58 @@ def error_and_jacobian_into(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p
 
 @njit(cache=True)
 def _null_vector(jac):
-    """Signed maximal minors of an (n-1, n) matrix: a null vector (zero at singularities)."""
+    """Signed maximal minors of an (n-1, n) matrix: a null vector (zero at singularities),
+    v_i = (-1)^i det(jac without column i); for n = 3 the cross product of the two rows. The
+    minors are LU determinants (`small_linalg`)."""
     m, n = jac.shape
     v = np.empty(n)
     if n == 3:
-        return np.cross(jac[0], jac[1])
+        v[0] = jac[0, 1] * jac[1, 2] - jac[0, 2] * jac[1, 1]
+        v[1] = jac[0, 2] * jac[1, 0] - jac[0, 0] * jac[1, 2]
+        v[2] = jac[0, 0] * jac[1, 1] - jac[0, 1] * jac[1, 0]
+        return v
     sub = np.empty((m, n - 1))
+    piv = np.empty(m, dtype=np.int64)
     for i in range(n):
-        c = 0
-        for j in range(n):
-            if j != i:
-                sub[:, c] = jac[:, j]
-                c += 1
-        v[i] = np.linalg.det(sub) * (1.0 if i % 2 == 0 else -1.0)
+        for r in range(m):
+            c = 0
+            for j in range(n):
+                if j != i:
+                    sub[r, c] = jac[r, j]
+                    c += 1
+        v[i] = lu_det(sub, lu_factor(sub, piv)) * (1.0 if i % 2 == 0 else -1.0)
     return v
 
 
 @njit(cache=True)
 def _tangent(jac, previous, has_previous):
     """Unit tangent oriented like `previous`; at singular points the projection of the previous
-    tangent onto the (larger) null space. Returns (tangent, ok)."""
+    tangent onto the (larger) null space (singular values at most 1e-8 s_max; without a
+    previous tangent, the basis' first vector). Returns (tangent, ok).
+
+    has_previous: pass `_PREVIOUS` or `_NO_PREVIOUS` (one specialisation)."""
     v = _null_vector(jac)
-    norm = np.sqrt(v @ v)
+    norm = np.sqrt(dot(v, v))
     if norm < 1e-6:
-        u, s, vt = np.linalg.svd(jac)
-        rank = 0
-        for x in s:
-            if x > 1e-8 * max(s[0], 1e-300):
-                rank += 1
-        basis = vt[rank:]
-        if basis.shape[0] == 0:
+        basis = null_basis(jac)
+        k, n = basis.shape
+        if k == 0:
             return v, False
         if not has_previous:
-            v = basis[0].copy()
-        else:
-            basis = np.ascontiguousarray(basis)
-            v = np.ascontiguousarray(basis.T) @ (basis @ previous)
-        norm = np.sqrt(v @ v)
+            for i in range(n):
+                v[i] = basis[0, i]
+        else:  # the projection Bᵀ B previous onto the null space (B: the basis rows)
+            for i in range(n):
+                v[i] = 0.0
+            for r in range(k):
+                c = dot(basis[r], previous)
+                for i in range(n):
+                    v[i] += c * basis[r, i]
+        norm = np.sqrt(dot(v, v))
         if norm < 1e-9:
             return v, False
     v = v / norm
-    if has_previous and v @ previous < 0:
+    if has_previous and dot(v, previous) < 0:
         v = -v
     return v, True
 
@@ -131,29 +152,40 @@ def _tangent(jac, previous, has_previous):
 @njit(cache=True)
 def _correct(q_pred, normal, step, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r):
     """Newton on f(q) = x within the hyperplane through q_pred orthogonal to `normal`.
-    Returns (q, jacobian at q, converged)."""
+    Returns (q, jacobian at q, converged).
+
+    The Newton system [J; normalᵀ] dq = [e; -normal·(q - q_pred)] is square (m = n - 1 task
+    rows: redundancy 1); solved by LU (`small_linalg`), given up when its determinant is below
+    1e-300 in magnitude."""
     q = q_pred.copy()
     n = q.shape[0]
+    a = np.empty((n, n))
+    b = np.empty(n)
+    dq = np.empty(n)
+    piv = np.empty(n, dtype=np.int64)
     for _ in range(12):
         err, jac = error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
-        if np.sqrt(err @ err) < IK_TOL:
+        if np.sqrt(dot(err, err)) < IK_TOL:
             return q, jac, True
         m = jac.shape[0]
-        a = np.empty((m + 1, n))
-        a[:m] = jac
-        a[m] = normal
-        b = np.empty(m + 1)
-        b[:m] = err
-        b[m] = -(normal @ (q - q_pred))
-        if abs(np.linalg.det(a)) < 1e-300:
+        for i in range(m):
+            for j in range(n):
+                a[i, j] = jac[i, j]
+            b[i] = err[i]
+        off = 0.0
+        for j in range(n):
+            a[m, j] = normal[j]
+            off += normal[j] * (q[j] - q_pred[j])
+        b[m] = -off
+        if abs(lu_det(a, lu_factor(a, piv))) < 1e-300:
             return q, jac, False
-        dq = np.linalg.solve(a, b)
-        size = np.sqrt(dq @ dq)
+        lu_solve(a, piv, b, dq)
+        size = np.sqrt(dot(dq, dq))
         if not np.isfinite(size) or size > 0.5 * step + 1e-3:
             return q, jac, False
         q = q + dq
     err, jac = error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
-    return q, jac, np.sqrt(err @ err) < IK_TOL
+    return q, jac, np.sqrt(dot(err, err)) < IK_TOL
 
 
 @njit(cache=True)
@@ -163,7 +195,8 @@ def _advance(q, t, step, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, targ
     for _ in range(8):
         q_new, jac, ok = _correct(q + h * t, t, step, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
         if ok:
-            d = np.sqrt((q_new - q) @ (q_new - q))
+            chord = q_new - q
+            d = np.sqrt(dot(chord, chord))
             if (0.8 * step <= d <= 1.2 * step) or h < step / 16:
                 return q_new, jac, True
             # The chord came out longer or shorter than wanted (curvature): rescale once.
@@ -173,7 +206,7 @@ def _advance(q, t, step, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, targ
                 return q2, jac2, True
             return q_new, jac, True
         h *= 0.5
-    return q, q.reshape(1, -1) * 0.0, False
+    return q, np.zeros((1, q.shape[0])), False
 
 
 @njit(cache=True)
@@ -189,7 +222,7 @@ def limit_crossing(q_in, q_out, lo, hi, rp, tp, axes, tip_r, tip_p, kind, scale,
     """The manifold point where the curve leaves the limits between q_in (inside) and q_out:
     bisection on the chord, each trial projected onto the manifold orthogonally to the chord."""
     chord = q_out - q_in
-    length = np.sqrt(chord @ chord)
+    length = np.sqrt(dot(chord, chord))
     normal = chord / max(length, 1e-300)
     lo_t, hi_t = 0.0, 1.0
     best = q_in.copy()
@@ -214,7 +247,8 @@ def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip
     Returns (count, reason): closed (the curve came back to q0 on the torus), limit (the last
     sample is the exact exit point on a limit), singular (cannot continue), max (budget)."""
     n = q0.shape[0]
-    out[0] = q0
+    for i in range(n):
+        out[0, i] = q0[i]
     count = 1
     q = q0.copy()
     t = t0.copy()
@@ -226,8 +260,9 @@ def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip
         if _out_of_limits(q_new, lo, hi):
             crossing = limit_crossing(q, q_new, lo, hi, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
             d = crossing - q
-            if np.sqrt(d @ d) > 1e-9:
-                out[count] = crossing
+            if np.sqrt(dot(d, d)) > 1e-9:
+                for i in range(n):
+                    out[count, i] = crossing[i]
                 count += 1
             return count, REASON_LIMIT
         if count >= 3:
@@ -236,13 +271,14 @@ def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip
                 diff = q0[i] - q_new[i]
                 ref[i] = q_new[i] + (wrap_angle(diff) if wraps[i] else diff)
             ab = q_new - q
-            s = (ref - q) @ ab / max(ab @ ab, 1e-300)
+            s = dot(ref - q, ab) / max(dot(ab, ab), 1e-300)
             s = min(1.0, max(0.0, s))
             gap = q + s * ab - ref
-            if np.sqrt(gap @ gap) < 0.25 * step:
+            if np.sqrt(dot(gap, gap)) < 0.25 * step:
                 return count, REASON_CLOSED
-        t_new, ok = _tangent(jac, t, True)
-        out[count] = q_new
+        t_new, ok = _tangent(jac, t, _PREVIOUS)
+        for i in range(n):
+            out[count, i] = q_new[i]
         count += 1
         if not ok:
             return count, REASON_SINGULAR
@@ -255,7 +291,7 @@ def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip
 def initial_tangent(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r):
     """(tangent, ok) at q, with the sign of the cofactor null vector."""
     err, jac = error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
-    return _tangent(jac, np.zeros(q.shape[0]), False)
+    return _tangent(jac, np.zeros(q.shape[0]), _NO_PREVIOUS)
 
 
 @njit(cache=True)
@@ -305,10 +341,18 @@ def track_locked_batch(q, locked, rp, tp, axes, tip_r, tip_p, kind, scale, targe
     q (B, n) to one target. Returns the configurations (B, n) and a converged flag (B,).
 
     Steps dq = Jᵀ (J Jᵀ + λ I)⁻¹ e with the locked column of J zeroed, λ = damping · min(1, |e|),
-    capped at max_step (rad). Used by the fixed-path baseline's alternate trajectories."""
+    capped at max_step (rad). The reference of the fixed-path baseline's compiled tracking
+    (`ft_ompl.baselines.pk_kernels.track_locked_pose`). The m × m system is solved by LU
+    (`small_linalg`); a singular one (not possible for λ > 0) raises LinAlgError, as
+    np.linalg.solve did."""
     count, n = q.shape
     out = q.copy()
     ok = np.zeros(count, dtype=np.bool_)
+    m = 2 if kind == 0 else (3 if kind == 1 else 6)
+    a = np.empty((m, m))
+    w = np.empty(m)
+    dq = np.empty(n)
+    piv = np.empty(m, dtype=np.int64)
     for b in range(count):
         x = out[b]
         for _ in range(iterations + 1):
@@ -321,11 +365,19 @@ def track_locked_batch(q, locked, rp, tp, axes, tip_r, tip_p, kind, scale, targe
             if j >= 0:
                 for i in range(jac.shape[0]):
                     jac[i, j] = 0.0
-            a = jac @ jac.T
             lam = damping * min(1.0, e)
-            for i in range(a.shape[0]):
+            for i in range(m):  # a = J Jᵀ + λ I
+                for k in range(m):
+                    a[i, k] = dot(jac[i], jac[k])
                 a[i, i] += lam
-            dq = jac.T @ np.linalg.solve(a, err)
+            if lu_det(a, lu_factor(a, piv)) == 0.0:
+                raise np.linalg.LinAlgError("track_locked_batch: singular damped system")
+            lu_solve(a, piv, err, w)
+            for i in range(n):  # dq = Jᵀ w
+                s = 0.0
+                for k in range(m):
+                    s += jac[k, i] * w[k]
+                dq[i] = s
             size = np.sqrt((dq * dq).sum())
             if size > max_step:
                 dq *= max_step / size
