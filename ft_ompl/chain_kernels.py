@@ -15,7 +15,12 @@ Errors are unitless: positions divided by `scale` (the arm's reach).
 Compile cost (issue 16): the kernels use no numba np.linalg (LAPACK), `@` / np.dot (BLAS),
 np.cross or array slice assignment (whose shape-mismatch error formats strings): each of those
 is seconds of compiling on an empty cache. Their small-matrix replacements are in
-`ft_ompl.small_linalg`; vectors are copied by loops. Every kernel is called with one set of
+`ft_ompl.small_linalg`; vectors are copied and combined by loops (into work arrays allocated once
+per call), not array expressions, which compile a broadcasting loop each — and a kernel's
+compilation re-optimises the code of every kernel it calls, so the cost of the inner kernels
+is paid again at each level. Helpers with one caller (`_advance`, `_null_vector`) are inlined
+into it by numba (`inline="always"`): compiled once, as part of their caller; helpers with
+several callers are not (numba would type and compile their code once per caller). Every kernel is called with one set of
 argument types per robot kind, so it compiles once (flags such as `_tangent`'s has_previous
 are numpy bool globals, typed as a plain bool; literal True and False would be two types).
 """
@@ -27,7 +32,7 @@ from numba import njit
 
 from ft_ompl.angles import wrap_angle
 from ft_ompl.fk_kernels import AXES, chain_frames, mul33
-from ft_ompl.small_linalg import dot, lu_det, lu_factor, lu_solve, null_basis
+from ft_ompl.small_linalg import dist2, dot, lu_det, lu_factor, lu_solve, null_basis
 
 __all__ = ["error_and_jacobian", "error_and_jacobian_into", "initial_tangent", "trace_run", "limit_crossing", "near_polyline",
            "track_locked_batch", "track_locked_planar", "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR",
@@ -91,7 +96,7 @@ def error_and_jacobian_into(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p
                 jac[3 + i, j] = lmat[i, 0] * zs[j, 0] + lmat[i, 1] * zs[j, 1] + lmat[i, 2] * zs[j, 2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _null_vector(jac):
     """Signed maximal minors of an (n-1, n) matrix: a null vector (zero at singularities),
     v_i = (-1)^i det(jac without column i); for n = 3 the cross product of the two rows. The
@@ -143,9 +148,11 @@ def _tangent(jac, previous, has_previous):
         norm = np.sqrt(dot(v, v))
         if norm < 1e-9:
             return v, False
-    v = v / norm
+    for i in range(v.shape[0]):
+        v[i] = v[i] / norm
     if has_previous and dot(v, previous) < 0:
-        v = -v
+        for i in range(v.shape[0]):
+            v[i] = -v[i]
     return v, True
 
 
@@ -156,18 +163,25 @@ def _correct(q_pred, normal, step, rp, tp, axes, tip_r, tip_p, kind, scale, targ
 
     The Newton system [J; normalᵀ] dq = [e; -normal·(q - q_pred)] is square (m = n - 1 task
     rows: redundancy 1); solved by LU (`small_linalg`), given up when its determinant is below
-    1e-300 in magnitude."""
+    1e-300 in magnitude. At most 12 steps; the error is evaluated before each and after the
+    last (one call site of the kinematics: each would be compiled in)."""
     q = q_pred.copy()
     n = q.shape[0]
+    m = n - 1
+    err, jac = np.empty(m), np.empty((m, n))
+    origins, zs, rot, tip = np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3)), np.empty(3)
+    frame, lmat = np.empty((3, 3)), np.empty((3, 3))
     a = np.empty((n, n))
     b = np.empty(n)
     dq = np.empty(n)
     piv = np.empty(n, dtype=np.int64)
-    for _ in range(12):
-        err, jac = error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
+    for it in range(13):
+        error_and_jacobian_into(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, origins, zs, rot,
+                                tip, frame, lmat, err, jac)
         if np.sqrt(dot(err, err)) < IK_TOL:
             return q, jac, True
-        m = jac.shape[0]
+        if it == 12:
+            break
         for i in range(m):
             for j in range(n):
                 a[i, j] = jac[i, j]
@@ -183,30 +197,35 @@ def _correct(q_pred, normal, step, rp, tp, axes, tip_r, tip_p, kind, scale, targ
         size = np.sqrt(dot(dq, dq))
         if not np.isfinite(size) or size > 0.5 * step + 1e-3:
             return q, jac, False
-        q = q + dq
-    err, jac = error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
-    return q, jac, np.sqrt(dot(err, err)) < IK_TOL
+        for j in range(n):
+            q[j] += dq[j]
+    return q, jac, False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _advance(q, t, step, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r):
     """Next sample about `step` from q along t: (q, jacobian, ok)."""
+    n = q.shape[0]
+    pred = np.empty(n)  # the predictor q + h t (`_correct` copies it)
     h = step
     for _ in range(8):
-        q_new, jac, ok = _correct(q + h * t, t, step, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
+        for i in range(n):
+            pred[i] = q[i] + h * t[i]
+        q_new, jac, ok = _correct(pred, t, step, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
         if ok:
-            chord = q_new - q
-            d = np.sqrt(dot(chord, chord))
+            d = np.sqrt(dist2(q_new, q))
             if (0.8 * step <= d <= 1.2 * step) or h < step / 16:
                 return q_new, jac, True
             # The chord came out longer or shorter than wanted (curvature): rescale once.
             h2 = h * step / max(d, 1e-12)
-            q2, jac2, ok2 = _correct(q + h2 * t, t, step, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
+            for i in range(n):
+                pred[i] = q[i] + h2 * t[i]
+            q2, jac2, ok2 = _correct(pred, t, step, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
             if ok2:
                 return q2, jac2, True
             return q_new, jac, True
         h *= 0.5
-    return q, np.zeros((1, q.shape[0])), False
+    return q, np.zeros((1, n)), False
 
 
 @njit(cache=True)
@@ -221,14 +240,22 @@ def _out_of_limits(q, lo, hi):
 def limit_crossing(q_in, q_out, lo, hi, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r):
     """The manifold point where the curve leaves the limits between q_in (inside) and q_out:
     bisection on the chord, each trial projected onto the manifold orthogonally to the chord."""
-    chord = q_out - q_in
+    n = q_in.shape[0]
+    chord = np.empty(n)
+    normal = np.empty(n)
+    trial = np.empty(n)  # q_in + mid · chord (`_correct` copies it)
+    for i in range(n):
+        chord[i] = q_out[i] - q_in[i]
     length = np.sqrt(dot(chord, chord))
-    normal = chord / max(length, 1e-300)
+    for i in range(n):
+        normal[i] = chord[i] / max(length, 1e-300)
     lo_t, hi_t = 0.0, 1.0
     best = q_in.copy()
     for _ in range(48):
         mid = 0.5 * (lo_t + hi_t)
-        q, jac, ok = _correct(q_in + mid * chord, normal, max(4.0 * length, 1e-3), rp, tp, axes, tip_r, tip_p, kind,
+        for i in range(n):
+            trial[i] = q_in[i] + mid * chord[i]
+        q, jac, ok = _correct(trial, normal, max(4.0 * length, 1e-3), rp, tp, axes, tip_r, tip_p, kind,
                               scale, target_p, target_r)
         if not ok:
             break
@@ -259,22 +286,28 @@ def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip
             return count, REASON_SINGULAR
         if _out_of_limits(q_new, lo, hi):
             crossing = limit_crossing(q, q_new, lo, hi, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
-            d = crossing - q
-            if np.sqrt(dot(d, d)) > 1e-9:
+            if np.sqrt(dist2(crossing, q)) > 1e-9:
                 for i in range(n):
                     out[count, i] = crossing[i]
                 count += 1
             return count, REASON_LIMIT
         if count >= 3:
             # Back at the start? q0's representative nearest q_new, against the last chord.
+            # ref: that representative; s: its parameter on the chord ab = q_new - q.
+            num, den = 0.0, 0.0
             for i in range(n):
                 diff = q0[i] - q_new[i]
                 ref[i] = q_new[i] + (wrap_angle(diff) if wraps[i] else diff)
-            ab = q_new - q
-            s = dot(ref - q, ab) / max(dot(ab, ab), 1e-300)
+                ab = q_new[i] - q[i]
+                num += (ref[i] - q[i]) * ab
+                den += ab * ab
+            s = num / max(den, 1e-300)
             s = min(1.0, max(0.0, s))
-            gap = q + s * ab - ref
-            if np.sqrt(dot(gap, gap)) < 0.25 * step:
+            gap2 = 0.0
+            for i in range(n):
+                g = q[i] + s * (q_new[i] - q[i]) - ref[i]
+                gap2 += g * g
+            if np.sqrt(gap2) < 0.25 * step:
                 return count, REASON_CLOSED
         t_new, ok = _tangent(jac, t, _PREVIOUS)
         for i in range(n):
@@ -290,8 +323,12 @@ def trace_run(q0, t0, step, max_samples, wraps, lo, hi, rp, tp, axes, tip_r, tip
 @njit(cache=True)
 def initial_tangent(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r):
     """(tangent, ok) at q, with the sign of the cofactor null vector."""
-    err, jac = error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
-    return _tangent(jac, np.zeros(q.shape[0]), _NO_PREVIOUS)
+    n = q.shape[0]
+    m = n - 1
+    err, jac = np.empty(m), np.empty((m, n))
+    error_and_jacobian_into(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, np.empty((n, 3)),
+                            np.empty((n, 3)), np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3)), err, jac)
+    return _tangent(jac, np.zeros(n), _NO_PREVIOUS)
 
 
 @njit(cache=True)

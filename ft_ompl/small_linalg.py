@@ -8,7 +8,7 @@ arithmetic on a 7×7 matrix is a few hundred flops. The loops here compile in a 
 and run at least as fast on such sizes (issue 16: a cold `plan` of pa10_down spent ~26 s
 compiling, most of it in these wrappers).
 
-- `dot`: the inner product of two vectors.
+- `dot`, `dist2`: the inner product of two vectors, the squared distance of two points.
 - `lu_factor` / `lu_solve` / `lu_det`: LU with partial pivoting (as LAPACK's getrf: the first
   row of largest magnitude is the pivot), the solve of A x = b and det A from the factors.
 - `det_into`: det A of a square matrix, factoring a work copy.
@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["dot", "lu_factor", "lu_solve", "lu_det", "det_into", "null_basis", "RANK_RTOL"]
+__all__ = ["dot", "dist2", "lu_factor", "lu_solve", "lu_det", "det_into", "null_basis", "RANK_RTOL"]
 
 RANK_RTOL = 1e-8  # singular values at most RANK_RTOL · s_max count as zero (null_basis)
 _JACOBI_TOL = 1e-15  # columns are orthogonal when |a_p · a_q| <= tol · |a_p| |a_q|
@@ -38,6 +38,16 @@ def dot(a, b):
     s = 0.0
     for i in range(a.shape[0]):
         s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True)
+def dist2(a, b):
+    """|a - b|² for two vectors of the same length, without a temporary."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        d = a[i] - b[i]
+        s += d * d
     return s
 
 
@@ -118,9 +128,11 @@ def det_into(a, work, piv):
     return lu_det(work, lu_factor(work, piv))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def null_basis(a):
-    """An orthonormal basis (rows, (k, n)) of the right null space of a (m, n): the right
+    """(Inlined into its one caller, `chain_kernels._tangent`: compiled once, as part of it.)
+
+    An orthonormal basis (rows, (k, n)) of the right null space of a (m, n): the right
     singular vectors whose singular values are at most RANK_RTOL · s_max (s_max floored at
     1e-300), and the n - m directions a (m < n) has no singular value for, like the rows
     vt[rank:] of `np.linalg.svd(a)`. Rows are ordered by decreasing singular value (the first
