@@ -72,7 +72,11 @@ def chain_frames(q, rp, tp, axes, tip_p, origins, zs, rot, tip, with_axes):
         for i in range(3):
             origins[k, i] = pos[i]
         rotation_about(axes[k], q[k], jrot)
-        mul33(tmp, jrot, rot)
+        # rot = tmp @ jrot, mul33's operations written out: every mul33 call then has a
+        # read-only second operand (rp[k], tip_r) and mul33 compiles once.
+        for i in range(3):
+            for j in range(3):
+                rot[i, j] = tmp[i, 0] * jrot[0, j] + tmp[i, 1] * jrot[1, j] + tmp[i, 2] * jrot[2, j]
     for i in range(3):
         tip[i] = pos[i] + rot[i, 0] * tip_p[0] + rot[i, 1] * tip_p[1] + rot[i, 2] * tip_p[2]
 

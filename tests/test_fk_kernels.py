@@ -1,6 +1,8 @@
 """The one forward-kinematics kernel and the compiled task error / Jacobian, against pinocchio,
 on every catalog robot at random configurations."""
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -11,6 +13,8 @@ from ft_ompl.kinematics import Kinematics, TaskPoint, chain_points_batch
 from ft_ompl.robots import CATALOG
 
 from conftest import random_configurations
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _pinocchio_frames(robot, q):
@@ -152,3 +156,26 @@ def test_chain_frames_has_one_specialisation_for_all_its_callers(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["1", "True"], out.stdout
+
+
+def test_tracer_kernels_compile_one_specialisation(tmp_path):
+    """On an empty cache (a fresh interpreter), the kernel warm-up of a spatial scenario compiles
+    every kernel of the tracer, the kinematics and small_linalg exactly once (issue 16: a second
+    specialisation, e.g. from a literal flag or another array layout, is seconds of compiling)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("from ft_ompl.kernel_cache import CompileClock; from ft_ompl.kernel_warmup import warm_up; "
+            "from ft_ompl.scenario import load_scenario; "
+            f"sc = load_scenario({str(ROOT / 'scenarios' / 'pa10_down.toml')!r}); "
+            "clock = CompileClock().__enter__(); warm_up(sc); clock.__exit__(); "
+            "mods = ('ft_ompl.chain_kernels.', 'ft_ompl.fk_kernels.', 'ft_ompl.small_linalg.'); "
+            "ours = {k: v[0] for k, v in clock.kernels.items() if k.startswith(mods)}; "
+            "print(len(ours), sorted(k for k, c in ours.items() if c != 1))")
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "FT_OMPL_CACHE_DIR")}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    count, repeated = out.stdout.strip().split(" ", 1)
+    assert int(count) >= 10 and repeated == "[]", out.stdout
