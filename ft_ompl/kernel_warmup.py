@@ -47,9 +47,12 @@ _GRID_STEP = math.radians(10.0)  # the coarse grid `ft_ompl.recoverability.bench
 # per-state check first, and those that do.
 STEPS = ("shared", "continuum", "trace", "states", "paths")
 _NEEDS_SHARED = ("states", "paths")
-# What a helper process takes, by the robot's kind (measured on the bundled scenarios: planar,
-# the per-state check and the state batches against the continuum's link clearances and the
-# monotone paths; spatial, the collision kernels against the continuation tracer).
+# What a helper process takes, by the robot's kind, balanced by measurement on the bundled
+# scenarios (seconds of compiling, serial): planar, the per-state check and the state batches
+# (1.2 + 0.7) against the continuum's link clearances and the monotone paths (1.4 + 0.8);
+# spatial, the collision kernels (~6) against the continuation tracer (~10: a third is its start
+# tangent, which the rest calls; splitting it as well measured slower, the wait for the tangent
+# cost what the split saved).
 HELPER_STEPS = {"planar": ("shared", "states"), "spatial": ("shared", "states", "paths", "continuum")}
 
 
