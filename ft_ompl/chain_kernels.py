@@ -1,6 +1,6 @@
-"""Compiled (numba) kernels for serial revolute chains: task error and Jacobian, the
-predictor–corrector continuation along a self-motion manifold, and damped least-squares
-tracking of arms with one joint locked (the fixed-path baseline's alternate trajectories).
+"""Compiled (numba) kernels for serial revolute chains: task error and Jacobian, and the
+predictor–corrector continuation along a self-motion manifold (the damped least-squares
+tracking of arms with one joint locked, the fixed-path baseline's, is `ft_ompl.baselines.pk_kernels`).
 
 Tracing is sequential — every sample depends on the previous one — so it cannot be batched
 with numpy; each step costs a handful of 6×7 linear-algebra calls, where interpreter overhead
@@ -35,8 +35,7 @@ from ft_ompl.fk_kernels import AXES, chain_frames, mul33
 from ft_ompl.small_linalg import dist2, dot, lu_det, lu_factor, lu_solve, null_basis
 
 __all__ = ["error_and_jacobian", "error_and_jacobian_into", "initial_tangent", "trace_run", "limit_crossing", "near_polyline",
-           "track_locked_batch", "track_locked_planar", "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR",
-           "REASON_MAX", "IK_TOL"]
+           "REASON_CLOSED", "REASON_LIMIT", "REASON_SINGULAR", "REASON_MAX", "IK_TOL"]
 
 REASON_CLOSED, REASON_LIMIT, REASON_SINGULAR, REASON_MAX = 0, 1, 2, 3
 IK_TOL = 1e-12
@@ -369,113 +368,3 @@ def near_polyline(points, polyline, wraps, tol):
                 out[k] = True
                 break
     return out
-
-
-@njit(cache=True)
-def track_locked_batch(q, locked, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, tol, iterations,
-                       max_step, damping):
-    """Damped least-squares IK of many arms, row b with joint locked[b] frozen (-1: none), from
-    q (B, n) to one target. Returns the configurations (B, n) and a converged flag (B,).
-
-    Steps dq = Jᵀ (J Jᵀ + λ I)⁻¹ e with the locked column of J zeroed, λ = damping · min(1, |e|),
-    capped at max_step (rad). The reference of the fixed-path baseline's compiled tracking
-    (`ft_ompl.baselines.pk_kernels.track_locked_pose`). The m × m system is solved by LU
-    (`small_linalg`); a singular one (not possible for λ > 0) raises LinAlgError, as
-    np.linalg.solve did."""
-    count, n = q.shape
-    out = q.copy()
-    ok = np.zeros(count, dtype=np.bool_)
-    m = 2 if kind == 0 else (3 if kind == 1 else 6)
-    a = np.empty((m, m))
-    w = np.empty(m)
-    dq = np.empty(n)
-    piv = np.empty(m, dtype=np.int64)
-    for b in range(count):
-        x = out[b]
-        for _ in range(iterations + 1):
-            err, jac = error_and_jacobian(x, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r)
-            e = np.sqrt((err * err).sum())
-            if e < tol:
-                ok[b] = True
-                break
-            j = locked[b]
-            if j >= 0:
-                for i in range(jac.shape[0]):
-                    jac[i, j] = 0.0
-            lam = damping * min(1.0, e)
-            for i in range(m):  # a = J Jᵀ + λ I
-                for k in range(m):
-                    a[i, k] = dot(jac[i], jac[k])
-                a[i, i] += lam
-            if lu_det(a, lu_factor(a, piv)) == 0.0:
-                raise np.linalg.LinAlgError("track_locked_batch: singular damped system")
-            lu_solve(a, piv, err, w)
-            for i in range(n):  # dq = Jᵀ w
-                s = 0.0
-                for k in range(m):
-                    s += jac[k, i] * w[k]
-                dq[i] = s
-            size = np.sqrt((dq * dq).sum())
-            if size > max_step:
-                dq *= max_step / size
-            for i in range(n):
-                x[i] += dq[i]
-    return out, ok
-
-
-@njit(cache=True)
-def track_locked_planar(q, locked, links, target_p, scale, tol, iterations, max_step, damping):
-    """`track_locked_batch` for planar arms (base at the origin, links along x): the same steps
-    without temporaries (2 task rows, closed-form 2×2 solve)."""
-    count, n = q.shape
-    out = q.copy()
-    ok = np.zeros(count, dtype=np.bool_)
-    cs = np.empty(n)
-    sn = np.empty(n)
-    jx = np.empty(n)
-    jy = np.empty(n)
-    for b in range(count):
-        for _ in range(iterations + 1):
-            phi = 0.0
-            tx, ty = 0.0, 0.0
-            for i in range(n):
-                phi += out[b, i]
-                cs[i] = links[i] * np.cos(phi)
-                sn[i] = links[i] * np.sin(phi)
-                tx += cs[i]
-                ty += sn[i]
-            ex, ey = (target_p[0] - tx) / scale, (target_p[1] - ty) / scale
-            e = np.sqrt(ex * ex + ey * ey)
-            if e < tol:
-                ok[b] = True
-                break
-            ax, ay = 0.0, 0.0
-            for i in range(n - 1, -1, -1):
-                ax -= sn[i]
-                ay += cs[i]
-                jx[i] = ax / scale
-                jy[i] = ay / scale
-            j = locked[b]
-            if j >= 0:
-                jx[j] = 0.0
-                jy[j] = 0.0
-            lam = damping * min(1.0, e)
-            a00, a01, a11 = lam, 0.0, lam
-            for i in range(n):
-                a00 += jx[i] * jx[i]
-                a01 += jx[i] * jy[i]
-                a11 += jy[i] * jy[i]
-            det = a00 * a11 - a01 * a01
-            if det <= 0.0:
-                break
-            wx = (a11 * ex - a01 * ey) / det
-            wy = (a00 * ey - a01 * ex) / det
-            size = 0.0
-            for i in range(n):
-                cs[i] = jx[i] * wx + jy[i] * wy  # reuse cs as dq
-                size += cs[i] * cs[i]
-            size = np.sqrt(size)
-            f = max_step / size if size > max_step else 1.0
-            for i in range(n):
-                out[b, i] += f * cs[i]
-    return out, ok

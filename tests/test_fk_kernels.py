@@ -98,7 +98,7 @@ def test_kernel_data_is_built_once_per_robot_and_read_only(catalog):
 
 @pytest.mark.parametrize("name", ["pa10", "iiwa14"])
 def test_locked_arm_tracking_kernel_on_a_spatial_arm(catalog, rng, name):
-    """The pk baseline's compiled locked-arm tracking (chain_kernels.track_locked_batch) on a
+    """The pk baseline's compiled locked-arm tracking (pk_kernels.track_locked_batch) on a
     7-DOF pose task: the locked joint keeps its value exactly, the tracked task error is below
     the tolerance (checked with pinocchio), and the result is the configuration pinocchio's
     damped least squares with the same joint locked reaches from the same seed."""

@@ -11,7 +11,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ft_ompl.baselines.paredis_khosla as pk_module
-from ft_ompl import chain_kernels
 from ft_ompl.baselines import pk_kernels, plan_pk
 from ft_ompl.baselines.pk_segments import _bound, data_rows, lower_groups, segments_valid
 from ft_ompl.baselines.pk_stages import lock_meets
@@ -144,7 +143,7 @@ def test_lock_pretest_only_skips_postures_the_landing_test_rejects(monkeypatch, 
 
 @pytest.mark.parametrize("name", ["pa10", "panda", "iiwa14"])
 def test_spatial_tracking_kernel_matches_the_reference_kernel(catalog, name):
-    """pk_kernels.track_locked_pose against chain_kernels.track_locked_batch from the same rows:
+    """pk_kernels.track_locked_pose against pk_kernels.track_locked_batch from the same rows:
     the same converged flags, the same configurations to rounding, locked joints exact."""
     robot = catalog[name]
     rng = np.random.default_rng(5)
@@ -155,7 +154,7 @@ def test_spatial_tracking_kernel_matches_the_reference_kernel(catalog, name):
     locked = rng.integers(-1, robot.n, len(q))
     d = robot.kernel_data
     args = (*d.chain, *target.kernel_target(), 1e-10, 12, 0.5, 1e-6)
-    ref, ok_ref = chain_kernels.track_locked_batch(q, locked, *args)
+    ref, ok_ref = pk_kernels.track_locked_batch(q, locked, *args)
     out, ok = pk_kernels.track_locked_pose(q, locked, *args)
     assert np.array_equal(ok, ok_ref) and 0.5 < ok.mean() < 1.0
     assert np.abs(out - ref)[ok].max() < 1e-9

@@ -1,6 +1,6 @@
 """The stages of the Paredis–Khosla fixed-path method that work on one path point or one locked
 joint (DESIGN.md section 8): the discretised Cartesian path, locked-arm tracking (compiled,
-`chain_kernels.track_locked_batch`), the preimage of a path point and its nearest-sample
+`pk_kernels.track_locked_batch`), the preimage of a path point and its nearest-sample
 lookup on the torus, and batched alternate trajectories. The search and the certificate are in
 `ft_ompl.baselines.paredis_khosla`.
 
@@ -17,7 +17,6 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import cKDTree
 
-from ft_ompl import chain_kernels
 from ft_ompl.baselines import pk_kernels
 from ft_ompl.baselines.pk_segments import data_rows, segments_valid
 from ft_ompl.angles import TWO_PI
@@ -69,13 +68,13 @@ def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: 
     and a converged flag (B,) (unitless task error below `tol`). The locked joints keep their
     values exactly. For r = 1 the locked arm is non-redundant, so from a nearby seed this is
     the continuous continuation of its IK solution (Newton steps once the error is small).
-    Compiled (`chain_kernels.track_locked_planar`; spatial arms `pk_kernels.track_locked_pose`)."""
+    Compiled (`pk_kernels.track_locked_planar`; spatial arms `pk_kernels.track_locked_pose`)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
     locked = np.array(np.broadcast_to(np.asarray(locked, dtype=np.int64), (len(q),)))  # writable: one kernel type
     data = robot.kernel_data
     if data.planar:
         tp = np.ascontiguousarray(target.position, dtype=float)
-        return chain_kernels.track_locked_planar(q, locked, data.links, tp, data.scale, tol, iterations, max_step,
+        return pk_kernels.track_locked_planar(q, locked, data.links, tp, data.scale, tol, iterations, max_step,
                                                  damping)
     return pk_kernels.track_locked_pose(q, locked, *data.chain, *target.kernel_target(), tol, iterations,
                                         max_step, damping)
