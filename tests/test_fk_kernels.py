@@ -141,31 +141,19 @@ def test_chain_frames_has_one_specialisation_for_all_its_callers(tmp_path):
     (a fresh interpreter), the collision kernels' chain points (no axes) and the task error and
     Jacobian (axes) of a spatial arm leave chain_frames with one signature; a literal True or
     False in a caller adds a Literal[bool] one, a second compile of chain_frames."""
-    import os
-    import subprocess
-    import sys
-
     code = ("import numpy as np; from numba import types; from ft_ompl import chain_kernels, fk_kernels; "
             "from ft_ompl.robots import CATALOG; robot = CATALOG['pa10'](); data = robot.kernel_data; "
             "q = np.zeros(robot.n); pts = np.empty((robot.n + 2, 3)); "
             "fk_kernels.chain_points(q, *data.points, pts); "
             "chain_kernels.error_and_jacobian(q, *data.chain[:5], data.task, data.scale, np.zeros(3), np.eye(3)); "
             "s = fk_kernels.chain_frames.signatures; print(len(s), s[0][-1] == types.boolean if s else None)")
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "FT_OMPL_CACHE_DIR")}
-    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == ["1", "True"], out.stdout
+    assert _on_empty_cache(code, tmp_path).split() == ["1", "True"]
 
 
 def test_tracer_kernels_compile_one_specialisation(tmp_path):
     """On an empty cache (a fresh interpreter), the kernel warm-up of a spatial scenario compiles
     every kernel of the tracer, the kinematics and small_linalg exactly once (issue 16: a second
     specialisation, e.g. from a literal flag or another array layout, is seconds of compiling)."""
-    import os
-    import subprocess
-    import sys
-
     code = ("from ft_ompl.kernel_cache import CompileClock; from ft_ompl.kernel_warmup import warm_up; "
             "from ft_ompl.scenario import load_scenario; "
             f"sc = load_scenario({str(ROOT / 'scenarios' / 'pa10_down.toml')!r}); "
@@ -173,9 +161,19 @@ def test_tracer_kernels_compile_one_specialisation(tmp_path):
             "mods = ('ft_ompl.chain_kernels.', 'ft_ompl.fk_kernels.', 'ft_ompl.small_linalg.'); "
             "ours = {k: v[0] for k, v in clock.kernels.items() if k.startswith(mods)}; "
             "print(len(ours), sorted(k for k, c in ours.items() if c != 1))")
+    out = _on_empty_cache(code, tmp_path)
+    count, repeated = out.strip().split(" ", 1)
+    assert int(count) >= 10 and repeated == "[]", out
+
+
+def _on_empty_cache(code: str, tmp_path) -> str:
+    """The standard output of `code` run in a fresh interpreter on an empty kernel cache."""
+    import os
+    import subprocess
+    import sys
+
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "FT_OMPL_CACHE_DIR")}
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
-    count, repeated = out.stdout.strip().split(" ", 1)
-    assert int(count) >= 10 and repeated == "[]", out.stdout
+    return out.stdout
