@@ -34,9 +34,14 @@ def test_stock_planner_with_the_recoverability_checker_returns_a_recoverable_pat
     # sample around the certified chain (the FT set is 2 % of the torus here), short edges
     bounds = planning_bounds(grid_plan.path, 0.3, rmap)
     # OMPL's random seed is per process and already drawn by earlier tests, so the planners' runs
-    # are not reproducible: a budget of 4 CPU s (RRT* and BIT* use all of it, as anytime planners)
-    # keeps a slow draw from failing (2 s failed once for RRT* in a full run).
-    path = plan_with_stock_planner(rmap, start, goal, name, time_limit=4.0, bounds=bounds, planner_range=0.1, clock="cpu")
+    # are not reproducible: a budget of 4 CPU s (RRT* and BIT* use all of it, as anytime planners),
+    # and up to three draws, keep a slow draw from failing (2 s failed once for RRT* in a full
+    # run, 4 s once in CI); a planner that cannot solve it fails all three.
+    for _ in range(3):
+        path = plan_with_stock_planner(rmap, start, goal, name, time_limit=4.0, bounds=bounds, planner_range=0.1,
+                                       clock="cpu")
+        if path is not None:
+            break
     assert path is not None, name
     assert np.abs(path[0] - start).max() < 1e-9 and np.abs(path[-1] - goal).max() < 1e-6
     assert task_errors_batch(sc.robot, path[-1:], sc.goal)[0] * sc.robot.scale < 1e-4
