@@ -130,21 +130,24 @@ def warm_up(scenario: Scenario, method: str = "surface", *, helper: WarmUpHelper
 
 
 def _beside_helper(scenario: Scenario, method: str, helper: WarmUpHelper, clock: CompileClock) -> float:
-    """This process's steps while the helper compiles its own; then the helper's last step
-    (waited for if this process had to compile, else the helper is stopped: the cache was warm).
-    Returns the seconds spent waiting for it."""
+    """This process's steps while the helper compiles its own; then the helper's last step.
+    If this process's steps only loaded (the cache was warm after all: no marker, but the
+    kernels were there), the helper is stopped at the first wait instead, and nothing is waited
+    for. Returns the seconds spent waiting for it."""
     theirs = helper_steps(scenario, method)
     scratch = make_validator(scenario, warm_up=False)
     waited = 0.0
     for step in (s for s in STEPS if s not in theirs):
         if step in _NEEDS_SHARED and "shared" in theirs:
+            if clock.seconds == 0.0:  # this process's steps so far only loaded: the cache is warm
+                break
             t = time.perf_counter()
             helper.wait_for("shared")
             waited += time.perf_counter() - t
         run_step(step, scenario, scratch)
+    if clock.seconds == 0.0:
+        helper.finish(wait=False)  # nothing to wait for (the full warm-up loads what is left)
+        return waited
     t = time.perf_counter()
-    if clock.seconds > 0.0:
-        helper.wait_for(ALL)  # its kernels are in the cache (it may still be exiting)
-    else:
-        helper.finish(wait=False)  # the cache was warm: nothing to wait for
+    helper.wait_for(ALL)  # its kernels are in the cache (it may still be exiting)
     return waited + time.perf_counter() - t

@@ -114,3 +114,14 @@ def test_the_marker_follows_the_scenario_file_and_the_method(monkeypatch, tmp_pa
     scenario.write_text(CORRIDOR.read_text() + "\n# changed\n")
     assert kernel_helper._marker(scenario, "surface", None) != a
     assert a.is_relative_to(tmp_path / "cache")
+
+
+@needs_two_cpus
+def test_a_warm_cache_without_a_marker_waits_for_no_helper(tmp_path):
+    """The kernels cached by a run without a helper (so no marker): the next run starts one, but
+    finds everything cached, stops it and waits for nothing."""
+    cache = tmp_path / "cache"
+    alone = _plan_cli(_env(cache, FT_OMPL_WARMUP_HELPER="0"))
+    assert alone["timings_ms"]["warm_up_compile"] > 0.0
+    got = _python(_SPLIT.replace("KILL", ""), _env(cache))
+    assert got["waited"] == 0.0 and got["main"] == [] and got["exit"] is None, got
