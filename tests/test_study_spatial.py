@@ -202,11 +202,12 @@ def test_a_method_without_its_own_recorder_is_recorded_generically():
     from ft_ompl.study.runners import _record_generic, method_budget
 
     res = SimpleNamespace(status=SimpleNamespace(value="certified"), reason="", timings_ms={"total": 12.5},
-                          stats={"checked_states": 40, "recovery_paths": [[1, 2]], "pk_failure": None})
+                          stats={"checked_states": 40, "recovery_paths": [[1, 2]], "pk_failure": None,
+                                 "lazy_candidates": 3})
     rec, steps = {}, {}
     _record_generic("lazy")(rec, steps, res, None, None, {}, 0)
     assert rec == {"lazy_status": "certified", "lazy_found": True, "lazy_ms": 12.5, "lazy_timed_out": False,
-                   "lazy_checked_states": 40, "lazy_pk_failure": None}
+                   "lazy_checked_states": 40, "lazy_pk_failure": None, "lazy_candidates": 3}
     assert steps["lazy"] == rec
     identity = StudySpec(counts=(0,), per_count=1, seed=1, methods=("lazy", "pk"), lazy_time_limit=1.25).identity()
     assert method_budget(identity, "lazy") == 1.25 and method_budget(identity, "surface") == identity["time_limit"]

@@ -166,13 +166,16 @@ def _record_rrtconnect(rec: dict, steps: dict, res: PlanResult, ctx, before, ide
 def _record_generic(method: str):
     """The record of a certifying method without a recorder of its own (lazy recoverability):
     `{method}_status`, `_found` (certified), `_ms` (its total time), `_timed_out`, and its
-    scalar plan stats as `{method}_{stat}`."""
+    scalar plan stats as `{method}_{stat}` (as they are when the method already names them so:
+    lazy's `lazy_candidates`, not `lazy_lazy_candidates`)."""
+    prefix = f"{method}_"
+
     def record(rec: dict, steps: dict, res: PlanResult, ctx, before, identity: dict, index: int) -> None:
         out = {f"{method}_status": res.status.value, f"{method}_found": res.status.value == "certified",
                f"{method}_ms": res.timings_ms.get("total"), f"{method}_timed_out": "time limit" in (res.reason or "")}
         for key, value in (res.stats or {}).items():
             if isinstance(value, (bool, int, float, str)) or value is None:
-                out.setdefault(f"{method}_{key}", value)
+                out.setdefault(key if key.startswith(prefix) else prefix + key, value)
         rec.update(out)
         steps[method] = out
     return record
