@@ -26,6 +26,8 @@ __all__ = [
     "Kinematics",
     "IKResult",
     "orientation_error",
+    "orientation_error_norm",
+    "facing",
     "chain_points_batch",
     "tip_batch",
     "task_points_batch",
@@ -72,6 +74,21 @@ class TaskPoint:
 def orientation_error(actual: np.ndarray, desired: np.ndarray) -> np.ndarray:
     """δo = ½ Σ_k actual[:, k] × desired[:, k] (radians for small errors). Broadcasts over (..., 3, 3)."""
     return 0.5 * np.cross(actual, desired, axisa=-2, axisb=-2).sum(axis=-2)
+
+
+def facing(actual: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """(...) bool: the rotations (..., 3, 3) differ by less than a quarter turn (trace(Dᵀ A) > 1).
+    δo (`orientation_error`) vanishes at a half-turn difference too, which is no solution: a
+    pose counts as reached only where it is also facing."""
+    return np.einsum("...ij,...ij->...", actual, desired) > 1.0
+
+
+def orientation_error_norm(actual: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """(...) how far the rotations (..., 3, 3) are apart: |δo| (= sin θ, radians for small
+    errors) below a quarter turn, the angle θ itself beyond (where |δo| falls back to 0)."""
+    small = np.linalg.norm(orientation_error(actual, desired), axis=-1)
+    cos = np.clip(0.5 * (np.einsum("...ij,...ij->...", actual, desired) - 1.0), -1.0, 1.0)
+    return np.where(facing(actual, desired), small, np.arccos(cos))
 
 
 def _orientation_error_rate(actual: np.ndarray, desired: np.ndarray) -> np.ndarray:
@@ -161,6 +178,12 @@ class Kinematics:
         lmat = _orientation_error_rate(tip.rotation, target.rotation)
         return np.concatenate([err_p, err_o]), np.vstack([jac_p, lmat @ jac[3:]])
 
+    def _facing(self, target: TaskPoint) -> bool:
+        """The tip of the last `_error_and_jacobian` call faces the target (see `facing`)."""
+        if self.robot.task is not TaskKind.POSE:
+            return True
+        return bool(facing(self._data.oMf[self._fid].rotation, target.rotation))
+
     def task_error(self, q: np.ndarray, target: TaskPoint) -> np.ndarray:
         """Unitless task error: (target position - tip position) / reach, then δo for poses."""
         return self._error_and_jacobian(np.asarray(q, dtype=float), target)[0]
@@ -200,7 +223,7 @@ class Kinematics:
             e = float(np.linalg.norm(err))
             if e < best_err:
                 best_q, best_err = q.copy(), e
-            if e < tol:
+            if e < tol and self._facing(target):
                 return IKResult(q=q, converged=True, error=e, iterations=it - 1)
             if null_direction is not None:
                 # Solve J dq = e subject to d·dq = 0: append the constraint row.
@@ -221,9 +244,12 @@ class Kinematics:
             q = q + dq
         err = self.task_error(q, target)
         e = float(np.linalg.norm(err))
+        if e < tol and self._facing(target):
+            return IKResult(q=q, converged=True, error=e, iterations=max_iterations)
         if e < best_err:
             best_q, best_err = q, e
-        return IKResult(q=best_q, converged=best_err < tol, error=best_err, iterations=max_iterations)
+        # Below tol before now only if not facing (a half turn away): not converged.
+        return IKResult(q=best_q, converged=False, error=best_err, iterations=max_iterations)
 
 
 # --- batched forward kinematics (numpy) ----------------------------------------------------------
@@ -285,7 +311,7 @@ def task_errors_batch(robot: Robot, q: np.ndarray, target: TaskPoint) -> np.ndar
     pos, rot = task_points_batch(robot, q)
     err = np.linalg.norm(target.position - pos[:, : len(target.position)], axis=-1) / robot.scale
     if robot.task is TaskKind.POSE:
-        err = np.hypot(err, np.linalg.norm(orientation_error(rot, target.rotation), axis=-1))
+        err = np.hypot(err, orientation_error_norm(rot, target.rotation))
     return err
 
 
@@ -333,6 +359,7 @@ def solve_ik_batch(
     scale = robot.scale
     k = 2 if robot.is_planar else 3
     active = np.ones(len(q), dtype=bool)
+    converged = np.zeros(len(q), dtype=bool)
     err_norm = np.full(len(q), np.inf)
     for _ in range(max_iterations + 1):
         idx = np.nonzero(active)[0]
@@ -349,7 +376,10 @@ def solve_ik_batch(
         norm = np.linalg.norm(err, axis=1)
         err_norm[idx] = norm
         done = norm < tol
+        if robot.task is TaskKind.POSE:
+            done &= facing(rot, target.rotation)  # (δo is 0 at a half turn too: iterate on)
         active[idx[done]] = False
+        converged[idx[done]] = True
         idx, jac, err, norm = idx[~done], jac[~done], err[~done], norm[~done]
         if idx.size == 0:
             break
@@ -364,4 +394,4 @@ def solve_ik_batch(
         q[idx] += dq
         if clamp_to_limits:
             q[idx] = np.clip(q[idx], robot.limits[:, 0], robot.limits[:, 1])
-    return q, err_norm < tol, err_norm
+    return q, converged, err_norm

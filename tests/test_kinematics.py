@@ -4,7 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ft_ompl.kinematics import Kinematics, TaskPoint, orientation_error, task_errors_batch
+from ft_ompl.kinematics import (Kinematics, TaskPoint, facing, orientation_error, solve_ik_batch,
+                                task_errors_batch, task_points_batch)
 from ft_ompl.robot import TaskKind
 
 from conftest import random_configurations
@@ -110,9 +111,39 @@ def test_ik_reports_failure_for_unreachable_targets(catalog, rng):
 
 
 def test_batched_task_errors_match_single(catalog, rng):
+    """The batched error norm is |e| of the single-configuration error wherever the tip faces the
+    target (rotations less than a quarter turn apart); beyond, where δo shrinks back towards 0
+    at a half turn, it is the rotation angle, so no half-turned tip passes for a solution."""
     for name, robot in catalog.items():
         kin = Kinematics(robot)
         q = random_configurations(robot, rng, 20)
         target = kin.task_point(q[0] + 0.05)
-        single = [np.linalg.norm(kin.task_error(x, target)) for x in q]
-        assert task_errors_batch(robot, q, target) == pytest.approx(single, rel=1e-9, abs=1e-14), name
+        single = np.array([np.linalg.norm(kin.task_error(x, target)) for x in q])
+        batch = task_errors_batch(robot, q, target)
+        if robot.task is TaskKind.POSE:
+            _, rot = task_points_batch(robot, q)
+            near = facing(rot, target.rotation)
+            assert near[0] and (~near).any(), name  # both cases drawn
+            assert np.all(batch[~near] >= np.pi / 2 - 1e-12) and np.all(batch[~near] >= single[~near] - 1e-12), name
+        else:
+            near = np.ones(len(q), dtype=bool)
+        assert batch[near] == pytest.approx(single[near], rel=1e-9, abs=1e-14), name
+
+
+def test_a_half_turned_tip_is_no_ik_solution(catalog, rng):
+    """δo = ½ Σ aₖ × dₖ vanishes when the tip is turned by π about any axis (two columns flip),
+    so an IK stopping on |e| alone took such a tip for a solution (noticed in issue 15)."""
+    for name in ("pa10", "panda", "iiwa14"):
+        robot = catalog[name]
+        kin = Kinematics(robot)
+        for q0 in random_configurations(robot, rng, 3):
+            reached = kin.task_point(q0)
+            for flip in (np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0])):
+                target = TaskPoint(position=reached.position, rotation=reached.rotation @ flip)
+                assert np.linalg.norm(kin.task_error(q0, target)) < 1e-12  # the blind spot itself
+                assert task_errors_batch(robot, q0[None], target)[0] > 3.0  # the angle, π
+                q, ok, _ = solve_ik_batch(robot, target, q0[None], max_iterations=5)
+                _, rot = task_points_batch(robot, q[ok])
+                assert np.all(facing(rot, target.rotation)), name  # converged only where it faces
+                single = kin.solve_ik(target, q0, max_iterations=5)
+                assert not single.converged or task_errors_batch(robot, single.q[None], target)[0] < 1e-10, name

@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from ft_ompl.collision import Box, CollisionChecker, Sphere
-from ft_ompl.kinematics import TaskPoint, solve_ik_batch, tip_batch
+from ft_ompl.kinematics import TaskPoint, solve_ik_batch
 from ft_ompl.robot import Robot
 from ft_ompl.scenario import Scenario, scenario_from_dict
 from ft_ompl.scenario_reader import DEG, FileReader
@@ -156,10 +156,6 @@ def _witness(rng: np.random.Generator, geo: _Geometry, checker: CollisionChecker
     robot = geo.robot
     seeds = rng.uniform(geo.seed_low, geo.seed_high, size=(IK_SEEDS, robot.n))
     q, ok, _ = solve_ik_batch(robot, target, seeds, clamp_to_limits=bool(np.isfinite(robot.limits).any()))
-    # The IK's orientation error (1/2 sum a_k x d_k) vanishes at a half-turn error too, so its
-    # "converged" includes tips rotated by pi: compare the rotations themselves.
-    pos, rot = tip_batch(robot, q)
-    ok &= (np.abs(rot - target.rotation).max(axis=(1, 2)) < 1e-9) & (np.abs(pos - target.position).max(axis=1) < 1e-9)
     ok &= robot.within_limits(q)
     idx = np.nonzero(ok)[0]
     if idx.size == 0:
