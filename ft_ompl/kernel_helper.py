@@ -119,7 +119,8 @@ class WarmUpHelper:
                 self._proc.wait(timeout)
             except subprocess.TimeoutExpired:
                 pass
-        if self._proc.poll() is None and not (not wait and ALL in self.done):
+        exiting = not wait and ALL in self.done
+        if self._proc.poll() is None and not exiting:
             self._proc.kill()
             self._proc.wait()
             self._killed = True
@@ -155,7 +156,7 @@ def start_helper(scenario: str | os.PathLike, *, method: str = "surface",
         return None
     if marker.exists():
         return None
-    argv = [sys.executable, "-m", "ft_ompl.kernel_helper", str(path), "--method", method]
+    argv = [sys.executable, "-m", "ft_ompl.kernel_helper", str(path)]
     if conservative is not None:
         argv.append("--continuum" if conservative else "--no-continuum")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir()))  # the cache this process uses
@@ -171,7 +172,6 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m ft_ompl.kernel_helper")
     parser.add_argument("scenario")
-    parser.add_argument("--method", default="surface")
     parser.add_argument("--continuum", action=argparse.BooleanOptionalAction, default=None)
     args = parser.parse_args(argv)
 
@@ -183,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.continuum is not None:
         sc = sc.with_planner(conservative=args.continuum)
     validator = make_validator(sc, warm_up=False)
-    for step in helper_steps(sc, args.method):
+    for step in helper_steps(sc):
         run_step(step, sc, validator)
         print("done", step, flush=True)
     print("done", ALL, flush=True)

@@ -56,8 +56,9 @@ _NEEDS_SHARED = ("states", "paths")
 HELPER_STEPS = {"planar": ("shared", "states"), "spatial": ("shared", "states", "paths", "continuum")}
 
 
-def helper_steps(scenario: Scenario, method: str = "surface") -> tuple[str, ...]:
-    """The steps a helper process compiles for planning `scenario` by `method`."""
+def helper_steps(scenario: Scenario) -> tuple[str, ...]:
+    """The steps a helper process compiles for planning `scenario` (by any method: the method's
+    own kernels, pk's tracking or grid's maps, stay with this process's full warm-up)."""
     return HELPER_STEPS["planar" if scenario.robot.is_planar else "spatial"]
 
 
@@ -110,7 +111,7 @@ def warm_up(scenario: Scenario, method: str = "surface", *, helper: WarmUpHelper
     waited = 0.0
     with CompileClock() as clock:
         if helper is not None:
-            waited = _beside_helper(scenario, method, helper, clock)
+            waited = _beside_helper(scenario, helper, clock)
         validator = make_validator(scenario)
         _coarse_trace(scenario)
         if method == "pk":
@@ -129,12 +130,12 @@ def warm_up(scenario: Scenario, method: str = "surface", *, helper: WarmUpHelper
                         compile_seconds=clock.seconds, helper_wait_seconds=waited)
 
 
-def _beside_helper(scenario: Scenario, method: str, helper: WarmUpHelper, clock: CompileClock) -> float:
+def _beside_helper(scenario: Scenario, helper: WarmUpHelper, clock: CompileClock) -> float:
     """This process's steps while the helper compiles its own; then the helper's last step.
     If this process's steps only loaded (the cache was warm after all: no marker, but the
     kernels were there), the helper is stopped at the first wait instead, and nothing is waited
     for. Returns the seconds spent waiting for it."""
-    theirs = helper_steps(scenario, method)
+    theirs = helper_steps(scenario)
     scratch = make_validator(scenario, warm_up=False)
     waited = 0.0
     for step in (s for s in STEPS if s not in theirs):
