@@ -1,6 +1,6 @@
 """Compiled locked-arm tracking for the fixed-path method (DESIGN.md section 8): `track_locked_pose`
 for spatial arms, `track_locked_planar` for planar ones, and `track_locked_batch`, the general
-readable form both are tested against.
+readable form the spatial one is tested against.
 
 `track_locked_pose` takes the steps of `track_locked_batch` — damped least squares
 dq = Jᵀ (J Jᵀ + λ I)⁻¹ e with the locked joint's column of J zeroed, λ = damping · min(1, |e|),

@@ -75,7 +75,7 @@ def track_locked(robot: Robot, q: np.ndarray, locked: np.ndarray | int, target: 
     if data.planar:
         tp = np.ascontiguousarray(target.position, dtype=float)
         return pk_kernels.track_locked_planar(q, locked, data.links, tp, data.scale, tol, iterations, max_step,
-                                                 damping)
+                                              damping)
     return pk_kernels.track_locked_pose(q, locked, *data.chain, *target.kernel_target(), tol, iterations,
                                         max_step, damping)
 
