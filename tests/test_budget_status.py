@@ -97,7 +97,7 @@ def test_the_study_counts_budget_stops_per_method_and_count_and_its_report_shows
 # --- budgets that hold: budget + 10 % + 50 ms of CPU time ---------------------------------------
 
 # (method, bundled scenario, budget far below what the method needs there)
-HOLDING = [("pk", "pa10_arbitrary", 0.05), ("grid", "planar3r_no_surface", 0.05),
+HOLDING = [("pk", "pa10_forward", 0.05), ("grid", "planar3r_no_surface", 0.05),
            ("rrtconnect", "planar3r_corridor", 0.002), ("surface", "pa10_down", 0.05),
            ("surface", "panda_pick_place", 0.05), ("lazy", "iiwa_pick_place", 0.05),
            ("lazy", "panda_pick_place", 0.05)]

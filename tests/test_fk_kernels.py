@@ -147,7 +147,7 @@ def test_chain_frames_has_one_specialisation_for_all_its_callers(tmp_path):
     False in a caller adds a Literal[bool] one, a second compile of chain_frames."""
     code = ("import numpy as np; from numba import types; from ft_ompl.kernels import chain as chain_kernels, fk as fk_kernels; "
             "from ft_ompl.robot.catalog import CATALOG; robot = CATALOG['pa10'](); data = robot.kernel_data; "
-            "q = np.zeros(robot.n); pts = np.empty((robot.n + 2, 3)); "
+            "q = np.zeros(robot.n); pts = np.empty((data.point_count, 3)); "
             "fk_kernels.robot_points(q, *data.points, pts); "
             "chain_kernels.error_and_jacobian(q, *data.chain[:5], data.task, data.scale, np.zeros(3), np.eye(3)); "
             "s = fk_kernels.chain_frames.signatures; print(len(s), s[0][-1] == types.boolean if s else None)")

@@ -110,3 +110,32 @@ def test_bad_robot_descriptions_raise(kwargs, message):
 def test_dh_needs_enough_joints_for_the_task():
     with pytest.raises(RobotError, match="cannot do a task"):
         dh_robot(a=[0, 0, 0], d=[0, 0, 0], alpha=[0, 0, 0], task=TaskKind.POSE)
+
+
+def test_pa10_capsules_ride_on_the_links_they_model(catalog, rng):
+    """The PA-10's fitted capsules sit on its own chain: in random configurations the arm's axis
+    (the chain from the base to the tool tip) lies inside the union of the capsules, each capsule
+    moves with the joint it names, and the tool rod ends at the tip."""
+    from ft_ompl.robot.catalog import PA10_LINK_CAPSULES, pa10
+    from ft_ompl.robot.geometry import segment_point_distance
+
+    robot = pa10(tool_length=0.3)
+    assert robot.geometry == "fitted"
+    assert [(c.link, c.a) for c in robot.capsules][:-1] == [(row[0], row[1]) for row in PA10_LINK_CAPSULES]
+    assert robot.capsules[-1].link == "tool"
+    for q in rng.uniform(-np.pi, np.pi, size=(20, 7)):
+        seg = robot.capsule_segments_at(q)
+        chain = robot.chain_points_at(q)
+        assert np.allclose(seg[-1, 1], chain[-1])  # the tool rod ends at the tip
+        axis = np.concatenate([np.linspace(a, b, 25) for a, b in zip(chain[:-1], chain[1:])])
+        inside = np.zeros(len(axis), dtype=bool)
+        for (p0, p1), c in zip(seg, robot.capsules):
+            inside |= segment_point_distance(p0, p1, axis) <= c.radius
+        assert inside.all()
+    # Thicker than the thin chain model everywhere it matters, and the thin model stays available.
+    assert min(c.radius for c in robot.capsules) > 0.035
+    thin = pa10(link_radius=0.05)
+    assert thin.geometry == "capsules" and {c.radius for c in thin.capsules} == {0.05}
+    # Same-frame and adjacent-frame capsules are never a self-collision pair.
+    for i, j in robot.self_collision_pairs:
+        assert abs(robot.capsules[i].a - robot.capsules[j].a) > 1

@@ -1,5 +1,6 @@
 """Spatial 7-DOF arms with 6-D pose tasks: PA-10, Panda, iiwa 14, xArm7."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,8 +14,8 @@ from ft_ompl.checking.validation import densify
 from ft_ompl.verification.verify import verify_plan
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
-SPATIAL = ["pa10_down.toml", "pa10_forward.toml", "pa10_arbitrary.toml", "panda_pick_place.toml",
-           "iiwa_pick_place.toml", "xarm7_pick_place.toml"]
+SPATIAL = ["pa10_down.toml", "pa10_forward.toml", "panda_pick_place.toml", "iiwa_pick_place.toml",
+           "xarm7_pick_place.toml"]
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +29,17 @@ def test_every_robot_model_has_a_certified_plan(spatial_plans):
         assert result.status is PlanStatus.CERTIFIED, (name, result.status, result.reason)
         models.setdefault(result.scenario.robot.name, []).append(name)
     assert set(models) == {"pa10", "panda", "iiwa14", "xarm7"}
+
+
+def test_the_real_pa10_cannot_bend_its_elbow_as_far_as_the_thin_model():
+    """pa10_arbitrary's goal needs 133 deg of elbow bend, where the real links' capsules of the
+    upper arm and the forearm overlap: no free goal configuration. The thin chain model of the
+    classic studies passes its links through each other there and certifies the scenario."""
+    sc = load_scenario(SCENARIOS / "pa10_arbitrary.toml")
+    real = plan(sc)
+    assert real.status is PlanStatus.NO_FEASIBLE_START and "every goal configuration" in real.reason
+    thin = plan(replace(sc, robot=sc.robot.with_options(link_radius=0.05)))
+    assert thin.status is PlanStatus.CERTIFIED, thin.reason
 
 
 @pytest.mark.parametrize("name", SPATIAL)

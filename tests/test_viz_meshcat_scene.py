@@ -73,7 +73,7 @@ def test_scene_of_a_scenario_has_no_animation(viz_plans):
     assert all(c["type"] != "set_animation" for c in commands)
     paths = {c["path"] for c in commands}
     assert "/meshcat/workspace/markers/goal/triad" in paths  # pose task: orientation triads
-    assert "/meshcat/workspace/ghosts/start/j7/link3/start" in paths  # capsule 3 of the PA-10, on joint 7
+    assert "/meshcat/workspace/ghosts/start/j7/link9/start" in paths  # the PA-10's tool rod, on joint 7
     assert info.frames == 0
 
 
@@ -219,6 +219,7 @@ def test_capsules_sit_on_the_chain_points(viz_plans, name):
     for c, cap in enumerate(robot.capsules):
         base = f"/meshcat/workspace/ghosts/start/j{cap.a}"
         T = transforms.get(base, np.eye(4)) @ transforms[f"{base}/link{c}"]
-        length = objects[f"{base}/link{c}/cylinder"]["geometries"][0]["height"]
+        cylinder = objects.get(f"{base}/link{c}/cylinder")  # none for a ball (a zero-length capsule)
+        length = cylinder["geometries"][0]["height"] if cylinder else 0.0
         assert (T @ [0, 0, 0, 1])[:3] == pytest.approx(seg[c, 0], abs=1e-9)
         assert (T @ [0, length, 0, 1])[:3] == pytest.approx(seg[c, 1], abs=1e-9)

@@ -67,6 +67,7 @@ def cmd_info(args: argparse.Namespace) -> tuple[dict, str]:
 _GEOMETRY = {
     "urdf": "collision geometry: capsules enclosing the URDF's collision meshes (padding {padding:g} mm)",
     "capsules": "collision geometry: one capsule per chain segment, of the model's link radii (not fitted to any mesh)",
+    "fitted": "collision geometry: capsules fitted to the arm's own link meshes (their source: the robot's catalog entry)",
 }
 
 

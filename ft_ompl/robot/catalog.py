@@ -1,6 +1,7 @@
 """Named robots.
 
-Sources: the PA-10 and KUKA iiwa 14 from their standard DH tables (docs/design.md §12); the
+Sources: the PA-10 and KUKA iiwa 14 from their standard DH tables (docs/design.md §12), their
+link geometry as stated at each; the
 Franka Panda and the UFactory xArm7 from the URDFs that the `example-robot-data` wheel installs
 (read from disk, never downloaded). Lengths in metres, angles in radians.
 """
@@ -14,7 +15,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ft_ompl.robot.model import Robot, RobotError, TaskKind, dh_robot, planar_robot, urdf_robot
+from ft_ompl.robot.model import LinkCapsule, Robot, RobotError, TaskKind, dh_robot, planar_robot, urdf_robot, \
+    with_link_capsules
 
 __all__ = ["CATALOG", "catalog_robot", "example_robot_data_dir", "MOTION_LIMITS_DEG", "default_motion_limits"]
 
@@ -36,21 +38,56 @@ def pa10_planar(**kw: Any) -> Robot:
     return planar_robot([0.45, 0.50, 0.45], name="pa10_planar", **kw)
 
 
-def pa10(tool_length: float = 0.08, **kw: Any) -> Robot:
+# The PA-10's link capsules: (link, frame, p0, p1, radius) with the frame the joint that carries
+# the link (0: the base), the segment's ends in that frame (m) and the radius (m). Fitted
+# (`ft_ompl.robot.urdf_geometry.fit_capsules`, its triangles kept whole) to the link meshes of
+# OpenRAVE's PA-10 model (rdiankov/openrave, src/robots/mitsubishi-pa10.zae, commit 3191901 of
+# 2014-07-09: eight meshes, links 0-7, whose joint axes and heights at q = 0 are this chain's),
+# with the meshes' vertices moved into these DH frames at q = 0; ends rounded to the mm and radii
+# rounded up to the mm after 1 mm was added, so that every triangle of every mesh stays inside a
+# capsule (checked when the table was made; the meshes are not shipped). The elbow link takes two.
+PA10_LINK_CAPSULES = (
+    ("link0", 0, (0.016, 0.018, 0.077), (0.016, 0.018, 0.077), 0.184),
+    ("link1", 1, (0.0, -0.004, 0.292), (0.0, 0.004, 0.292), 0.144),
+    ("link2", 2, (0.0, -0.22, 0.004), (-0.002, 0.001, -0.013), 0.115),
+    ("link3", 3, (0.0, -0.001, 0.408), (0.0, 0.0, 0.417), 0.135),
+    ("link4", 4, (-0.009, -0.055, -0.002), (-0.001, -0.221, 0.001), 0.061),
+    ("link4", 4, (-0.001, -0.005, -0.006), (-0.001, -0.003, -0.007), 0.085),
+    ("link5", 5, (0.0, -0.002, 0.298), (0.0, -0.001, 0.497), 0.077),
+    ("link6", 6, (0.0, 0.118, 0.001), (-0.001, -0.052, 0.006), 0.049),
+    ("link7", 7, (0.0, 0.0, 0.08), (0.0, 0.0, 0.08), 0.039),
+)
+PA10_FLANGE = 0.08  # m from the wrist centre to the tool flange (d7 at the flange)
+
+
+def pa10(tool_length: float = PA10_FLANGE, tool_radius: float = 0.05, **kw: Any) -> Robot:
     """Mitsubishi PA-10, 7 DOF, pose task. `tool_length` is d7: 0.08 m at the flange; the classic
     failure-tolerance studies use 0.3 m. No joint limits by default (as in those studies).
+
+    Collision geometry: the capsules of the real links (`PA10_LINK_CAPSULES`, base and flange
+    included) and, past the flange, the tool as a rod of `tool_radius` (m) to the tip. A
+    `link_radius` asks for the chain-capsule model instead (one capsule of that radius per chain
+    segment, thinner than the arm; `geometry="capsules"` is that model at 0.05 m).
 
     Joint 4 (the elbow) has no self-motion for a pose task (spherical shoulder and wrist), so the
     default failure-prone set leaves it out."""
     kw.setdefault("failure_prone", [0, 1, 2, 4, 5, 6])
+    chain_model = "link_radius" in kw
     kw.setdefault("link_radius", 0.05)
-    return dh_robot(
+    robot = dh_robot(
         a=[0.0] * 7,
         d=[0.315, 0, 0.45, 0, 0.50, 0, tool_length],
         alpha=np.array([-90, 90, -90, 90, -90, 90, 0]) * _DEG,
         name="pa10",
         **kw,
     )
+    if chain_model:
+        return robot
+    caps = [LinkCapsule(a=a, p0=p0, p1=p1, radius=r, link=link) for link, a, p0, p1, r in PA10_LINK_CAPSULES]
+    if tool_length > PA10_FLANGE + 1e-9:
+        caps.append(LinkCapsule(a=7, p0=(0.0, 0.0, PA10_FLANGE), p1=(0.0, 0.0, float(tool_length)),
+                                radius=float(tool_radius), link="tool"))
+    return with_link_capsules(robot, tuple(caps))
 
 
 # The iiwa 14's link radii (m) per chain segment — shoulder (joints 1-2), upper arm (3-4), forearm

@@ -32,6 +32,7 @@ __all__ = [
     "planar_robot",
     "dh_robot",
     "urdf_robot",
+    "with_link_capsules",
 ]
 
 _ZERO_LENGTH = 1e-9
@@ -97,7 +98,8 @@ class Robot:
     self_collision_pairs: tuple[tuple[int, int], ...]
     joint_names: tuple[str, ...]
     # "capsules": one chain capsule of `link_radius` per link (planar, DH and studies that want
-    # it); "urdf": capsules that enclose the URDF's own collision geometry (`ft_ompl.robot.urdf_geometry`).
+    # it); "urdf": capsules that enclose the URDF's own collision geometry (`ft_ompl.robot.urdf_geometry`);
+    # "fitted": capsules fitted to the arm's link meshes once, kept in the catalog (`with_link_capsules`).
     geometry: str = "capsules"
     padding: float = 0.0  # m: what the enclosing capsules hold to spare around the URDF geometry
     # Serial-chain constants read off the model once, for batched kinematics in numpy:
@@ -310,6 +312,19 @@ def _with_capsules(robot: Robot, radius: float | Sequence[float]) -> Robot:
     caps = tuple(LinkCapsule(a=k, radius=float(r)) for k, r in zip(segments, radii))
     robot = replace(robot, capsules=caps, self_collision_pairs=(), geometry="capsules", padding=0.0)
     return replace(robot, self_collision_pairs=_self_collision_pairs(robot))
+
+
+def with_link_capsules(robot: Robot, capsules: tuple[LinkCapsule, ...]) -> Robot:
+    """The robot with these capsules (each with its `link` name, p0 and p1 in its joint's frame),
+    fitted elsewhere to the arm's own link geometry (a catalog table), and the self-collision
+    pairs they leave: capsules on frames more than one joint apart (on the same or adjacent
+    frames they touch at a joint) that are apart at the reference configuration."""
+    if any(c.on_chain or not c.link for c in capsules):
+        raise RobotError("link capsules need their link name and both ends in their joint's frame")
+    robot = replace(robot, capsules=tuple(capsules), self_collision_pairs=(), geometry="fitted", padding=0.0)
+    adjacent = {frozenset((ci.link, cj.link)) for ci in capsules for cj in capsules if abs(ci.a - cj.a) == 1}
+    pairs = urdf_geometry.self_collision_pairs(robot, robot.capsules, set(), adjacent)
+    return replace(robot, self_collision_pairs=pairs)
 
 
 def _with_urdf_capsules(robot: Robot, padding: float) -> Robot:

@@ -70,7 +70,8 @@ class SpatialRobot:
 
 
 SPATIAL_ROBOTS: dict[str, SpatialRobot] = {
-    "pa10": SpatialRobot(1, {"model": "pa10", "tool_length": 0.3}, {"model": "pa10", "tool_length": 0.3}),
+    "pa10": SpatialRobot(1, {"model": "pa10", "tool_length": 0.3},
+                         {"model": "pa10", "tool_length": 0.3, "link_radius": 0.05}),
     "panda": SpatialRobot(2, {"model": "panda"}, {"model": "panda", "geometry": "capsules", "link_radius": 0.05}),
     "iiwa": SpatialRobot(3, {"model": "iiwa14"}, {"model": "iiwa14", "link_radius": 0.06}),
 }
