@@ -13,6 +13,9 @@ them from that folder:
   where verify's time goes: its 200 reduced-space replans timed by part (the post-failure goal
   configurations, the OMPL setup, RRTConnect, the certificate's own recovery), measured in this
   process on the warm cache;
+- every bundled scenario (`scenarios/*.toml`), `ft-ompl plan` cold then warm, each on a cache
+  folder of its own: wall-clock seconds and their ratio, and the largest ratio of the planar and
+  of the spatial scenarios (the target is at most 3 for both);
 - with `install=True` (slow): `pip install .` into a fresh virtual environment that sees this
   environment's packages (so the time is building and installing ft_ompl, not downloading its
   dependencies).
@@ -180,4 +183,25 @@ def bench_coldstart(*, seed: int = 0, install: bool = False) -> dict:
             out[f"readme_{run}_s"] = t_plan + t_verify
         out["readme_cold_over_warm"] = out["readme_cold_s"] / out["readme_warm_s"]
         out.update(verify_breakdown(plan_json))
+        out.update(_every_scenario(cli, tmp))
+    return out
+
+
+def _every_scenario(cli: list[str], tmp: Path) -> dict:
+    """`ft-ompl plan` of every bundled scenario, cold then warm on its own cache folder."""
+    from tqdm import tqdm
+
+    out: dict = {}
+    worst = {"planar": 0.0, "spatial": 0.0}
+    files = sorted((ROOT / "scenarios").glob("*.toml"))
+    for path in tqdm(files, desc="cold/warm per scenario", unit="scenario", leave=False):
+        env = _env(tmp / f"numba_{path.stem}")
+        cold, _ = _run([*cli, "plan", str(path), "--json"], env, tmp)
+        warm, stdout = _run([*cli, "plan", str(path), "--json"], env, tmp)
+        kind = "planar" if json.loads(stdout)["scenario"]["robot"]["model"].startswith(("planar", "pa10_planar")) \
+            else "spatial"
+        out[f"{path.stem}_cold_s"], out[f"{path.stem}_warm_s"] = cold, warm
+        out[f"{path.stem}_cold_over_warm"] = cold / warm
+        worst[kind] = max(worst[kind], cold / warm)
+    out["planar_worst_cold_over_warm"], out["spatial_worst_cold_over_warm"] = worst["planar"], worst["spatial"]
     return out
