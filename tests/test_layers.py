@@ -25,6 +25,7 @@ FORBIDDEN_IN_CORE = ("ompl", "meshcat", "matplotlib")
 NON_CORE_PACKAGES = ("ft_ompl.ompl_bridge", "ft_ompl.viz", "ft_ompl.cli", "ft_ompl.bench")
 NON_CORE_MODULES = {
     "ft_ompl.methods.run",  # runs the methods as OMPL planners
+    "ft_ompl.methods.best_effort",  # plans smaller joint sets, samples coverage with RRTConnect replans
     "ft_ompl.methods.lazy.planner",  # lazy recoverability replans every recovery with OMPL
     "ft_ompl.verification.verify",  # fault injection replans with OMPL's RRTConnect
     "ft_ompl.runtime.recovery",  # off the certificate it replans with OMPL's RRTConnect

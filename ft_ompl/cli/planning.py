@@ -52,7 +52,17 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
                              grid_refine=sc.planner.grid_refine if args.grid_refine is None else args.grid_refine)
     if args.continuum is not None:
         sc = sc.with_planner(conservative=args.continuum)
-    result = plan(sc, args.method, time_limit=args.time_limit, helper=helper)
+    if args.best_effort:
+        sc = sc.with_planner(best_effort=True)
+    if sc.planner.best_effort:
+        from ft_ompl.methods.best_effort import BEST_EFFORT_METHODS, plan_best_effort
+
+        if args.method not in BEST_EFFORT_METHODS:
+            raise InputError(f"best effort (--best-effort, [planner] best_effort) goes with --method "
+                             f"{' or '.join(BEST_EFFORT_METHODS)}, not {args.method}")
+        result = plan_best_effort(sc, args.method, time_limit=args.time_limit, helper=helper)
+    else:
+        result = plan(sc, args.method, time_limit=args.time_limit, helper=helper)
     if args.trajectory and result.path is not None:
         from ft_ompl.runtime.trajectory import plan_trajectory
 
@@ -71,6 +81,11 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
     st = result.stats
     record = method_record(result.method)
     lines += record.describe(result)
+    if result.tolerance is not None:
+        lines.append(f"  tolerated joints: {', '.join(str(j + 1) for j in result.tolerance.tolerated())} "
+                     f"(the certificate's); not tolerated:")
+        lines += [f"    {u.reason}; recovered anyway at {100 * u.coverage:.0f}% of {u.checked} states along the path "
+                  f"(sampled replans, no guarantee)" for u in result.tolerance.untolerated]
     if result.trajectory is not None:
         lim = result.trajectory.limits
         lines.append(f"  trajectory: {result.trajectory.duration:.3f} s, {len(result.trajectory.t)} samples "
@@ -112,6 +127,10 @@ def add_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time-limit", type=float, metavar="S", help="planning time limit in seconds (default: the scenario's)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the plan: workspace, joint space and its 2-D projections "
                                                       "(grid: and the map's failure-tolerant boxes)")
+    p.add_argument("--best-effort", action="store_true",
+                   help="when no plan tolerates every failure-prone joint, plan the largest set of them that can "
+                        "be tolerated (status partial, with the others named and their coverage sampled); "
+                        "also [planner] best_effort = true")
     p.add_argument("--continuum", action=argparse.BooleanOptionalAction, default=None,
                    help="certify the continuum (default), or with --no-continuum only the samples at the resolution "
                         "(as [planner] conservative = true / false; default: the scenario's)")
@@ -177,6 +196,14 @@ def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
             lines.append(f"    failed: t={f['time']:.3f} joint {f['joint']}: {f['why']}")
         for f in out["unconfirmed"][:5]:
             lines.append(f"    unconfirmed: t={f['time']:.3f} joint {f['joint']}: {f['why']}")
+    if result.tolerance is not None:
+        lines.append(f"  partial plan: the verdict is about joints {', '.join(str(j + 1) for j in result.tolerance.tolerated())}"
+                     f" (its certificate's); the others, not tolerated, were injected too (not in the verdict):")
+        measured = report.coverage()
+        for u in result.tolerance.untolerated:
+            count = sum(i.joint == u.joint for i in report.untolerated)
+            lines.append(f"    joint {u.joint + 1}: {100 * measured.get(u.joint, 0.0):.0f}% of {count} locks recovered "
+                         f"(the plan states {100 * u.coverage:.0f}% of {u.checked} states)")
     lines.append(f"  verdict: {report.verdict}; survived: {'yes' if report.survived else 'no'}")
     return out, "\n".join(lines)
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from ft_ompl.planfile.reader import CommonPart, Inconsistency, PlanFileError, PlanMethod, Reader
 from ft_ompl.methods.registry import METHODS
+from ft_ompl.plans.tolerance import Tolerance
 from ft_ompl.plans.result import PlanResult, PlanStatus
 from ft_ompl.robot.model import RobotError
 from ft_ompl.scenario.definition import Scenario, ScenarioError, scenario_from_dict
@@ -145,6 +146,8 @@ def plan_to_json(result: PlanResult, *, full: bool = False) -> dict:
     out.update(METHODS[result.method].codec.write(result, full))
     if result.trajectory is not None:  # only when asked for (plan --trajectory)
         out["trajectory"] = result.trajectory.to_json()
+    if result.tolerance is not None:  # a partial plan: the joints it does not tolerate
+        out["tolerance"] = result.tolerance.to_json()
     return out
 
 
@@ -169,6 +172,11 @@ def read_plan_data(data: dict, *, origin: str = "<plan>") -> PlanFile:
         found = [*found, Inconsistency("guarantee", f"states {stated!r}, but the certificate gives {given!r}")]
     result = PlanResult(status=PlanStatus(c.status), method=c.method, scenario=c.scenario, path=c.path,
                         certificate=certificate, reason=c.reason, stats=c.stats, timings_ms=c.timings_ms)
+    if (data.get("tolerance") is not None) != (c.status == PlanStatus.PARTIAL.value):
+        r.fail("tolerance", "a partial plan states its tolerance, and only a partial plan does")
+    if data.get("tolerance") is not None:
+        result.tolerance = Tolerance.from_json(data["tolerance"], n=c.scenario.robot.n,
+                                               tolerated=c.scenario.robot.failure_prone, fail=r.fail)
     if data.get("trajectory") is not None:
         try:
             result.trajectory = Trajectory.from_json(data["trajectory"])

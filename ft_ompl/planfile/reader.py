@@ -246,12 +246,13 @@ class PlanMethod:
 def certificate_absent(data: dict, c: CommonPart, keys: tuple[str, ...], r: Reader) -> list[Inconsistency] | None:
     """None when the method's certificate keys are there to read; otherwise what to report."""
     present = [k for k in keys if data.get(k) is not None]
-    if c.status != PlanStatus.CERTIFIED.value:
+    if not PlanStatus(c.status).has_certificate:
         if present:
-            r.fail(present[0], f"present, but the status is {c.status!r} (only certified plans carry a certificate)")
+            r.fail(present[0], f"present, but the status is {c.status!r} (only certified and partial plans carry a "
+                               f"certificate)")
         return []
     if not present:
-        return [Inconsistency(keys[0], f"missing: a certified {c.method} plan without its certificate")]
+        return [Inconsistency(keys[0], f"missing: a {c.status} {c.method} plan without its certificate")]
     for k in keys:
         r.obj(data, k, k)
     return None

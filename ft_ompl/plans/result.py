@@ -21,6 +21,7 @@ if TYPE_CHECKING:  # annotations only: a result does not need its producers at r
     from ft_ompl.scenario.definition import Scenario
     from ft_ompl.selfmotion.manifolds import TaskManifolds
     from ft_ompl.runtime.trajectory import Trajectory
+    from ft_ompl.plans.tolerance import Tolerance
 
 __all__ = ["PlanStatus", "PlanResult", "Certificate", "budget_note"]
 
@@ -54,6 +55,15 @@ class PlanStatus(str, enum.Enum):
     INFEASIBLE = "infeasible"  # grid: a proof that no failure-tolerant path joins the start and goal manifolds
     UNDECIDED = "undecided"  # grid: neither a certificate nor a proof at this box size (refine it)
     BUDGET_EXHAUSTED = "budget_exhausted"  # any method: the time limit ran out before an answer (not a negative one)
+    # best effort (`ft_ompl.methods.best_effort`): certified for the tolerated joints only (the
+    # scenario's failure-prone set); `PlanResult.tolerance` names the others, why, and their coverage
+    PARTIAL = "partial"
+
+    @property
+    def has_certificate(self) -> bool:
+        """Whether a plan of this status carries a certificate (certified, or partial: for the
+        joints it tolerates)."""
+        return self in (PlanStatus.CERTIFIED, PlanStatus.PARTIAL)
 
 
 @dataclass
@@ -73,6 +83,7 @@ class PlanResult:
     start_manifolds: TaskManifolds | None = None
     goal_manifolds: TaskManifolds | None = None
     trajectory: Trajectory | None = None  # the nominal path in time, only when asked for (plan --trajectory)
+    tolerance: Tolerance | None = None  # a partial plan: the joints it does not tolerate (best effort)
 
     @property
     def start_config(self) -> np.ndarray | None:

@@ -222,6 +222,9 @@ class RecoveryContext:
             hook = None if self.method is None else self.method.runtime_hook
             if hook is None:
                 why_not = f"no run-time hook for {self.plan.method} certificates"
+        tolerance_of = self.plan.tolerance
+        if tolerance_of is not None and joint in {u.joint for u in tolerance_of.untolerated}:
+            hook, why_not = None, f"joint {joint + 1} is not tolerated here (a partial plan)"
         if hook is not None:
             t1 = _time.perf_counter()
             found = hook(self, q, joint, tolerance)
@@ -250,6 +253,9 @@ class RecoveryContext:
         path, why = self._replan(q_stop, joint, budget)
         timings["replan"] = 1e3 * (_time.perf_counter() - t2)
         if path is None:
+            if why_not.startswith(f"joint {joint + 1} is not tolerated"):
+                return answer("not_found", f"no recovery: {why_not}, and none found within the budget ({budget:g} s): "
+                                           f"{why}")
             return answer("not_found", f"no recovery found within the budget ({budget:g} s): {why}; "
                                        f"not on the certificate: {why_not}")
         traj = self._trajectory(path, brake)

@@ -35,7 +35,7 @@ Schema (keys not listed are errors, so typos do not pass silently):
     p0 = [..]; p1 = [..]; radius = r          capsule
     [planner]
     manifold_step_deg, collision_resolution_deg, ik_seeds, alpha_levels,
-    shapes, conservative, time_limit_s, seed, grid_step_deg, grid_refine
+    shapes, conservative, time_limit_s, seed, grid_step_deg, grid_refine, best_effort
                                               (see `ft_ompl.scenario.settings.PlannerSettings`)
 """
 
@@ -92,6 +92,15 @@ class Scenario:
         source["planner"] = dict(source.get("planner", {}))
         source["planner"].update({field_to_key[f]: stored[field_to_key[f]] for f in changes})
         return replace(self, planner=planner, source=source)
+
+    def with_failure_prone(self, joints) -> Scenario:
+        """The same scenario with the robot's failure-prone joints (0-based) replaced; `source`
+        carries them too (1-based, `robot.failure_prone`), so plan files record them."""
+        robot = self.robot.with_options(failure_prone=list(joints))
+        source = copy.deepcopy(self.source)
+        source["robot"] = dict(source.get("robot", {}))
+        source["robot"]["failure_prone"] = [j + 1 for j in robot.failure_prone]
+        return replace(self, robot=robot, source=source)
 
 
 # --- task ---------------------------------------------------------------------------------------
@@ -231,7 +240,7 @@ def _parse_planner(rd: FileReader, data: dict) -> PlannerSettings:
                 raise rd.fail(key, f"expected at most 3 (memory grows 8x per halving), got {kw[name]}")
         elif name == "time_limit":
             kw[name] = rd.number(value, key, positive=True)
-        elif name == "conservative":
+        elif name in ("conservative", "best_effort"):
             if not isinstance(value, bool):
                 raise rd.fail(key, f"expected true or false, got {kind_name(value)}")
             kw[name] = value

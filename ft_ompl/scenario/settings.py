@@ -33,6 +33,8 @@ class PlannerSettings:
         grows 8x per halving).
     time_limit: wall-clock budget of one plan (s).
     seed: seed of every random choice (IK seeds, samplers), for reproducible plans.
+    best_effort: when no plan tolerates every failure-prone joint, plan the largest set of them
+        that can be tolerated (status `partial`; `ft_ompl.methods.best_effort`). Off by default.
     """
 
     manifold_step: float = 2.0 * _DEG
@@ -45,6 +47,7 @@ class PlannerSettings:
     grid_refine: int = 0
     time_limit: float = 30.0
     seed: int = 0
+    best_effort: bool = False
 
     def to_json(self) -> dict:
         """Settings as stored in files: angles in degrees under `_deg` keys."""

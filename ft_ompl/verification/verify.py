@@ -68,7 +68,7 @@ from ft_ompl.plans.result import PlanResult, PlanStatus
 from ft_ompl.selfmotion.manifolds import SelfMotionManifold, trace_manifolds
 from ft_ompl.checking.validation import PathValidator, point_at_fraction
 
-__all__ = ["Injection", "VerifyReport", "verify_plan", "seed_ompl", "VERDICTS", "ESCALATION"]
+__all__ = ["lock_recovered", "plan_goal_manifolds", "Injection", "VerifyReport", "verify_plan", "seed_ompl", "VERDICTS", "ESCALATION"]
 
 
 
@@ -129,6 +129,17 @@ class VerifyReport:
     # and the certificate's recoveries (None: not a URDF arm, nothing to check against)
     mesh_contacts: list[MeshContact] | None = None
     mesh_paths_checked: int = 0
+    # a partial plan: locks of the joints it does not tolerate, replanned (no certificate to
+    # check, not part of the verdict): their measured coverage
+    untolerated: list[Injection] = field(default_factory=list)
+
+    def coverage(self) -> dict[int, float]:
+        """Per joint the partial plan does not tolerate (0-based): the share of its injected
+        locks that a replan recovered."""
+        out: dict[int, list[bool]] = {}
+        for i in self.untolerated:
+            out.setdefault(i.joint, []).append(i.recovered)
+        return {j: sum(v) / len(v) for j, v in sorted(out.items())}
 
     @property
     def consistent(self) -> bool:
@@ -198,6 +209,9 @@ class VerifyReport:
         if self.mesh_contacts is not None:
             out["mesh_contacts"] = [c.to_json() for c in self.mesh_contacts]
             out["mesh_paths_checked"] = self.mesh_paths_checked
+        if self.untolerated:
+            out["untolerated_coverage"] = {str(j + 1): share for j, share in self.coverage().items()}
+            out["untolerated_details"] = [i.to_json() for i in self.untolerated]
         return out
 
 
@@ -240,6 +254,25 @@ def _replan(result: PlanResult, validator, goal_manifolds: list[SelfMotionManifo
                    + f" s ({clock} time)"), len(budgets)
 
 
+def plan_goal_manifolds(result: PlanResult) -> list[SelfMotionManifold]:
+    """The goal manifolds of a plan: its own, or traced again as the planner did (its seed)."""
+    sc = result.scenario
+    if result.goal_manifolds is not None:
+        return result.goal_manifolds.manifolds
+    return trace_manifolds(sc.robot, sc.goal, step=sc.planner.manifold_step, seeds=sc.planner.ik_seeds,
+                           rng=np.random.default_rng(sc.planner.seed))
+
+
+def lock_recovered(result: PlanResult, validator: PathValidator, q: np.ndarray, joint: int, time_limit: float, *,
+                   goal_manifolds: list[SelfMotionManifold] | None = None, clock: str = "cpu") -> bool:
+    """Whether a lock of `joint` at configuration q is recovered by a reduced-space RRTConnect
+    replan to the plan's post-failure goal (`time_limit` s per draw, escalated once): a sample of
+    recoverability, as one injection of `verify_plan` (without the certificate)."""
+    if goal_manifolds is None:
+        goal_manifolds = plan_goal_manifolds(result)
+    return _replan(result, validator, goal_manifolds, np.asarray(q, dtype=float), joint, time_limit, clock)[0]
+
+
 def _check_certificate(result: PlanResult, validator: PathValidator) -> tuple[bool | None, str]:
     """The regenerated certificate's own paths, re-checked by its method (module docstring);
     (None, "") without a certificate or a method re-check."""
@@ -278,7 +311,7 @@ def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 2
     robot = sc.robot
     validator = make_validator(sc, conservative=False)
     claims_continuum = result.certificate is not None and result.certificate.guarantee.continuum
-    if claims_continuum and result.status is PlanStatus.CERTIFIED:
+    if claims_continuum and result.status.has_certificate:
         report.continuum = recheck_continuum(result)
     # The certificate's own recoveries are checked as the plan claims: in the continuum or at samples.
     cert_validator = make_validator(sc, conservative=True) if claims_continuum else validator
@@ -301,13 +334,11 @@ def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 2
         report.time_s = time.perf_counter() - t_start
         return report
     rng = np.random.default_rng(seed)
-    goal_manifolds = (result.goal_manifolds.manifolds if result.goal_manifolds is not None else
-                      trace_manifolds(robot, sc.goal, step=sc.planner.manifold_step, seeds=sc.planner.ik_seeds,
-                                      rng=np.random.default_rng(sc.planner.seed)))
+    goal_manifolds = plan_goal_manifolds(result)
     joints = list(robot.failure_prone) if joints is None else list(joints)
     if not joints:
         return report
-    certified = result.certificate is not None and result.status is PlanStatus.CERTIFIED
+    certified = result.certificate is not None and result.status.has_certificate
     items = range(injections)
     if progress:
         from tqdm import tqdm
@@ -353,5 +384,15 @@ def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 2
                                                 f"{touching[0].obstacle + 1} (URDF collision geometry)")
         report.injections.append(Injection(t=t, joint=joint, value=float(q_fail[joint]), recovered=ok, why=why,
                                            certificate_recovered=cert_ok, certificate_why=cert_why, draws=draws))
+    if result.tolerance is not None:  # as many locks per untolerated joint as per tolerated one
+        per_joint = max(1, injections // max(len(joints), 1))
+        for u in result.tolerance.untolerated:
+            for k in range(per_joint):
+                t = float(rng.uniform())
+                q_fail, _ = point_at_fraction(result.path, t)
+                seed_ompl(seed * 100_003 + injections + u.joint * per_joint + k)
+                ok, why, draws = _replan(result, validator, goal_manifolds, q_fail, u.joint, time_limit, clock)
+                report.untolerated.append(Injection(t=t, joint=u.joint, value=float(q_fail[u.joint]), recovered=ok,
+                                                    why=why, draws=draws))
     report.time_s = time.perf_counter() - t_start
     return report

@@ -89,5 +89,5 @@ def read_lazy(data: dict, r: Reader, c: CommonPart) -> ReadOut:
     return plan, stored, [x for x in found if x is not None]
 
 
-CODEC = PlanMethod(statuses=("certified", "no_tolerant_path", "no_feasible_start", "unreachable", "budget_exhausted"),
-                   needs_path=("certified",), keys=("lazy",), write=write_lazy, read=read_lazy)
+CODEC = PlanMethod(statuses=("certified", "partial", "no_tolerant_path", "no_feasible_start", "unreachable", "budget_exhausted"),
+                   needs_path=("certified", "partial"), keys=("lazy",), write=write_lazy, read=read_lazy)

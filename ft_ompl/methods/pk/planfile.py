@@ -110,6 +110,6 @@ def _read_pk(data: dict, r: Reader, c: CommonPart) -> ReadOut:
     return plan, stored, [x for x in found if x is not None]
 
 
-CODEC = PlanMethod(statuses=("certified", "no_tolerant_path", "unreachable", "budget_exhausted"),
-                   needs_path=("certified",),
+CODEC = PlanMethod(statuses=("certified", "partial", "no_tolerant_path", "unreachable", "budget_exhausted"),
+                   needs_path=("certified", "partial"),
                    keys=("pk",), write=_write_pk, read=_read_pk)

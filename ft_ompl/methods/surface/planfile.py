@@ -149,6 +149,6 @@ def _read_shapes(raw: list, r: Reader, count: int, joint: int, samples: np.ndarr
     return s0, s1
 
 
-CODEC = PlanMethod(statuses=("certified", "no_surface", "no_feasible_start", "unreachable", "budget_exhausted"),
-                   needs_path=("certified",), keys=("window", "surface", "box"), write=_write_surface,
+CODEC = PlanMethod(statuses=("certified", "partial", "no_surface", "no_feasible_start", "unreachable", "budget_exhausted"),
+                   needs_path=("certified", "partial"), keys=("window", "surface", "box"), write=_write_surface,
                    read=_read_surface, required=("surface", "window"))

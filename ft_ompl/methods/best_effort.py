@@ -1,0 +1,145 @@
+"""Best protection when full tolerance is impossible (docs/design.md §20): `plan_best_effort`.
+
+When no plan of a method tolerates every failure-prone joint F, the plan that tolerates the
+largest subset T of F is still worth having, if it says exactly what it covers:
+
+1. Plan for F. A certificate, a budget stop or an unreachable task is returned as it is.
+2. The necessary condition per joint, on the traced start and goal sets: joint j can be
+   tolerated from some start only if a free start sample's value of q_j lies on a free goal arc
+   (its hyperplane q_j = θ_j meets the arc). A joint for which no start sample passes cannot be
+   tolerated from this start set at all, whatever the rest: its reason names the values of q_j
+   on the free start set and on the free goal arcs.
+3. The other joints R are tried as subsets, the largest first, and within a size in decreasing
+   order of their joints' shares of passing start samples; at most `max_attempts` plans. The
+   first certified one wins (among the sets of its size it is the first in that order, not the
+   one with the best coverage of the joints left out).
+4. Each joint of F outside T gets its coverage: the share of `coverage_states` evenly spaced
+   states of the nominal path where a lock of it is still recovered by a reduced-space
+   RRTConnect replan (`ft_ompl.verification.verify.lock_recovered`): a sampled estimate, no
+   guarantee.
+
+The result has status `partial`, the scenario with failure-prone set T (so its certificate,
+`verify` and run-time recovery are about T exactly as for a certified plan) and
+`PlanResult.tolerance` for the rest (`ft_ompl.plans.tolerance`). A plan that tolerates F is
+`certified` as without best effort. Units: radians inside, degrees in the reasons.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+
+from ft_ompl.checking.validation import point_at_fraction
+from ft_ompl.methods.run import plan
+from ft_ompl.plans.result import PlanResult, PlanStatus
+from ft_ompl.plans.tolerance import Tolerance, Untolerated
+from ft_ompl.plans.validator import make_validator
+from ft_ompl.scenario.definition import Scenario
+from ft_ompl.selfmotion.necessary import arc_ranges, nc_mask
+from ft_ompl.selfmotion.scenario_manifolds import scenario_manifolds
+from ft_ompl.verification.verify import lock_recovered, plan_goal_manifolds
+
+__all__ = ["plan_best_effort", "joint_shares", "BEST_EFFORT_METHODS", "RETRY_STATUSES"]
+
+# Methods whose plans can be asked for a subset of the failure-prone joints.
+BEST_EFFORT_METHODS = ("surface", "lazy", "pk")
+# Answers that say "no plan tolerates every failure-prone joint" (not a budget stop, not an
+# unreachable task): best effort then looks for a smaller set.
+RETRY_STATUSES = (PlanStatus.NO_FEASIBLE_START, PlanStatus.NO_SURFACE, PlanStatus.NO_TOLERANT_PATH)
+
+
+def joint_shares(scenario: Scenario) -> tuple[dict[int, float], dict[int, str]]:
+    """Per failure-prone joint j: the share of free start samples whose hyperplane q_j = θ_j
+    meets a free goal arc, and for the joints with share 0 the reason in one line."""
+    robot = scenario.robot
+    found = scenario_manifolds(scenario, make_validator(scenario))
+    starts, arcs = found.starts, found.goal.arcs
+    shares: dict[int, float] = {}
+    reasons: dict[int, str] = {}
+    for j in robot.failure_prone:
+        if len(starts) == 0 or not arcs:
+            shares[j] = 0.0
+            reasons[j] = "the start or the goal set has no free configuration"
+            continue
+        shares[j] = float(nc_mask(starts, arcs, [j], robot.wraps).any(axis=1).mean())
+        if shares[j] == 0.0:
+            lo, hi = np.degrees(starts[:, j].min()), np.degrees(starts[:, j].max())
+            goal = ", ".join(f"[{math.degrees(r[j, 0]):.0f}, {math.degrees(r[j, 1]):.0f}]"
+                             for r in (arc_ranges(a) for a in arcs[:4]))
+            more = f" and {len(arcs) - 4} more" if len(arcs) > 4 else ""
+            reasons[j] = (f"joint {j + 1}: its lock values on the free start set, [{lo:.0f}, {hi:.0f}] deg, never "
+                          f"meet the free goal arcs', {goal}{more} deg")
+    return shares, reasons
+
+
+def _candidates(joints: list[int], shares: dict[int, float]) -> list[tuple[int, ...]]:
+    """Subsets of `joints`, the largest first, then by their joints' summed shares."""
+    out = []
+    for size in range(len(joints), 0, -1):
+        sets = list(itertools.combinations(sorted(joints), size))
+        sets.sort(key=lambda s: -sum(shares[j] for j in s))
+        out += sets
+    return out
+
+
+def _coverage(result: PlanResult, joint: int, states: int, time_limit: float) -> tuple[float, int]:
+    """The share of `states` evenly spaced states of the nominal path where a lock of `joint` is
+    recovered (reduced-space RRTConnect, `time_limit` CPU-s per state and escalation)."""
+    sc = result.scenario
+    validator = make_validator(sc, conservative=False)
+    goals = plan_goal_manifolds(result)
+    recovered = 0
+    for t in np.linspace(0.0, 1.0, states):
+        q, _ = point_at_fraction(result.path, float(t))
+        recovered += lock_recovered(result, validator, q, joint, time_limit, goal_manifolds=goals)
+    return recovered / max(states, 1), states
+
+
+def plan_best_effort(scenario: Scenario, method: str = "surface", *, time_limit: float | None = None,
+                     helper=None, max_attempts: int = 16, coverage_states: int = 20,
+                     coverage_time_limit: float = 0.2) -> PlanResult:
+    """The plan of `method` that tolerates every failure-prone joint, or else the one that
+    tolerates the largest set found (status `partial`; module docstring). `time_limit` (s) is
+    each plan's (default the scenario's) and `helper` the kernel helper of the first
+    (`ft_ompl.methods.run.plan`). The result's `timings_ms["best_effort"]` is the whole search
+    (ms) and `stats["best_effort_attempts"]` the number of smaller sets planned."""
+    if method not in BEST_EFFORT_METHODS:
+        raise ValueError(f"best effort works with {', '.join(BEST_EFFORT_METHODS)}, not {method!r}")
+    t0 = time.perf_counter()
+    full = plan(scenario, method, time_limit=time_limit, helper=helper)
+    if full.status not in RETRY_STATUSES or len(scenario.robot.failure_prone) < 2:
+        return full
+    requested = scenario.robot.failure_prone
+    shares, reasons = joint_shares(scenario)
+    hopeless = [j for j in requested if shares[j] == 0.0]
+    hopeful = [j for j in requested if shares[j] > 0.0]
+    attempts = 0
+    for subset in _candidates(hopeful, shares):
+        if len(subset) == len(requested) or attempts >= max_attempts:
+            continue  # the full set was planned first
+        attempts += 1
+        result = plan(scenario.with_failure_prone(subset), method, time_limit=time_limit)
+        if result.status is not PlanStatus.CERTIFIED:
+            continue
+        left = [j for j in requested if j not in subset]
+        rows = []
+        for j in left:
+            coverage, checked = _coverage(result, j, coverage_states, coverage_time_limit)
+            why = reasons.get(j) or (f"joint {j + 1}: no plan of the {method} method tolerates it together with "
+                                     f"the tolerated joints (a larger set was tried first)")
+            rows.append(Untolerated(joint=j, reason=why, coverage=coverage, checked=checked))
+        result.status = PlanStatus.PARTIAL
+        result.reason = (f"tolerates joints {', '.join(str(j + 1) for j in subset)} of "
+                         f"{', '.join(str(j + 1) for j in requested)}")
+        result.tolerance = Tolerance(requested=requested, untolerated=tuple(rows))
+        result.stats = dict(result.stats, best_effort_attempts=attempts, best_effort_hopeless=len(hopeless))
+        result.timings_ms = dict(result.timings_ms, best_effort=1e3 * (time.perf_counter() - t0))
+        return result
+    full.stats = dict(full.stats, best_effort_attempts=attempts, best_effort_hopeless=len(hopeless))
+    full.timings_ms = dict(full.timings_ms, best_effort=1e3 * (time.perf_counter() - t0))
+    if hopeless:
+        full.reason = f"{full.reason}; best effort found no smaller tolerated set ({'; '.join(reasons[j] for j in hopeless)})"
+    return full
