@@ -121,3 +121,23 @@ def test_best_effort_input_errors(tmp_path):
     out = subprocess.run([sys.executable, "-m", "ft_ompl.cli", "plan", str(good), "--best-effort", "--method", "grid"],
                          capture_output=True, text=True)
     assert out.returncode == 2 and "best effort" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_the_viewer_colours_the_nominal_path_by_the_joints_covered(half_turn):
+    import meshcat
+    import umsgpack
+
+    from ft_ompl.viz.content import view_content
+    from ft_ompl.viz.meshcat_scene import RecordingWindow, build_scene
+
+    _, result = half_turn
+    content = view_content(result.scenario, result)
+    covered = content.covered_joints()
+    (u,) = result.tolerance.untolerated
+    assert covered.min() == 2 and covered.max() == (3 if u.recovered_at else 2)
+    window = RecordingWindow()
+    info = build_scene(meshcat.Visualizer(window=window), content)
+    commands = [umsgpack.unpackb(c) for c in window.commands()]
+    runs = {c["path"] for c in commands if c["type"] == "set_object" and "/traces/nominal/run" in c["path"]}
+    assert len(runs) == 1 + int(np.count_nonzero(np.diff(covered)))
+    assert any("2 of 3 failure-prone joints" in text for _, text in info.legend)

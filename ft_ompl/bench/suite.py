@@ -362,6 +362,13 @@ def bench_coldstart(**kw: object) -> dict:
     return run(**kw)
 
 
+def bench_best_effort(**kw: object) -> dict:
+    """Best effort on the spatial study's Panda scenes: see `ft_ompl.bench.best_effort`."""
+    from ft_ompl.bench.best_effort import bench_best_effort as run
+
+    return run(**kw)
+
+
 def bench_geometry(**kw: object) -> dict:
     """Do the URDF arms' collision models enclose their meshes? See `ft_ompl.bench.geometry`."""
     from ft_ompl.bench.geometry import bench_geometry as run
@@ -384,6 +391,8 @@ BENCHMARKS: dict[str, Callable[..., dict]] = {
     "workspace": bench_workspace,
     # A minute: fresh interpreters on an empty kernel cache (--install: and a pip install).
     "coldstart": bench_coldstart,
+    # Minutes: 30 Panda scenes, each planned for every joint and then by best effort.
+    "best-effort": bench_best_effort,
     "workspace4": bench_workspace4,
     # Minutes: 110 scenarios, each planned by grid, surface and pk.
     "grid": bench_grid,

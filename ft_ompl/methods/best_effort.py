@@ -85,17 +85,19 @@ def _candidates(joints: list[int], shares: dict[int, float]) -> list[tuple[int, 
     return out
 
 
-def _coverage(result: PlanResult, joint: int, states: int, time_limit: float) -> tuple[float, int]:
+def _coverage(result: PlanResult, joint: int, states: int, time_limit: float) -> tuple[float, int, tuple[float, ...]]:
     """The share of `states` evenly spaced states of the nominal path where a lock of `joint` is
-    recovered (reduced-space RRTConnect, `time_limit` CPU-s per state and escalation)."""
+    recovered (reduced-space RRTConnect, `time_limit` CPU-s per state and escalation), the
+    number checked, and the path fractions of those recovered."""
     sc = result.scenario
     validator = make_validator(sc, conservative=False)
     goals = plan_goal_manifolds(result)
-    recovered = 0
+    recovered = []
     for t in np.linspace(0.0, 1.0, states):
         q, _ = point_at_fraction(result.path, float(t))
-        recovered += lock_recovered(result, validator, q, joint, time_limit, goal_manifolds=goals)
-    return recovered / max(states, 1), states
+        if lock_recovered(result, validator, q, joint, time_limit, goal_manifolds=goals):
+            recovered.append(float(t))
+    return len(recovered) / max(states, 1), states, tuple(recovered)
 
 
 def plan_best_effort(scenario: Scenario, method: str = "surface", *, time_limit: float | None = None,
@@ -127,10 +129,10 @@ def plan_best_effort(scenario: Scenario, method: str = "surface", *, time_limit:
         left = [j for j in requested if j not in subset]
         rows = []
         for j in left:
-            coverage, checked = _coverage(result, j, coverage_states, coverage_time_limit)
+            coverage, checked, at = _coverage(result, j, coverage_states, coverage_time_limit)
             why = reasons.get(j) or (f"joint {j + 1}: no plan of the {method} method tolerates it together with "
                                      f"the tolerated joints (a larger set was tried first)")
-            rows.append(Untolerated(joint=j, reason=why, coverage=coverage, checked=checked))
+            rows.append(Untolerated(joint=j, reason=why, coverage=coverage, checked=checked, recovered_at=at))
         result.status = PlanStatus.PARTIAL
         result.reason = (f"tolerates joints {', '.join(str(j + 1) for j in subset)} of "
                          f"{', '.join(str(j + 1) for j in requested)}")

@@ -20,15 +20,18 @@ __all__ = ["Untolerated", "Tolerance"]
 @dataclass(frozen=True, kw_only=True)
 class Untolerated:
     """A failure-prone joint the plan does not tolerate: why, and the share `coverage` (0-1) of
-    the `checked` states along the nominal path where its lock was recovered anyway."""
+    the `checked` states along the nominal path (evenly spaced in its length) where its lock was
+    recovered anyway; `recovered_at` are those states' path fractions (0 start, 1 goal)."""
 
     joint: int
     reason: str
     coverage: float
     checked: int
+    recovered_at: tuple[float, ...] = ()
 
     def to_json(self) -> dict:
-        return {"joint": self.joint + 1, "reason": self.reason, "coverage": self.coverage, "checked_states": self.checked}
+        return {"joint": self.joint + 1, "reason": self.reason, "coverage": self.coverage, "checked_states": self.checked,
+                "recovered_at": list(self.recovered_at)}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,7 +79,14 @@ class Tolerance:
                 fail(f"{key}.checked_states", "expected a count >= 0")
             if isinstance(coverage, bool) or not isinstance(coverage, (int, float)) or not 0.0 <= coverage <= 1.0:
                 fail(f"{key}.coverage", "expected a share in [0, 1]")
-            out.append(Untolerated(joint=joint - 1, reason=reason, coverage=float(coverage), checked=checked))
+            at = row.get("recovered_at", [])
+            if not isinstance(at, list) or len(at) > checked or not all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) and 0.0 <= x <= 1.0 for x in at):
+                fail(f"{key}.recovered_at", "expected at most checked_states path fractions in [0, 1]")
+            if checked and abs(coverage - len(at) / checked) > 1e-9:
+                fail(f"{key}.coverage", f"{coverage:g} is not recovered_at's share of the {checked} states checked")
+            out.append(Untolerated(joint=joint - 1, reason=reason, coverage=float(coverage), checked=checked,
+                                   recovered_at=tuple(float(x) for x in at)))
         if sorted([u.joint for u in out] + list(tolerated)) != sorted(j - 1 for j in requested):
             fail("tolerance", "the tolerated and untolerated joints must make up the requested ones, once each")
         return cls(requested=tuple(j - 1 for j in requested), untolerated=tuple(out))

@@ -85,6 +85,25 @@ class ViewContent:
     joints: tuple[int, int, int]  # 0-based joints of the joint-space projection
     notes: tuple[str, ...] = ()
     trajectory: object | None = None  # ft_ompl.runtime.trajectory.Trajectory of the nominal path: the animation's clock
+    tolerance: object | None = None  # ft_ompl.plans.tolerance.Tolerance of a partial plan
+
+    def covered_joints(self) -> np.ndarray | None:
+        """A partial plan: per nominal-path state, how many failure-prone joints a lock of which
+        is recovered there (the tolerated ones everywhere; each other joint where the nearest of
+        its sampled states was recovered). None for any other plan."""
+        if self.tolerance is None or self.path is None or len(self.path) < 2:
+            return None
+        seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)]) / max(float(seg.sum()), 1e-300)
+        count = np.full(len(self.path), len(self.tolerance.tolerated()))
+        for u in self.tolerance.untolerated:
+            if u.checked < 1:
+                continue
+            grid = np.linspace(0.0, 1.0, u.checked)
+            nearest = grid[np.abs(s[:, None] - grid[None, :]).argmin(axis=1)]
+            at = np.asarray(u.recovered_at, dtype=float)
+            count += (np.abs(nearest[:, None] - at[None, :]) < 1e-9).any(axis=1) if at.size else 0
+        return count
 
     @property
     def robot(self):
@@ -347,7 +366,8 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
     return ViewContent(scenario=scenario, source=source, method=method, status=status, reason=reason, path=path,
                        start_config=start_config, goal_config=goal_config, plan=plan, failure=fv,
                        alternates=tuple(alternates), start_manifolds=ms, goal_manifolds=mg, joints=joints3,
-                       notes=tuple(notes), trajectory=trajectory if path is not None else None)
+                       notes=tuple(notes), trajectory=trajectory if path is not None else None,
+                       tolerance=getattr(plan_result, "tolerance", None))
 
 
 # --- reading files ------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 
-__all__ = ["polyline", "segments", "ViewerUnavailable", "ROBOT", "JOINT", "START", "GOAL", "OBSTACLE", "NOMINAL", "RECOVERY", "LOCKED", "WINDOW", "SURFACE", "BLOCKED", "ALTERNATE", "REPLANNED", "GRID", "FRAME", "MESH", "AXES", "recovery_color", "triad", "import_meshcat", "hex_color", "rgb_of", "translation", "rotation_from_to", "segment_frame", "pad3", "resample", "path_length"]
+__all__ = ["polyline", "segments", "ViewerUnavailable", "ROBOT", "JOINT", "START", "GOAL", "OBSTACLE", "NOMINAL", "RECOVERY", "LOCKED", "WINDOW", "SURFACE", "BLOCKED", "ALTERNATE", "REPLANNED", "GRID", "FRAME", "MESH", "AXES", "recovery_color", "coverage_color", "triad", "import_meshcat", "hex_color", "rgb_of", "translation", "rotation_from_to", "segment_frame", "pad3", "resample", "path_length"]
 
 # Colours (0xRRGGBB).
 ROBOT = 0x4a78b5
@@ -123,6 +123,14 @@ def resample(q: np.ndarray, count: int) -> np.ndarray:
 
 def path_length(q: np.ndarray | None) -> float:
     return 0.0 if q is None or len(q) < 2 else float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum())
+
+
+def coverage_color(count: int, low: int, high: int) -> int:
+    """The nominal path's colour where `count` of `high` failure-prone joints are recoverable
+    (`low` of them everywhere, the tolerated ones): from orange at `low` to NOMINAL at `high`."""
+    w = 1.0 if high <= low else (count - low) / (high - low)
+    rgb = [round(255 * ((1 - w) * x + w * y)) for x, y in zip(rgb_of(RECOVERY), rgb_of(NOMINAL))]
+    return (rgb[0] << 16) | (rgb[1] << 8) | rgb[2]
 
 
 def polyline(g, node, pts: np.ndarray, color: int, *, points: float = 0.0, opacity: float = 1.0) -> None:

@@ -40,7 +40,7 @@ import numpy as np
 from ft_ompl.viz.content import ViewContent, surface_web
 from ft_ompl.viz.meshcat_base import (ALTERNATE, AXES, GOAL, GRID, JOINT, LOCKED, MESH, NOMINAL, OBSTACLE,
                                       RECOVERY, ROBOT, START, import_meshcat, pad3, path_length, polyline,
-                                      recovery_color, resample, rotation_from_to, segment_frame, segments,
+                                      recovery_color, coverage_color, resample, rotation_from_to, segment_frame, segments,
                                       translation, triad)
 from ft_ompl.viz.meshcat_robot import (RobotGeometry, capsule, choose_meshes, draw_robot, joint_frames, material_of,
                                        mesh_objects, pose_robot)
@@ -232,9 +232,21 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
     rest = content.start_config if content.start_config is not None else np.zeros(robot.n)
     pose_robot(main, joint_frames(robot, rest[None])[0])
 
-    if path is not None:
+    covered = content.covered_joints()
+    if path is not None and covered is None:
         polyline(g, ws["traces"]["nominal"], _tips(robot, path), NOMINAL)
         info.legend.append((NOMINAL, "nominal path (tip trace; joint space)"))
+    elif path is not None:  # a partial plan: each run of states with the same count of covered joints
+        tips, asked = _tips(robot, path), len(content.tolerance.requested)
+        low = len(content.tolerance.tolerated())
+        cuts = [0, *(np.nonzero(np.diff(covered))[0] + 1), len(path)]
+        for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:])):
+            polyline(g, ws["traces"]["nominal"][f"run{k}"], tips[a:min(b + 1, len(path))],
+                     coverage_color(covered[a], low, asked))
+        for c in sorted(set(covered.tolist()), reverse=True):
+            info.legend.append((coverage_color(c, low, asked),
+                                f"nominal path: {c} of {asked} failure-prone joints recoverable here"
+                                + ("" if c == low else " (sampled replans)")))
     if fv is not None:
         if fv.after is not None:
             polyline(g, ws["traces"]["recovery"], _tips(robot, fv.after), recovery_color(fv.source))
