@@ -56,6 +56,8 @@ def test_fk_kernel_matches_pinocchio(catalog, rng, name):
 
 
 def _target(kin, robot, q_target):
+    if robot.m == 5:  # an axis task: the tool point and the direction of its axis
+        return kin.task_point(q_target)
     tip = kin.tip(q_target)
     k = robot.workspace_dim if robot.is_planar else 3
     rot = tip.rotation.copy() if robot.m == 6 else None
@@ -73,14 +75,14 @@ def test_compiled_task_error_and_jacobian_match_pinocchio(catalog, rng, name):
     targets = random_configurations(robot, rng, 20)
     for qb, qt in zip(q, targets):
         target = _target(kin, robot, qt)
-        err, jac = chain_kernels.error_and_jacobian(qb, *robot.kernel_data.chain, *target.kernel_target())
+        err, jac = chain_kernels.error_and_jacobian(qb, *robot.kernel_data.chain, *target.kernel_target(robot.tool_axis))
         ref_err, ref_jac = kin._error_and_jacobian(qb, target)
         assert err.shape == (robot.m,) and jac.shape == (robot.m, robot.n)
         np.testing.assert_allclose(err, ref_err, atol=1e-12)
         np.testing.assert_allclose(jac, ref_jac, atol=1e-12)
     # And the error vanishes at the target configuration itself.
     target = _target(kin, robot, targets[0])
-    err, _ = chain_kernels.error_and_jacobian(targets[0], *robot.kernel_data.chain, *target.kernel_target())
+    err, _ = chain_kernels.error_and_jacobian(targets[0], *robot.kernel_data.chain, *target.kernel_target(robot.tool_axis))
     assert np.linalg.norm(err) < 1e-13
 
 

@@ -4,7 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ft_ompl.robot.kinematics import (Kinematics, TaskPoint, facing, orientation_error, solve_ik_batch, task_errors_batch, task_points_batch)
+from ft_ompl.robot.kinematics import (Kinematics, TaskPoint, axis_basis, axis_facing, facing, orientation_error, solve_ik_batch,
+                                      task_errors_batch, task_points_batch)
 from ft_ompl.robot.model import TaskKind
 
 from conftest import random_configurations
@@ -24,6 +25,10 @@ def _finite_difference_jacobian(kin, q, h=1e-6):
         elif robot.task is TaskKind.POSE:
             omega = pin.log3(tp.rotation @ tm.rotation.T) / (2 * h)
             col = np.concatenate([col, omega])
+        elif robot.task is TaskKind.AXIS:  # the tool axis' tilt about a basis orthogonal to it
+            omega = pin.log3(tp.rotation @ tm.rotation.T) / (2 * h)
+            tool = kin.tip(q).rotation @ np.asarray(robot.tool_axis)
+            col = np.concatenate([col, [np.cross(tool, b) @ omega for b in axis_basis(tool)]])
         cols.append(col)
     return np.column_stack(cols)
 
@@ -119,7 +124,11 @@ def test_batched_task_errors_match_single(catalog, rng):
         target = kin.task_point(q[0] + 0.05)
         single = np.array([np.linalg.norm(kin.task_error(x, target)) for x in q])
         batch = task_errors_batch(robot, q, target)
-        if robot.task is TaskKind.POSE:
+        if robot.task is TaskKind.AXIS:
+            _, rot = task_points_batch(robot, q)
+            near = axis_facing(rot @ np.asarray(robot.tool_axis), target.axis)
+            assert near[0], name
+        elif robot.task is TaskKind.POSE:
             _, rot = task_points_batch(robot, q)
             near = facing(rot, target.rotation)
             assert near[0] and (~near).any(), name  # both cases drawn

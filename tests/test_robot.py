@@ -28,7 +28,7 @@ def test_planar_forward_kinematics_is_the_hand_formula(links, data):
 
 def test_catalog_sizes(catalog):
     expected = {"planar3r": (3, 2), "pa10_planar": (3, 2), "pa10": (7, 6), "iiwa14": (7, 6),
-                "panda": (7, 6), "xarm7": (7, 6)}
+                "panda": (7, 6), "xarm7": (7, 6), "ur5": (6, 5), "ur10": (6, 5)}
     assert set(expected) == set(CATALOG)
     for name, (n, m) in expected.items():
         robot = catalog[name]
@@ -78,7 +78,9 @@ def test_batched_chain_points_equal_pinocchio(catalog, rng):
 
 
 def test_capsules_skip_zero_length_links(catalog):
-    pa10 = catalog["pa10"]
+    from ft_ompl.robot.catalog import catalog_robot
+
+    pa10 = catalog_robot("pa10", link_radius=0.05)  # the chain-capsule model
     # Spherical shoulder and wrist: column, upper arm, forearm, tool.
     assert [c.a for c in pa10.capsules] == [1, 3, 5, 7]
     assert pa10.self_collision_pairs == ((0, 2), (0, 3), (1, 3))

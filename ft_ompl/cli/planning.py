@@ -37,6 +37,9 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
         raise InputError("--time-limit must be > 0")
     sc = load_scenario(args.scenario)
     record = method_record(args.method)
+    why = record.check_task(sc)
+    if why:
+        raise InputError(f"{why} (choose another --method)")
     given = [name for name in ("grid_step_deg", "grid_refine") if getattr(args, name) is not None]
     if any(name not in record.cli_options for name in given):
         flags = " and ".join("--" + n.replace("_", "-") for n in given)

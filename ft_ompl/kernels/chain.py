@@ -9,7 +9,9 @@ forward-kinematics kernel (`ft_ompl.kernels.fk.chain_frames`, tested against pin
 arguments are the arrays of `Robot.kernel_data` (`KernelData.chain`). The planar 3R closed
 form lives in `ft_ompl.robot.planar3r`.
 
-Task kinds: 0 planar (x, y), 1 position, 2 pose (position + cross-product orientation error).
+Task kinds: 0 planar (x, y), 1 position, 2 pose (position + cross-product orientation error),
+3 axis (position + the tool axis' tilt: target_r's columns are the basis b1, b2 orthogonal to the
+target axis and the tool axis t in the tip frame; `ft_ompl.robot.kinematics.TaskPoint.kernel_target`).
 Errors are unitless: positions divided by `scale` (the arm's reach).
 
 Compile cost: the kernels use no numba np.linalg (LAPACK), `@` / np.dot (BLAS),
@@ -48,7 +50,7 @@ def error_and_jacobian(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, tar
     (rows: positions / scale, then L·J_ω for pose tasks, with L the rate matrix of the
     cross-product orientation error)."""
     n = q.shape[0]
-    m = 2 if kind == 0 else (3 if kind == 1 else 6)
+    m = 2 if kind == 0 else (3 if kind == 1 else (5 if kind == 3 else 6))
     err, jac = np.empty(m), np.empty((m, n))
     error_and_jacobian_into(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p, target_r, np.empty((n, 3)),
                             np.empty((n, 3)), np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3)), err, jac)
@@ -93,6 +95,18 @@ def error_and_jacobian_into(q, rp, tp, axes, tip_r, tip_p, kind, scale, target_p
         for j in range(n):
             for i in range(3):
                 jac[3 + i, j] = lmat[i, 0] * zs[j, 0] + lmat[i, 1] * zs[j, 1] + lmat[i, 2] * zs[j, 2]
+    elif kind == 3:
+        # The tool axis in the world, t = R_tip t_tip; error -(b_k·t), Jacobian rows (t × b_k)·z_j.
+        mul33(rot, tip_r, frame)
+        t0 = frame[0, 0] * target_r[0, 2] + frame[0, 1] * target_r[1, 2] + frame[0, 2] * target_r[2, 2]
+        t1 = frame[1, 0] * target_r[0, 2] + frame[1, 1] * target_r[1, 2] + frame[1, 2] * target_r[2, 2]
+        t2 = frame[2, 0] * target_r[0, 2] + frame[2, 1] * target_r[1, 2] + frame[2, 2] * target_r[2, 2]
+        for k in range(2):
+            b0, b1, b2 = target_r[0, k], target_r[1, k], target_r[2, k]
+            err[3 + k] = -(b0 * t0 + b1 * t1 + b2 * t2)
+            c0, c1, c2 = t1 * b2 - t2 * b1, t2 * b0 - t0 * b2, t0 * b1 - t1 * b0
+            for j in range(n):
+                jac[3 + k, j] = c0 * zs[j, 0] + c1 * zs[j, 1] + c2 * zs[j, 2]
 
 
 @njit(cache=True, inline="always")

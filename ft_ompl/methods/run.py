@@ -74,6 +74,9 @@ def plan(scenario: Scenario, method: str = "surface", *, time_limit: float | Non
     warm-up, comparable between a first and a later run (all ms). Methods that draw OMPL's random
     numbers (RRTConnect, lazy) start from OMPL's generator seeded with the scenario's seed."""
     record = method_record(method)
+    why = record.check_task(scenario)
+    if why:
+        raise ValueError(why)
     warm = warm_up(scenario, record.warm_up, helper=helper)
     if record.draws_ompl_random:  # the same scenario gives the same plan in every process
         seed_ompl(scenario.planner.seed)

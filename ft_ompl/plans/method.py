@@ -71,6 +71,7 @@ class MethodRecord:
       injects faults into its plans and records them under this prefix; `draws_ompl_random`:
       the study re-seeds OMPL before running it;
     - `cli_options`: the `ft-ompl plan` options only this method takes;
+    - `task_kinds`: the task kinds (`TaskKind` values) it plans (`check_task` says why not);
     - `figure`: "module:function" of its own figure, plot(result, path) (None: the generic one).
     """
 
@@ -91,6 +92,14 @@ class MethodRecord:
     draws_ompl_random: bool = False
     cli_options: tuple[str, ...] = ()
     figure: str | None = None
+    task_kinds: tuple[str, ...] = ("planar", "position", "axis", "pose")
+
+    def check_task(self, scenario: Scenario) -> str | None:
+        """Why this method cannot plan the scenario's task kind, or None."""
+        kind = scenario.robot.task.value
+        if kind in self.task_kinds:
+            return None
+        return f"the {self.name} method plans {', '.join(self.task_kinds)} tasks, not {kind} tasks"
 
     def plan(self, scenario: Scenario, setup: Any, time_limit: float, clock: str = "wall") -> PlanResult:
         """Run the method's OMPL planner on a setup (see `planner`)."""

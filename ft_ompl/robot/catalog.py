@@ -147,8 +147,28 @@ def xarm7(**kw: Any) -> Robot:
     return _erd_arm("xarm7", "xarm_description/urdf/xarm7.urdf", "link_eef", **kw)
 
 
+def _ur(name: str, relative: str, **kw: Any) -> Robot:
+    kw.setdefault("task", TaskKind.AXIS)
+    tool_axis = kw.pop("tool_axis", None)
+    robot = _erd_arm(name, relative, "tool0", **kw)
+    return robot if tool_axis is None else robot.with_options(tool_axis=tool_axis)
+
+
+def ur5(**kw: Any) -> Robot:
+    """Universal Robots UR5 (URDF from example-robot-data), tip at the flange (tool0), axis task
+    by default: 6 joints and m = 5 leave r = 1. With the tool axis along the flange normal (the
+    default, z of tool0 = the last joint's axis) only the last joint has self-motion; an angled
+    `tool_axis` brings the others in (README, "Axis tasks")."""
+    return _ur("ur5", "ur_description/urdf/ur5_robot.urdf", **kw)
+
+
+def ur10(**kw: Any) -> Robot:
+    """Universal Robots UR10 (URDF from example-robot-data); as `ur5`."""
+    return _ur("ur10", "ur_description/urdf/ur10_robot.urdf", **kw)
+
+
 # Catalog arms read from a URDF: their geometry is the URDF's own by default (`urdf_robot`).
-URDF_ARMS = ("panda", "xarm7")
+URDF_ARMS = ("panda", "xarm7", "ur5", "ur10")
 
 CATALOG: dict[str, Callable[..., Robot]] = {
     "planar3r": planar3r,
@@ -157,6 +177,8 @@ CATALOG: dict[str, Callable[..., Robot]] = {
     "iiwa14": iiwa14,
     "panda": panda,
     "xarm7": xarm7,
+    "ur5": ur5,
+    "ur10": ur10,
 }
 
 
@@ -170,7 +192,8 @@ def catalog_robot(name: str, **options: Any) -> Robot:
 
 
 # Task kinds the catalog robots are built for, for callers that need it before building.
-DEFAULT_TASK = {name: (TaskKind.PLANAR if name.startswith("planar") or name == "pa10_planar" else TaskKind.POSE)
+DEFAULT_TASK = {name: (TaskKind.PLANAR if name.startswith("planar") or name == "pa10_planar" else
+                       TaskKind.AXIS if name in ("ur5", "ur10") else TaskKind.POSE)
                 for name in CATALOG}
 
 

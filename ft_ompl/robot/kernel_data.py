@@ -18,10 +18,10 @@ import numpy as np
 if TYPE_CHECKING:  # robot.py builds the record; no import cycle at run time
     from ft_ompl.robot.model import Robot
 
-__all__ = ["KernelData", "ChainArgs", "PointArgs", "TASK_PLANAR", "TASK_POSITION", "TASK_POSE", "kernel_data"]
+__all__ = ["KernelData", "ChainArgs", "PointArgs", "TASK_PLANAR", "TASK_POSITION", "TASK_POSE", "TASK_AXIS", "kernel_data"]
 
 # Task kinds as the kernels see them (numba takes ints, not enums).
-TASK_PLANAR, TASK_POSITION, TASK_POSE = 0, 1, 2
+TASK_PLANAR, TASK_POSITION, TASK_POSE, TASK_AXIS = 0, 1, 2, 3
 
 
 class ChainArgs(NamedTuple):
@@ -158,7 +158,7 @@ def kernel_data(robot: Robot) -> KernelData:
         axes=_array(robot.axes),
         tip_rot=_array(robot.tip_rotation),
         tip_trans=_array(robot.tip_translation),
-        task={"planar": TASK_PLANAR, "position": TASK_POSITION, "pose": TASK_POSE}[robot.task.value],
+        task={"planar": TASK_PLANAR, "position": TASK_POSITION, "pose": TASK_POSE, "axis": TASK_AXIS}[robot.task.value],
         scale=float(robot.scale),
         dim=int(robot.workspace_dim),
         link_a=_array(ends[:, 0], np.int64),

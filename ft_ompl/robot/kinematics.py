@@ -38,6 +38,9 @@ __all__ = [
     "jacobians_batch",
     "solve_ik_batch",
     "task_errors_batch",
+    "axis_basis",
+    "axis_error",
+    "axis_facing",
 ]
 
 
@@ -51,21 +54,31 @@ class TargetArgs(NamedTuple):
 @dataclass(frozen=True, kw_only=True)
 class TaskPoint:
     """A task-space target: a position ((2,) for planar arms, (3,) in space) and, for pose
-    tasks, a rotation matrix (3, 3) of the tip frame in the world frame."""
+    tasks, a rotation matrix (3, 3) of the tip frame in the world frame; for axis tasks, the
+    direction (3,) the tool axis must point along (world frame, unit)."""
 
     position: np.ndarray
     rotation: np.ndarray | None = None
+    axis: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", np.array(self.position, dtype=float))
         if self.rotation is not None:
             object.__setattr__(self, "rotation", np.array(self.rotation, dtype=float))
+        if self.axis is not None:
+            axis = np.array(self.axis, dtype=float)
+            object.__setattr__(self, "axis", axis / np.linalg.norm(axis))
 
-    def kernel_target(self) -> TargetArgs:
+    def kernel_target(self, tool_axis=None) -> TargetArgs:
         """(target_p (3,), target_r (3, 3)) as the compiled kernels take a target: planar
-        positions padded with z = 0, the identity when there is no rotation."""
+        positions padded with z = 0, the identity when there is no rotation; for an axis target
+        the columns b1, b2 (`axis_basis`) and the robot's `tool_axis` in the tip frame."""
         position = np.zeros(3)
         position[: len(self.position)] = self.position
+        if self.axis is not None:
+            b1, b2 = axis_basis(self.axis)
+            tool = np.array((0.0, 0.0, 1.0) if tool_axis is None else tool_axis, dtype=float)
+            return TargetArgs(target_p=position, target_r=np.ascontiguousarray(np.column_stack([b1, b2, tool])))
         rotation = np.eye(3) if self.rotation is None else np.ascontiguousarray(self.rotation, dtype=float)
         return TargetArgs(target_p=position, target_r=rotation)
 
@@ -73,11 +86,42 @@ class TaskPoint:
         out = {"position": self.position.tolist()}
         if self.rotation is not None:
             out["rotation"] = self.rotation.tolist()
+        if self.axis is not None:
+            out["axis"] = self.axis.tolist()
         return out
 
     @staticmethod
     def from_json(d: dict) -> TaskPoint:
-        return TaskPoint(position=d["position"], rotation=d.get("rotation"))
+        return TaskPoint(position=d["position"], rotation=d.get("rotation"), axis=d.get("axis"))
+
+
+def axis_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(b1, b2): an orthonormal basis of the plane orthogonal to the unit `axis` (3,), with
+    b1 × b2 = axis; a fixed function of the axis, so a target always has the same basis."""
+    a = np.asarray(axis, dtype=float)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    b1 = helper - (helper @ a) * a
+    b1 /= np.linalg.norm(b1)
+    return b1, np.cross(a, b1)
+
+
+def axis_error(tool: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """(..., 2) error of tool-axis directions (..., 3) against a target axis: -(b1·t, b2·t),
+    zero where t is along the axis, and also where it points the opposite way (not a solution:
+    see `axis_facing`)."""
+    b1, b2 = axis_basis(axis)
+    return -np.stack([tool @ b1, tool @ b2], axis=-1)
+
+
+def axis_facing(tool: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """(...) bool: the tool axes (..., 3) point within a quarter turn of the target axis."""
+    return tool @ np.asarray(axis, dtype=float) > 0.0
+
+
+def axis_error_norm(tool: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """(...) |axis_error| (= sin θ) within a quarter turn of the axis, the angle θ beyond."""
+    cos = np.clip(tool @ np.asarray(axis, dtype=float), -1.0, 1.0)
+    return np.where(cos > 0.0, np.linalg.norm(axis_error(tool, axis), axis=-1), np.arccos(cos))
 
 
 def orientation_error(actual: np.ndarray, desired: np.ndarray) -> np.ndarray:
@@ -152,7 +196,9 @@ class Kinematics:
         self._model = robot.model
         self._data = robot.model.createData()
         self._fid = robot.tip_frame
-        self._rows = {TaskKind.PLANAR: [0, 1], TaskKind.POSITION: [0, 1, 2], TaskKind.POSE: list(range(6))}[robot.task]
+        self._rows = {TaskKind.PLANAR: [0, 1], TaskKind.POSITION: [0, 1, 2], TaskKind.POSE: list(range(6)),
+                      TaskKind.AXIS: list(range(6))}[robot.task]
+        self._tool = np.asarray(robot.tool_axis, dtype=float)
         self._scale = robot.scale
 
     # --- task point and Jacobian -------------------------------------------------------------
@@ -167,11 +213,19 @@ class Kinematics:
             return TaskPoint(position=tip.translation[:2].copy())
         if self.robot.task is TaskKind.POSITION:
             return TaskPoint(position=tip.translation.copy())
+        if self.robot.task is TaskKind.AXIS:
+            return TaskPoint(position=tip.translation.copy(), axis=tip.rotation @ self._tool)
         return TaskPoint(position=tip.translation.copy(), rotation=tip.rotation.copy())
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """(m, n) task Jacobian: linear rows in world axes, then angular rows for pose tasks."""
+        """(m, n) task Jacobian: linear rows in world axes, then angular rows for pose tasks; for
+        axis tasks the two rows (t × b_k)ᵀ J_ω of the tool axis t's tilt about (b1, b2), a basis
+        orthogonal to t itself (the task's null space does not depend on the basis)."""
         jac = pin.computeFrameJacobian(self._model, self._data, q, self._fid, pin.LOCAL_WORLD_ALIGNED)
+        if self.robot.task is TaskKind.AXIS:
+            tool = self._data.oMf[self._fid].rotation @ self._tool
+            rows = np.array([np.cross(tool, b) for b in axis_basis(tool)])
+            return np.vstack([jac[:3], rows @ jac[3:]])
         return jac[self._rows]
 
     def _error_and_jacobian(self, q: np.ndarray, target: TaskPoint) -> tuple[np.ndarray, np.ndarray]:
@@ -181,6 +235,10 @@ class Kinematics:
         k = 2 if self.robot.task is TaskKind.PLANAR else 3
         err_p = (target.position - tip.translation[:k]) / self._scale
         jac_p = jac[:k] / self._scale
+        if self.robot.task is TaskKind.AXIS:
+            tool = tip.rotation @ self._tool
+            rows = np.array([np.cross(tool, b) for b in axis_basis(target.axis)])
+            return np.concatenate([err_p, axis_error(tool, target.axis)]), np.vstack([jac_p, rows @ jac[3:]])
         if self.robot.task is not TaskKind.POSE:
             return err_p, jac_p
         err_o = orientation_error(tip.rotation, target.rotation)
@@ -189,6 +247,8 @@ class Kinematics:
 
     def _facing(self, target: TaskPoint) -> bool:
         """The tip of the last `_error_and_jacobian` call faces the target (see `facing`)."""
+        if self.robot.task is TaskKind.AXIS:
+            return bool(axis_facing(self._data.oMf[self._fid].rotation @ self._tool, target.axis))
         if self.robot.task is not TaskKind.POSE:
             return True
         return bool(facing(self._data.oMf[self._fid].rotation, target.rotation))
@@ -326,7 +386,7 @@ def task_points_batch(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarr
     if robot.is_planar and robot.link_lengths is not None:
         return _planar_points(robot, q)[:, -1], None
     tip_p, tip_r = tip_batch(robot, q)
-    return tip_p, (tip_r if robot.task is TaskKind.POSE else None)
+    return tip_p, (tip_r if robot.task.oriented else None)
 
 
 def task_errors_batch(robot: Robot, q: np.ndarray, target: TaskPoint) -> np.ndarray:
@@ -335,6 +395,8 @@ def task_errors_batch(robot: Robot, q: np.ndarray, target: TaskPoint) -> np.ndar
     err = np.linalg.norm(target.position - pos[:, : len(target.position)], axis=-1) / robot.scale
     if robot.task is TaskKind.POSE:
         err = np.hypot(err, orientation_error_norm(rot, target.rotation))
+    elif robot.task is TaskKind.AXIS:
+        err = np.hypot(err, axis_error_norm(rot @ np.asarray(robot.tool_axis), target.axis))
     return err
 
 
@@ -349,7 +411,7 @@ def jacobians_batch(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray
         return pts[:, -1], None, jac
     origins, tip_p, tip_r, axes = _chain(robot, q, with_axes=True)
     jv = np.cross(axes, tip_p[:, None, :] - origins).transpose(0, 2, 1)
-    if robot.task is TaskKind.POSE:
+    if robot.task.oriented:  # axis tasks: the angular rows too (their two rows depend on the target)
         return tip_p, tip_r, np.concatenate([jv, axes.transpose(0, 2, 1)], axis=1)
     return tip_p, None, jv
 
@@ -394,6 +456,12 @@ def solve_ik_batch(
         jac[:, :k] /= scale
         if robot.task is TaskKind.POSE:
             err = np.concatenate([err, orientation_error(rot, target.rotation)], axis=1)
+        elif robot.task is TaskKind.AXIS:
+            tool = rot @ np.asarray(robot.tool_axis)
+            basis = np.stack(axis_basis(target.axis))  # (2, 3)
+            tilt = np.cross(tool[:, None, :], basis[None, :, :])  # (N, 2, 3): (t × b_k)
+            err = np.concatenate([err, axis_error(tool, target.axis)], axis=1)
+            jac = np.concatenate([jac[:, :3], tilt @ jac[:, 3:]], axis=1)
         if rows is not None:
             jac[np.arange(idx.size), :, rows[idx]] = 0.0
         norm = np.linalg.norm(err, axis=1)
@@ -401,6 +469,8 @@ def solve_ik_batch(
         done = norm < tol
         if robot.task is TaskKind.POSE:
             done &= facing(rot, target.rotation)  # (δo is 0 at a half turn too: iterate on)
+        elif robot.task is TaskKind.AXIS:
+            done &= axis_facing(rot @ np.asarray(robot.tool_axis), target.axis)
         active[idx[done]] = False
         converged[idx[done]] = True
         idx, jac, err, norm = idx[~done], jac[~done], err[~done], norm[~done]

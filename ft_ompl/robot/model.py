@@ -48,10 +48,18 @@ class TaskKind(enum.Enum):
     PLANAR = "planar"  # (x, y) of the tip in the arm's plane, m = 2
     POSITION = "position"  # (x, y, z) of the tip, m = 3
     POSE = "pose"  # position and orientation of the tip frame, m = 6
+    # the tool point's position and the direction of the tool axis (`Robot.tool_axis`), its roll
+    # about that axis free: an axis-symmetric tool (suction cup, drill, nozzle), m = 5
+    AXIS = "axis"
 
     @property
     def dim(self) -> int:
-        return {TaskKind.PLANAR: 2, TaskKind.POSITION: 3, TaskKind.POSE: 6}[self]
+        return {TaskKind.PLANAR: 2, TaskKind.POSITION: 3, TaskKind.AXIS: 5, TaskKind.POSE: 6}[self]
+
+    @property
+    def oriented(self) -> bool:
+        """Whether the task constrains the tip's orientation (pose, axis): its targets carry one."""
+        return self in (TaskKind.POSE, TaskKind.AXIS)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -112,6 +120,8 @@ class Robot:
     link_lengths: tuple[float, ...] | None = None  # planar arms only
     urdf_path: str | None = None  # for viewers that draw the URDF's meshes
     package_dirs: tuple[str, ...] = ()
+    # axis tasks: the tool axis, a unit vector in the tip frame (default its z axis)
+    tool_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
     def __post_init__(self) -> None:
         for arr in (self.limits, self.placement_rotations, self.placement_translations,
@@ -221,10 +231,18 @@ class Robot:
         link_radius: float | None = None,
         geometry: str | None = None,
         padding: float | None = None,
+        tool_axis: Sequence[float] | None = None,
     ) -> Robot:
         """A copy with other limits (radians), failure-prone joints (0-based), chain-capsule radius
-        (m), or collision geometry ("capsules", or "urdf" with `padding` m; see `geometry`)."""
+        (m), collision geometry ("capsules", or "urdf" with `padding` m; see `geometry`), or tool
+        axis (axis tasks: a direction in the tip frame, normalised here)."""
         robot = self
+        if tool_axis is not None:
+            axis = np.asarray(tool_axis, dtype=float)
+            norm = float(np.linalg.norm(axis)) if axis.shape == (3,) and np.isfinite(axis).all() else 0.0
+            if norm < 1e-9:
+                raise RobotError(f"the tool axis must be a non-zero direction [x, y, z], got {np.asarray(tool_axis).tolist()}")
+            robot = replace(robot, tool_axis=tuple(float(x) for x in axis / norm))
         if limits is not None:
             robot = replace(robot, limits=_check_limits(np.array(limits, dtype=float), robot.n))
         if failure_prone is not None:

@@ -130,17 +130,35 @@ def _parse_point(rd: FileReader, task: dict, which: str, robot: Robot) -> TaskPo
         raise rd.fail(key, "missing key (the task point)")
     value = task[which]
     dim = 2 if robot.is_planar else 3
+    axis = None
     if isinstance(value, dict):
-        rd.check_keys(value, key, {"position", "orientation_rpy_deg", "quaternion_xyzw", "quaternion_wxyz"})
+        rd.check_keys(value, key, {"position", "orientation_rpy_deg", "quaternion_xyzw", "quaternion_wxyz", "axis"})
         if "position" not in value:
             raise rd.fail(f"{key}.position", "missing key")
         position = rd.vector(value["position"], f"{key}.position", length=dim)
         rotation = _rotation(rd, value, key)
         pos_key = f"{key}.position"
+        if "axis" in value:
+            if robot.task is not TaskKind.AXIS:
+                raise rd.fail(f"{key}.axis", f"the robot's task is {robot.task.value}; a tool axis direction is part of "
+                                             "an axis task only ([robot] task = \"axis\")")
+            if rotation is not None:
+                raise rd.fail(f"{key}.axis", "give the tool axis direction or an orientation, not both")
+            axis = np.array(rd.vector(value["axis"], f"{key}.axis", length=3))
+            if not np.linalg.norm(axis) > 1e-9:
+                raise rd.fail(f"{key}.axis", "the direction [x, y, z] must not be zero")
     else:
         position = rd.vector(value, key, length=dim)
         rotation = None
         pos_key = key
+    if robot.task is TaskKind.AXIS:
+        if axis is None and rotation is None:
+            raise rd.fail(key, "an axis task needs the tool axis direction (axis = [x, y, z], or an orientation whose "
+                               "tool axis is used)")
+        if axis is None:  # an orientation: its tool axis is the target, its roll is dropped
+            axis = rotation @ np.asarray(robot.tool_axis)
+        _check_reach(rd, robot, np.array(position), pos_key)
+        return TaskPoint(position=position, axis=axis)
     if robot.task is TaskKind.POSE and rotation is None:
         raise rd.fail(key, "a pose task needs an orientation (orientation_rpy_deg, quaternion_xyzw or quaternion_wxyz)")
     if robot.task is not TaskKind.POSE and rotation is not None:

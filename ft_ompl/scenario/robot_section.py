@@ -18,7 +18,7 @@ __all__ = ["ROBOT_KEYS", "parse_robot", "parse_motion_limits"]
 
 ROBOT_KEYS = {"model", "links", "a", "d", "alpha_deg", "offset_deg", "urdf", "tip_frame", "package_dirs",
                "task", "tool_length", "link_radius", "geometry", "padding", "physical_limits_deg", "failure_prone",
-               "velocity_limits_deg", "acceleration_limits_deg"}
+               "velocity_limits_deg", "acceleration_limits_deg", "tool_axis"}
 
 
 def _parse_limits(rd: FileReader, value: Any, n: int) -> np.ndarray:
@@ -70,7 +70,7 @@ def parse_robot(rd: FileReader, data: dict, base_dir: Path | None) -> Robot:
         try:
             task = TaskKind(name)
         except ValueError:
-            raise rd.fail("robot.task", f"expected planar, position or pose, got {name!r}") from None
+            raise rd.fail("robot.task", f"expected planar, position, axis or pose, got {name!r}") from None
 
     def only_for(keys: set[str], which: str) -> None:
         for k in keys & set(r):
@@ -128,7 +128,7 @@ def parse_robot(rd: FileReader, data: dict, base_dir: Path | None) -> Robot:
                     raise rd.fail("robot.task", f"{model} is a planar arm; its task is 'planar'")
                 if model not in ("planar3r", "pa10_planar"):
                     if task is TaskKind.PLANAR:
-                        raise rd.fail("robot.task", f"{model} is a spatial arm; use 'position' or 'pose'")
+                        raise rd.fail("robot.task", f"{model} is a spatial arm; use 'position', 'axis' or 'pose'")
                     options["task"] = task
             robot = catalog_robot(model, **options)
         else:
@@ -151,6 +151,16 @@ def parse_robot(rd: FileReader, data: dict, base_dir: Path | None) -> Robot:
             if not 1 <= j <= robot.n:
                 raise rd.fail(f"{key}[{i}]", f"joint {j} does not exist (the arm has joints 1..{robot.n})")
         robot = robot.with_options(failure_prone=[j - 1 for j in joints])
+    if "tool_axis" in r:
+        if robot.task is not TaskKind.AXIS:
+            raise rd.fail("robot.tool_axis", f"only with task = 'axis' (the robot's task is {robot.task.value})")
+        try:
+            robot = robot.with_options(tool_axis=rd.vector(r["tool_axis"], "robot.tool_axis", length=3))
+        except RobotError as exc:
+            raise rd.fail("robot.tool_axis", str(exc)) from None
+    if robot.task is TaskKind.AXIS and robot.r != 1:
+        raise rd.fail("robot.task", f"an axis task (m = 5) on this {robot.n}-joint arm leaves r = {robot.r}; "
+                                    "planning supports r = 1 (a 6-joint arm such as the catalog's ur5 or ur10)")
     return robot
 
 

@@ -135,7 +135,7 @@ class _Tracer:
         self.max_samples = max_samples
         data = robot.kernel_data
         self.wraps, self.lo, self.hi = data.wraps, data.lo, data.hi
-        self.args = data.chain + target.kernel_target()
+        self.args = data.chain + target.kernel_target(robot.tool_axis)
         self._buffer = np.empty((max_samples, robot.n))
 
     def tangent(self, q: np.ndarray) -> np.ndarray | None:

@@ -44,4 +44,6 @@ STUDY_FIELDS = StudyFields(prefix="pk", fields={
 
 RECORD = MethodRecord(name="pk", summary=SUMMARY, planner="ft_ompl.methods.pk.ompl:plan_on_setup", codec=planfile.CODEC,
                       describe=describe, warm_up=warm_up, runtime_hook=runtime.hook, recheck=recheck.recheck,
-                      continuum_paths=recheck.continuum_paths, study_fields=STUDY_FIELDS)
+                      continuum_paths=recheck.continuum_paths, study_fields=STUDY_FIELDS,
+                      # its Cartesian straight line interpolates orientations: an axis task has none
+                      task_kinds=("planar", "position", "pose"))
