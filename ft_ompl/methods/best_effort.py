@@ -120,7 +120,9 @@ def plan_best_effort(scenario: Scenario, method: str = "surface", *, time_limit:
     hopeful = [j for j in requested if shares[j] > 0.0]
     attempts = 0
     for subset in _candidates(hopeful, shares):
-        if len(subset) == len(requested) or attempts >= max_attempts:
+        if attempts >= max_attempts:
+            break
+        if len(subset) == len(requested):
             continue  # the full set was planned first
         attempts += 1
         result = plan(scenario.with_failure_prone(subset), method, time_limit=time_limit)

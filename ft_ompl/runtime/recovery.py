@@ -223,7 +223,8 @@ class RecoveryContext:
             if hook is None:
                 why_not = f"no run-time hook for {self.plan.method} certificates"
         tolerance_of = self.plan.tolerance
-        if tolerance_of is not None and joint in {u.joint for u in tolerance_of.untolerated}:
+        untolerated = tolerance_of is not None and joint in {u.joint for u in tolerance_of.untolerated}
+        if untolerated:  # the certificate says nothing about this joint
             hook, why_not = None, f"joint {joint + 1} is not tolerated here (a partial plan)"
         if hook is not None:
             t1 = _time.perf_counter()
@@ -253,7 +254,7 @@ class RecoveryContext:
         path, why = self._replan(q_stop, joint, budget)
         timings["replan"] = 1e3 * (_time.perf_counter() - t2)
         if path is None:
-            if why_not.startswith(f"joint {joint + 1} is not tolerated"):
+            if untolerated:
                 return answer("not_found", f"no recovery: {why_not}, and none found within the budget ({budget:g} s): "
                                            f"{why}")
             return answer("not_found", f"no recovery found within the budget ({budget:g} s): {why}; "
