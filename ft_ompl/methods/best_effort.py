@@ -27,7 +27,6 @@ The result has status `partial`, the scenario with failure-prone set T (so its c
 from __future__ import annotations
 
 import itertools
-import math
 import time
 
 import numpy as np
@@ -66,13 +65,21 @@ def joint_shares(scenario: Scenario) -> tuple[dict[int, float], dict[int, str]]:
             continue
         shares[j] = float(nc_mask(starts, arcs, [j], robot.wraps).any(axis=1).mean())
         if shares[j] == 0.0:
-            lo, hi = np.degrees(starts[:, j].min()), np.degrees(starts[:, j].max())
-            goal = ", ".join(f"[{math.degrees(r[j, 0]):.0f}, {math.degrees(r[j, 1]):.0f}]"
-                             for r in (arc_ranges(a) for a in arcs[:4]))
-            more = f" and {len(arcs) - 4} more" if len(arcs) > 4 else ""
-            reasons[j] = (f"joint {j + 1}: its lock values on the free start set, [{lo:.0f}, {hi:.0f}] deg, never "
-                          f"meet the free goal arcs', {goal}{more} deg")
+            reasons[j] = (f"joint {j + 1}: its lock values on the free start set, {_ranges(found.start.arcs, j)} deg, "
+                          f"never meet the free goal arcs', {_ranges(arcs, j)} deg")
     return shares, reasons
+
+
+def _ranges(arcs, joint: int, most: int = 4) -> str:
+    """The ranges of `joint` over free arcs, in degrees, each once: "[a, b], [c, d] and 3 more"."""
+    seen: list[str] = []
+    for arc in arcs:
+        lo, hi = np.degrees(arc_ranges(arc)[joint])
+        text = f"[{lo:.0f}, {hi:.0f}]"
+        if text not in seen:
+            seen.append(text)
+    more = f" and {len(seen) - most} more" if len(seen) > most else ""
+    return ", ".join(seen[:most]) + more
 
 
 def _candidates(joints: list[int], shares: dict[int, float]) -> list[tuple[int, ...]]:
