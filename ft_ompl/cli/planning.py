@@ -66,10 +66,14 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
         result = plan_best_effort(sc, args.method, time_limit=args.time_limit, helper=helper)
     else:
         result = plan(sc, args.method, time_limit=args.time_limit, helper=helper)
+    optimal = None
+    if args.time_optimal and not args.trajectory:
+        raise InputError("--time-optimal goes with --trajectory")
     if args.trajectory and result.path is not None:
-        from ft_ompl.runtime.trajectory import plan_trajectory
+        from ft_ompl.runtime.brake_safety import brake_safe_trajectory, time_optimal_trajectory
 
-        result.trajectory = plan_trajectory(result)
+        optimal, _ = time_optimal_trajectory(result)
+        result.trajectory = optimal if args.time_optimal else brake_safe_trajectory(result)[0]
     out = plan_to_json(result, full=True)  # the --json contract (docs/design.md §13): dense paths included
     if args.out:
         try:
@@ -90,9 +94,13 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
         lines += [f"    {u.reason}; recovered anyway at {100 * u.coverage:.0f}% of {u.checked} states along the path "
                   f"(sampled replans, no guarantee)" for u in result.tolerance.untolerated]
     if result.trajectory is not None:
-        lim = result.trajectory.limits
-        lines.append(f"  trajectory: {result.trajectory.duration:.3f} s, {len(result.trajectory.t)} samples "
-                     f"(limits from {lim.source})")
+        from ft_ompl.runtime.brake_safety import BrakeCheck
+
+        traj, lim = result.trajectory, result.trajectory.limits
+        compared = "" if traj is optimal else f"; time-optimal {optimal.duration:.3f} s"
+        lines.append(f"  trajectory: {traj.duration:.3f} s, {len(traj.t)} samples, {traj.timing.replace('_', '-')} timing "
+                     f"(limits from {lim.source}{compared})")
+        lines.append("  braking after a lock: " + BrakeCheck.describe_json(traj.brake))
     if result.certificate is not None:
         lines.append("  guarantee: " + result.certificate.guarantee.describe())
     elif sc.planner.conservative and st.get("continuum_last_failure"):
@@ -142,7 +150,12 @@ def add_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grid-refine", type=int, metavar="N", help="grid: halve the box side up to N times while "
                                                                  "undecided (default: the scenario's grid_refine, 0)")
     p.add_argument("--trajectory", action="store_true",
-                   help="add the nominal trajectory (t, q, qd, qdd under the joint velocity/acceleration limits)")
+                   help="add the nominal trajectory (t, q, qd, qdd under the joint velocity/acceleration limits), "
+                        "timed so that after any failure-prone lock every joint can brake inside a box the continuum "
+                        "bounds show free (brake-safe)")
+    p.add_argument("--time-optimal", action="store_true",
+                   help="with --trajectory: the time-optimal timing instead (its braking check is reported, "
+                        "usually not brake-safe)")
 
 
 def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:

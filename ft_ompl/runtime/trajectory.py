@@ -39,7 +39,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -174,6 +174,10 @@ class Trajectory:
     qdd: np.ndarray
     limits: MotionLimits
     blend: float = 0.0
+    # how it was timed: "time_optimal" (the limits alone) or "brake_safe" (also the braking caps
+    # of `ft_ompl.runtime.brake_safety`); `brake` is that check's outcome (`BrakeCheck.to_json`)
+    timing: str = "time_optimal"
+    brake: dict | None = None
 
     @property
     def duration(self) -> float:
@@ -204,14 +208,28 @@ class Trajectory:
                           qdd=np.vstack([self.qdd, other.qdd[1:]]), limits=self.limits, blend=max(self.blend, other.blend))
 
     def to_json(self) -> dict:
-        return {"duration_s": self.duration, "t": self.t.tolist(), "q": self.q.tolist(), "qd": self.qd.tolist(),
-                "qdd": self.qdd.tolist(), "limits": self.limits.to_json(), "blend_deg": math.degrees(self.blend)}
+        out = {"duration_s": self.duration, "t": self.t.tolist(), "q": self.q.tolist(), "qd": self.qd.tolist(),
+               "qdd": self.qdd.tolist(), "limits": self.limits.to_json(), "blend_deg": math.degrees(self.blend),
+               "timing": self.timing}
+        if self.brake is not None:
+            out["brake_check"] = self.brake
+        return out
 
     @staticmethod
     def from_json(d: dict) -> Trajectory:
+        timing = d.get("timing", "time_optimal")
+        if timing not in TIMINGS:
+            raise ValueError(f"timing {timing!r} is not one of {', '.join(TIMINGS)}")
+        brake = d.get("brake_check")
+        if brake is not None and not (isinstance(brake, dict) and isinstance(brake.get("brake_safe"), bool)):
+            raise ValueError("brake_check must be an object with a boolean brake_safe")
         return Trajectory(t=np.array(d["t"], dtype=float), q=np.array(d["q"], dtype=float),
                           qd=np.array(d["qd"], dtype=float), qdd=np.array(d["qdd"], dtype=float),
-                          limits=MotionLimits.from_json(d["limits"]), blend=math.radians(d.get("blend_deg", 0.0)))
+                          limits=MotionLimits.from_json(d["limits"]), blend=math.radians(d.get("blend_deg", 0.0)),
+                          timing=timing, brake=brake)
+
+
+TIMINGS = ("time_optimal", "brake_safe")
 
 
 def _still(q: np.ndarray, limits: MotionLimits) -> Trajectory:
@@ -224,7 +242,7 @@ SHARP_CORNER_DEG = 45.0  # corners turning more than this are stopped at, not bl
 
 
 def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: float = DEFAULT_DT,
-                simplify_tolerance: float = 0.0) -> Trajectory:
+                simplify_tolerance: float = 0.0, speed_cap=None) -> Trajectory:
     """The time-optimal rest-to-rest trajectory along the polyline `points` (M, n), simplified
     first (`simplify`, within `simplify_tolerance`: fewer corners to blend and to time), with
     corner blends of at most `blend` rad, sampled every `dt` s (and at the end). Every sample is
@@ -233,7 +251,12 @@ def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: f
     The arm stops exactly at corners sharper than `SHARP_CORNER_DEG` (a reversal, e.g. after
     braking, cannot be blended well: TOPP-RA is badly conditioned where the path speed vanishes)
     and the pieces between are timed one by one; a piece TOPP-RA cannot time is split at its
-    middle vertex, down to single segments, which are timed in closed form."""
+    middle vertex, down to single segments, which are timed in closed form.
+
+    `speed_cap(q, dq)` (configurations and path tangents (M, n) -> velocity limits (M, n), rad/s)
+    lowers the velocity limits along the path where it is evaluated: at TOPP-RA's grid points
+    (linear in between), at a segment's samples for the closed form (their smallest). Used for
+    brake-safe timing (`ft_ompl.runtime.brake_safety`)."""
     pts = simplify(points, simplify_tolerance)
     keep = np.concatenate([[True], np.abs(np.diff(pts, axis=0)).max(axis=1) > 0.0])
     pts = pts[keep]
@@ -245,23 +268,27 @@ def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: f
     cuts = [0, *sharp.tolist(), len(pts) - 1]
     out: Trajectory | None = None
     for a, b in zip(cuts[:-1], cuts[1:]):
-        piece = _piece(pts[a : b + 1], limits, blend, dt)
+        piece = _piece(pts[a : b + 1], limits, blend, dt, speed_cap)
         out = piece if out is None else out.then(piece)
     fixed = (pts == pts[0]).all(axis=0)  # joints that never move: exact
     out.q[:, fixed] = pts[0, fixed]
     return Trajectory(t=out.t, q=out.q, qd=out.qd, qdd=out.qdd, limits=limits, blend=float(blend + simplify_tolerance))
 
 
-def _piece(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float) -> Trajectory:
+def _piece(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float, speed_cap=None) -> Trajectory:
     """One rest-to-rest piece: TOPP-RA on the blended polyline, else split (see `parametrize`)."""
     if len(pts) == 2:
+        if speed_cap is not None:  # the segment's slowest point caps the whole segment
+            along = pts[0] + np.linspace(0.0, 1.0, 9)[:, None] * (pts[1] - pts[0])
+            caps = speed_cap(along, np.broadcast_to(pts[1] - pts[0], along.shape))
+            limits = replace(limits, velocity=np.minimum(np.asarray(limits.velocity), caps.min(axis=0)))
         return _line(pts[0], pts[1], limits, dt)
     try:
-        return _toppra(pts, limits, blend, dt)
+        return _toppra(pts, limits, blend, dt, speed_cap)
     except RuntimeError:
         m = len(pts) // 2
         log.debug("TOPP-RA could not time a piece of %d vertices: split at vertex %d", len(pts), m)
-        return _piece(pts[: m + 1], limits, blend, dt).then(_piece(pts[m:], limits, blend, dt))
+        return _piece(pts[: m + 1], limits, blend, dt, speed_cap).then(_piece(pts[m:], limits, blend, dt, speed_cap))
 
 
 def _line(a: np.ndarray, b: np.ndarray, limits: MotionLimits, dt: float) -> Trajectory:
@@ -326,7 +353,7 @@ def _seidel_toppra() -> type:
     return SeidelTOPPRA
 
 
-def _toppra(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float) -> Trajectory:
+def _toppra(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float, speed_cap=None) -> Trajectory:
     """TOPP-RA (seidel solver) on the blended polyline; RuntimeError if it fails."""
     path = BlendedPath(pts, blend)
     if path.length <= 0.0:
@@ -334,6 +361,17 @@ def _toppra(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float) -> T
     constraints = list(_toppra_constraints(np.ascontiguousarray(limits.velocity, dtype=float).tobytes(),
                                            np.ascontiguousarray(limits.acceleration, dtype=float).tobytes()))
     grid = path.gridpoints()
+    if speed_cap is not None:
+        import toppra.constraint as tc
+
+        caps = np.minimum(np.asarray(speed_cap(path(grid, 0), path(grid, 1)), dtype=float),
+                          np.asarray(limits.velocity, dtype=float))
+
+        def vlim(s_value):
+            c = np.array([np.interp(s_value, grid, caps[:, k]) for k in range(caps.shape[1])])
+            return np.column_stack([-c, c])
+
+        constraints[0] = tc.JointVelocityConstraintVarying(vlim)
     instance = _seidel_toppra()(constraints, path, grid)
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or not np.isfinite(sd).all() or not (sd > 0).any():

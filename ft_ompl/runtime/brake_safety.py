@@ -1,0 +1,181 @@
+"""Can a moving arm brake after a lock? A check of a timed nominal path (docs/design.md §19).
+
+A certificate is about paths: wherever the arm is when joint j locks, a recovery exists from
+there. A moving arm cannot stop where it is. Model: at the lock joint j stops at once; every
+other joint k decelerates at its acceleration limit a_k and travels at most q̇_k²/(2 a_k). So the
+braking motion stays in the box around q(t) with those half-widths (0 for joint j), and from
+the rest state the arm can go straight back to q(t) with q_j held (the box is convex) and follow
+the certificate's recovery.
+
+`brake_check` tests, at every sample of a trajectory and for every failure-prone joint, a
+sufficient condition for that box to be collision free and within the limits: every clearance
+group's clearance at q(t) exceeds its displacement bound over the box (the continuum bounds of
+`ft_ompl.checking.continuum`, with the levers at q(t)). Where the test fails the box may still be
+free; where it holds, every configuration of the box is free. The check is about the samples of
+the trajectory (its dt); between them the speeds change by at most one step of acceleration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ft_ompl.plans.validator import make_validator
+from ft_ompl.runtime.trajectory import Trajectory, parametrize, scenario_limits
+from ft_ompl.scenario.definition import Scenario
+
+__all__ = ["BrakeCheck", "braking_half_widths", "brake_check", "speed_caps", "brake_safe_trajectory",
+           "time_optimal_trajectory"]
+
+
+def braking_half_widths(trajectory: Trajectory, joint: int) -> np.ndarray:
+    """(K, n) rad: how far each joint travels while braking from each sample's velocity at its
+    acceleration limit, with `joint` locked (0 for it)."""
+    half = trajectory.qd ** 2 / (2.0 * np.asarray(trajectory.limits.acceleration, dtype=float))
+    half[:, joint] = 0.0
+    return half
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class BrakeCheck:
+    """`safe[k, i]`: the braking box at sample k with joint `joints[i]` locked passed the test."""
+
+    times: np.ndarray
+    joints: tuple[int, ...]
+    safe: np.ndarray
+
+    @property
+    def brake_safe(self) -> bool:
+        return bool(self.safe.all())
+
+    def unsafe_intervals(self) -> list[tuple[int, float, float]]:
+        """(joint, first time, last time) of each run of samples that failed the test (s)."""
+        out = []
+        for i, joint in enumerate(self.joints):
+            bad = ~self.safe[:, i]
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
+            out += [(joint, float(self.times[a]), float(self.times[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
+        return sorted(out, key=lambda x: (x[1], x[0]))
+
+    def share_unsafe(self) -> float:
+        """The share of (sample, joint) pairs that failed the test."""
+        return float((~self.safe).mean()) if self.safe.size else 0.0
+
+    @staticmethod
+    def describe_json(data: dict | None) -> str:
+        """`describe` of a stored check (a plan file's `trajectory.brake_check`)."""
+        if data is None:
+            return "not checked"
+        if data["brake_safe"]:
+            return f"brake-safe at every sample (every failure-prone lock: {data['samples']} samples)"
+        runs = data.get("unsafe", [])
+        shown = "; ".join(f"joint {r['joint']} locked at t = {r['from_s']:.2f}-{r['to_s']:.2f} s" for r in runs[:4])
+        more = f" and {len(runs) - 4} more" if len(runs) > 4 else ""
+        return (f"not brake-safe: {100 * data['share_unsafe']:.1f}% of moving locks fail the braking-box test "
+                f"({shown}{more})")
+
+    def describe(self) -> str:
+        return BrakeCheck.describe_json(self.to_json())
+
+    def to_json(self) -> dict:
+        return {"brake_safe": self.brake_safe, "samples": len(self.times), "share_unsafe": self.share_unsafe(),
+                "unsafe": [{"joint": j + 1, "from_s": a, "to_s": b} for j, a, b in self.unsafe_intervals()]}
+
+
+def brake_check(scenario: Scenario, trajectory: Trajectory, joints=None) -> BrakeCheck:
+    """The braking-box test (module docstring) at every sample of `trajectory`, for each of
+    `joints` (0-based; default the scenario's failure-prone joints)."""
+    robot = scenario.robot
+    joints = tuple(robot.failure_prone if joints is None else joints)
+    validator = make_validator(scenario, conservative=True)
+    links = validator.links
+    data = validator.group_clearance(np.ascontiguousarray(trajectory.q))
+    clear, levers = links.clearance(data), links.levers_at(data)
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    safe = np.zeros((len(trajectory.t), len(joints)), dtype=bool)
+    for i, joint in enumerate(joints):
+        half = braking_half_widths(trajectory, joint)
+        inside = ((trajectory.q - half >= lo) & (trajectory.q + half <= hi)).all(axis=1)
+        safe[:, i] = inside & (clear > links.bound_spread(half, levers)).all(axis=1)
+    return BrakeCheck(times=np.asarray(trajectory.t, dtype=float), joints=joints, safe=safe)
+
+
+def _passes(links, clear, levers, half, q, lo, hi) -> np.ndarray:
+    inside = ((q - half >= lo) & (q + half <= hi)).all(axis=-1)
+    return inside & (clear > links.bound_spread(half, levers)).all(axis=-1)
+
+
+def speed_caps(scenario: Scenario, q: np.ndarray, dq: np.ndarray, *, steps: int = 16) -> np.ndarray:
+    """(M, n) velocity caps (rad/s) at configurations q (M, n) moving along tangents dq (M, n):
+    with u the unit tangent, the largest path speed v (to 1/2^steps of the largest the joint
+    limits allow) such that the braking box of the velocities v·u passes the test with no joint
+    locked (a box that holds every failure-prone lock's box), as v·|u_k| per joint; 0 where even
+    rest fails."""
+    robot = scenario.robot
+    limits = scenario_limits(scenario)
+    validator = make_validator(scenario, conservative=True)
+    links = validator.links
+    q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+    u = np.abs(np.atleast_2d(np.asarray(dq, dtype=float)))
+    u = u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+    data = validator.group_clearance(q)
+    clear, levers = links.clearance(data), links.levers_at(data)
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    vel, acc = np.asarray(limits.velocity), np.asarray(limits.acceleration)
+    with np.errstate(divide="ignore"):
+        top = np.min(np.where(u > 0, vel / u, np.inf), axis=1)  # the path speed the joint limits allow
+    top = np.where(np.isfinite(top), top, 0.0)
+    def passes(speed: np.ndarray) -> np.ndarray:
+        return _passes(links, clear, levers, (speed[:, None] * u) ** 2 / (2.0 * acc), q, lo, hi)
+
+    low = np.where(passes(top), top, 0.0)  # full speed where it passes, else bisect from rest
+    high = top.copy()
+    for _ in range(steps):
+        mid = 0.5 * (low + high)
+        passed = passes(mid)
+        low, high = np.where(passed, mid, low), np.where(passed, high, mid)
+    return low[:, None] * u
+
+
+def brake_safe_trajectory(result, *, dt: float | None = None) -> tuple[Trajectory, BrakeCheck, float]:
+    """The nominal path of a plan timed under the velocity and acceleration limits and, along
+    the path, the braking caps of `speed_caps`; then slowed uniformly (a factor found by
+    bisection) until every sample passes `brake_check`. Returns (trajectory, its check, the
+    uniform factor applied, 1.0 when none was needed). If a sample fails even at rest speed
+    (its clearance is not positive) the check says so and the trajectory is the capped one."""
+    from ft_ompl.runtime.trajectory import DEFAULT_DT
+
+    sc = result.scenario
+    res = float(sc.planner.collision_resolution)
+    floor = 1e-3 * np.asarray(scenario_limits(sc).velocity)  # 0 would stall TOPP-RA; the final check decides
+
+    def cap(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return np.maximum(speed_caps(sc, q, dq), floor)
+
+    traj = parametrize(result.path, scenario_limits(sc), dt=dt or DEFAULT_DT, blend=0.5 * res, speed_cap=cap)
+    check = brake_check(sc, traj)
+    if check.brake_safe:
+        return replace(traj, timing="brake_safe", brake=check.to_json()), check, 1.0
+    low, high = 0.0, 1.0  # the largest uniform speed factor that passes, by bisection
+    best = None
+    for _ in range(14):
+        mid = 0.5 * (low + high)
+        slowed = replace(traj, t=traj.t / mid, qd=traj.qd * mid, qdd=traj.qdd * mid * mid)
+        c = brake_check(sc, slowed)
+        if c.brake_safe:
+            low, best = mid, (slowed, c)
+        else:
+            high = mid
+    if best is None:  # some sample fails even at rest speed: no brake-safe timing of this path
+        return replace(traj, timing="brake_safe", brake=check.to_json()), check, 1.0
+    return replace(best[0], timing="brake_safe", brake=best[1].to_json()), best[1], low
+
+
+def time_optimal_trajectory(result) -> tuple[Trajectory, BrakeCheck]:
+    """The time-optimal nominal trajectory (`plan_trajectory`) with its braking-box check."""
+    from ft_ompl.runtime.trajectory import plan_trajectory
+
+    traj = plan_trajectory(result)
+    check = brake_check(result.scenario, traj)
+    return replace(traj, timing="time_optimal", brake=check.to_json()), check
