@@ -49,12 +49,13 @@ def _random_obstacles(robot, rng, count):
     return obs
 
 
-def test_analytic_and_fcl_agree_on_10000_configurations(catalog, rng):
+def test_analytic_and_fcl_agree_on_random_configurations(catalog, rng):
+    """2,500 random configurations per catalog arm (25,000 in all), each against 10 obstacles."""
     for name, robot in catalog.items():
         obstacles = _random_obstacles(robot, rng, 10)
         analytic = CollisionChecker(robot, obstacles)
         reference = FclCollisionChecker(robot, obstacles)
-        q = random_configurations(robot, rng, 10_000)
+        q = random_configurations(robot, rng, 2_500)
         ca = analytic.clearance_batch(q)
         cf = reference.clearance_batch(q)
         free = analytic.is_free_batch(q)

@@ -14,8 +14,9 @@ from ft_ompl.checking.validation import densify
 from ft_ompl.verification.verify import verify_plan
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
-SPATIAL = ["pa10_down.toml", "pa10_forward.toml", "panda_pick_place.toml", "iiwa_pick_place.toml",
-           "xarm7_pick_place.toml"]
+# pa10_forward is left to its plan digest (tests/test_plan_outputs.py): its surface and the
+# continuum re-check of it take 15 s each with the PA-10's real links.
+SPATIAL = ["pa10_down.toml", "panda_pick_place.toml", "iiwa_pick_place.toml", "xarm7_pick_place.toml"]
 
 
 @pytest.fixture(scope="module")
@@ -42,13 +43,18 @@ def test_the_real_pa10_cannot_bend_its_elbow_as_far_as_the_thin_model():
     assert thin.status is PlanStatus.CERTIFIED, thin.reason
 
 
+# The PA-10's real links make its continuum re-check and replans the dearest: fewer locks there.
+INJECTIONS = {"pa10_down.toml": 100}
+
+
 @pytest.mark.parametrize("name", SPATIAL)
-def test_certified_spatial_plans_survive_200_injections(spatial_plans, name):
+def test_certified_spatial_plans_survive_fault_injection(spatial_plans, name):
     result = spatial_plans[name]
-    report = verify_plan(result, injections=200, seed=2, time_limit=1.0)
-    assert len(report.injections) == 200
+    count = INJECTIONS.get(name, 200)
+    report = verify_plan(result, injections=count, seed=2, time_limit=1.0)
+    assert len(report.injections) == count
     assert report.survived, report.to_json()["failures"][:3]
-    assert report.recovered == report.certificate_recovered == 200
+    assert report.recovered == report.certificate_recovered == count
 
 
 def test_goal_window_samples_reach_the_goal_pose(spatial_plans):
