@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ft_ompl.plans.validator import make_validator
-from ft_ompl.runtime.trajectory import Trajectory, parametrize, scenario_limits
+from ft_ompl.runtime.trajectory import DEFAULT_DT, Trajectory, parametrize, plan_trajectory, scenario_limits
 from ft_ompl.scenario.definition import Scenario
 
 __all__ = ["BrakeCheck", "braking_half_widths", "brake_check", "speed_caps", "brake_safe_trajectory",
@@ -75,59 +75,69 @@ class BrakeCheck:
         return (f"not brake-safe: {100 * data['share_unsafe']:.1f}% of moving locks fail the braking-box test "
                 f"({shown}{more})")
 
-    def describe(self) -> str:
-        return BrakeCheck.describe_json(self.to_json())
-
     def to_json(self) -> dict:
         return {"brake_safe": self.brake_safe, "samples": len(self.times), "share_unsafe": self.share_unsafe(),
                 "unsafe": [{"joint": j + 1, "from_s": a, "to_s": b} for j, a, b in self.unsafe_intervals()]}
 
 
-def brake_check(scenario: Scenario, trajectory: Trajectory, joints=None) -> BrakeCheck:
-    """The braking-box test (module docstring) at every sample of `trajectory`, for each of
-    `joints` (0-based; default the scenario's failure-prone joints)."""
-    robot = scenario.robot
-    joints = tuple(robot.failure_prone if joints is None else joints)
-    validator = make_validator(scenario, conservative=True)
-    links = validator.links
-    data = validator.group_clearance(np.ascontiguousarray(trajectory.q))
-    clear, levers = links.clearance(data), links.levers_at(data)
-    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+class _BrakingBoxes:
+    """The box test of one scenario: its conservative validator (clearance groups and their
+    displacement bounds) and limits, built once for every box a timing tests."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        validator = make_validator(scenario, conservative=True)
+        self.validator, self.links = validator, validator.links
+        self.lo, self.hi = scenario.robot.limits[:, 0], scenario.robot.limits[:, 1]
+
+    def at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(clearances (M, G), levers (M, n, L)) at configurations (M, n): what every box around
+        them is tested against, whatever its size."""
+        data = self.validator.group_clearance(np.ascontiguousarray(np.atleast_2d(q), dtype=float))
+        return self.links.clearance(data), self.links.levers_at(data)
+
+    def passes(self, q: np.ndarray, around: tuple[np.ndarray, np.ndarray], half: np.ndarray) -> np.ndarray:
+        """(M,) bool: the boxes of half-widths half (M, n) around q (M, n) (`at(q)` given as
+        `around`) lie within the limits and pass the clearance test."""
+        clear, levers = around
+        inside = ((q - half >= self.lo) & (q + half <= self.hi)).all(axis=-1)
+        return inside & (clear > self.links.bound_spread(half, levers)).all(axis=-1)
+
+
+def _check(boxes: _BrakingBoxes, trajectory: Trajectory, joints: tuple[int, ...], around) -> BrakeCheck:
     safe = np.zeros((len(trajectory.t), len(joints)), dtype=bool)
     for i, joint in enumerate(joints):
-        half = braking_half_widths(trajectory, joint)
-        inside = ((trajectory.q - half >= lo) & (trajectory.q + half <= hi)).all(axis=1)
-        safe[:, i] = inside & (clear > links.bound_spread(half, levers)).all(axis=1)
+        safe[:, i] = boxes.passes(trajectory.q, around, braking_half_widths(trajectory, joint))
     return BrakeCheck(times=np.asarray(trajectory.t, dtype=float), joints=joints, safe=safe)
 
 
-def _passes(links, clear, levers, half, q, lo, hi) -> np.ndarray:
-    inside = ((q - half >= lo) & (q + half <= hi)).all(axis=-1)
-    return inside & (clear > links.bound_spread(half, levers)).all(axis=-1)
+def brake_check(scenario: Scenario, trajectory: Trajectory, joints=None) -> BrakeCheck:
+    """The braking-box test (module docstring) at every sample of `trajectory`, for each of
+    `joints` (0-based; default the scenario's failure-prone joints)."""
+    boxes = _BrakingBoxes(scenario)
+    joints = tuple(scenario.robot.failure_prone if joints is None else joints)
+    return _check(boxes, trajectory, joints, boxes.at(trajectory.q))
 
 
-def speed_caps(scenario: Scenario, q: np.ndarray, dq: np.ndarray, *, steps: int = 16) -> np.ndarray:
+def speed_caps(scenario: Scenario, q: np.ndarray, dq: np.ndarray, *, steps: int = 16,
+               boxes: _BrakingBoxes | None = None) -> np.ndarray:
     """(M, n) velocity caps (rad/s) at configurations q (M, n) moving along tangents dq (M, n):
     with u the unit tangent, the largest path speed v (to 1/2^steps of the largest the joint
     limits allow) such that the braking box of the velocities v·u passes the test with no joint
     locked (a box that holds every failure-prone lock's box), as v·|u_k| per joint; 0 where even
     rest fails."""
-    robot = scenario.robot
+    boxes = boxes or _BrakingBoxes(scenario)
     limits = scenario_limits(scenario)
-    validator = make_validator(scenario, conservative=True)
-    links = validator.links
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
     u = np.abs(np.atleast_2d(np.asarray(dq, dtype=float)))
     u = u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
-    data = validator.group_clearance(q)
-    clear, levers = links.clearance(data), links.levers_at(data)
-    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    around = boxes.at(q)
     vel, acc = np.asarray(limits.velocity), np.asarray(limits.acceleration)
     with np.errstate(divide="ignore"):
         top = np.min(np.where(u > 0, vel / u, np.inf), axis=1)  # the path speed the joint limits allow
     top = np.where(np.isfinite(top), top, 0.0)
+
     def passes(speed: np.ndarray) -> np.ndarray:
-        return _passes(links, clear, levers, (speed[:, None] * u) ** 2 / (2.0 * acc), q, lo, hi)
+        return boxes.passes(q, around, (speed[:, None] * u) ** 2 / (2.0 * acc))
 
     low = np.where(passes(top), top, 0.0)  # full speed where it passes, else bisect from rest
     high = top.copy()
@@ -144,17 +154,18 @@ def brake_safe_trajectory(result, *, dt: float | None = None) -> tuple[Trajector
     bisection) until every sample passes `brake_check`. Returns (trajectory, its check, the
     uniform factor applied, 1.0 when none was needed). If a sample fails even at rest speed
     (its clearance is not positive) the check says so and the trajectory is the capped one."""
-    from ft_ompl.runtime.trajectory import DEFAULT_DT
-
     sc = result.scenario
     res = float(sc.planner.collision_resolution)
+    boxes = _BrakingBoxes(sc)
+    joints = tuple(sc.robot.failure_prone)
     floor = 1e-3 * np.asarray(scenario_limits(sc).velocity)  # 0 would stall TOPP-RA; the final check decides
 
     def cap(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        return np.maximum(speed_caps(sc, q, dq), floor)
+        return np.maximum(speed_caps(sc, q, dq, boxes=boxes), floor)
 
     traj = parametrize(result.path, scenario_limits(sc), dt=dt or DEFAULT_DT, blend=0.5 * res, speed_cap=cap)
-    check = brake_check(sc, traj)
+    around = boxes.at(traj.q)  # a uniform slow-down keeps the samples' configurations
+    check = _check(boxes, traj, joints, around)
     if check.brake_safe:
         return replace(traj, timing="brake_safe", brake=check.to_json()), check, 1.0
     low, high = 0.0, 1.0  # the largest uniform speed factor that passes, by bisection
@@ -162,7 +173,7 @@ def brake_safe_trajectory(result, *, dt: float | None = None) -> tuple[Trajector
     for _ in range(14):
         mid = 0.5 * (low + high)
         slowed = replace(traj, t=traj.t / mid, qd=traj.qd * mid, qdd=traj.qdd * mid * mid)
-        c = brake_check(sc, slowed)
+        c = _check(boxes, slowed, joints, around)
         if c.brake_safe:
             low, best = mid, (slowed, c)
         else:
@@ -174,8 +185,6 @@ def brake_safe_trajectory(result, *, dt: float | None = None) -> tuple[Trajector
 
 def time_optimal_trajectory(result) -> tuple[Trajectory, BrakeCheck]:
     """The time-optimal nominal trajectory (`plan_trajectory`) with its braking-box check."""
-    from ft_ompl.runtime.trajectory import plan_trajectory
-
     traj = plan_trajectory(result)
     check = brake_check(result.scenario, traj)
     return replace(traj, timing="time_optimal", brake=check.to_json()), check
