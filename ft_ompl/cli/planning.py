@@ -40,6 +40,8 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
     why = record.check_task(sc)
     if why:
         raise InputError(f"{why} (choose another --method)")
+    if args.time_optimal and not args.trajectory:
+        raise InputError("--time-optimal goes with --trajectory")
     given = [name for name in ("grid_step_deg", "grid_refine") if getattr(args, name) is not None]
     if any(name not in record.cli_options for name in given):
         flags = " and ".join("--" + n.replace("_", "-") for n in given)
@@ -66,14 +68,16 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
         result = plan_best_effort(sc, args.method, time_limit=args.time_limit, helper=helper)
     else:
         result = plan(sc, args.method, time_limit=args.time_limit, helper=helper)
-    optimal = None
-    if args.time_optimal and not args.trajectory:
-        raise InputError("--time-optimal goes with --trajectory")
+    optimal_s = None  # the time-optimal duration beside a brake-safe trajectory
     if args.trajectory and result.path is not None:
         from ft_ompl.runtime.brake_safety import brake_safe_trajectory, time_optimal_trajectory
+        from ft_ompl.runtime.trajectory import plan_trajectory
 
-        optimal, _ = time_optimal_trajectory(result)
-        result.trajectory = optimal if args.time_optimal else brake_safe_trajectory(result)[0]
+        if args.time_optimal:
+            result.trajectory, _ = time_optimal_trajectory(result)
+        else:
+            result.trajectory = brake_safe_trajectory(result)[0]
+            optimal_s = plan_trajectory(result).duration
     out = plan_to_json(result, full=True)  # the --json contract (docs/design.md §13): dense paths included
     if args.out:
         try:
@@ -97,7 +101,7 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
         from ft_ompl.runtime.brake_safety import BrakeCheck
 
         traj, lim = result.trajectory, result.trajectory.limits
-        compared = "" if traj is optimal else f"; time-optimal {optimal.duration:.3f} s"
+        compared = "" if optimal_s is None else f"; time-optimal {optimal_s:.3f} s"
         lines.append(f"  trajectory: {traj.duration:.3f} s, {len(traj.t)} samples, {traj.timing.replace('_', '-')} timing "
                      f"(limits from {lim.source}{compared})")
         lines.append("  braking after a lock: " + BrakeCheck.describe_json(traj.brake))
