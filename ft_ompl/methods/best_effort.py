@@ -38,7 +38,7 @@ from ft_ompl.plans.tolerance import Tolerance, Untolerated
 from ft_ompl.plans.validator import make_validator
 from ft_ompl.scenario.definition import Scenario
 from ft_ompl.selfmotion.necessary import arc_ranges, nc_mask
-from ft_ompl.selfmotion.scenario_manifolds import scenario_manifolds
+from ft_ompl.selfmotion.scenario_manifolds import ScenarioManifolds, scenario_manifolds
 from ft_ompl.verification.verify import lock_recovered, plan_goal_manifolds
 
 __all__ = ["plan_best_effort", "joint_shares", "BEST_EFFORT_METHODS", "RETRY_STATUSES"]
@@ -50,11 +50,12 @@ BEST_EFFORT_METHODS = ("surface", "lazy", "pk")
 RETRY_STATUSES = (PlanStatus.NO_FEASIBLE_START, PlanStatus.NO_SURFACE, PlanStatus.NO_TOLERANT_PATH)
 
 
-def joint_shares(scenario: Scenario) -> tuple[dict[int, float], dict[int, str]]:
+def joint_shares(scenario: Scenario, found: ScenarioManifolds | None = None) -> tuple[dict[int, float], dict[int, str]]:
     """Per failure-prone joint j: the share of free start samples whose hyperplane q_j = θ_j
-    meets a free goal arc, and for the joints with share 0 the reason in one line."""
+    meets a free goal arc, and for the joints with share 0 the reason in one line. `found`: the
+    scenario's traced manifolds, if a plan already has them (else traced here)."""
     robot = scenario.robot
-    found = scenario_manifolds(scenario, make_validator(scenario))
+    found = found or scenario_manifolds(scenario, make_validator(scenario))
     starts, arcs = found.starts, found.goal.arcs
     shares: dict[int, float] = {}
     reasons: dict[int, str] = {}
@@ -122,7 +123,9 @@ def plan_best_effort(scenario: Scenario, method: str = "surface", *, time_limit:
     if full.status not in RETRY_STATUSES or len(scenario.robot.failure_prone) < 2:
         return full
     requested = scenario.robot.failure_prone
-    shares, reasons = joint_shares(scenario)
+    traced = None if full.start_manifolds is None or full.goal_manifolds is None else \
+        ScenarioManifolds(start=full.start_manifolds, goal=full.goal_manifolds, n=scenario.robot.n)
+    shares, reasons = joint_shares(scenario, traced)
     hopeless = [j for j in requested if shares[j] == 0.0]
     hopeful = [j for j in requested if shares[j] > 0.0]
     attempts = 0
