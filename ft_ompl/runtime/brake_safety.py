@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ft_ompl.plans.validator import make_validator
-from ft_ompl.runtime.trajectory import DEFAULT_DT, Trajectory, parametrize, plan_trajectory, scenario_limits
+from ft_ompl.runtime.trajectory import DEFAULT_DT, Trajectory, parametrize_free, plan_trajectory, scenario_limits
 from ft_ompl.scenario.definition import Scenario
 
 __all__ = ["BrakeCheck", "braking_half_widths", "brake_check", "speed_caps", "brake_safe_trajectory",
@@ -163,7 +163,9 @@ def brake_safe_trajectory(result, *, dt: float | None = None) -> tuple[Trajector
     def cap(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return np.maximum(speed_caps(sc, q, dq, boxes=boxes), floor)
 
-    traj = parametrize(result.path, scenario_limits(sc), dt=dt or DEFAULT_DT, blend=0.5 * res, speed_cap=cap)
+    free = make_validator(sc, conservative=False).check_polyline
+    traj = parametrize_free(result.path, scenario_limits(sc), free, dt=dt or DEFAULT_DT, blend=0.5 * res,
+                            speed_cap=cap)
     around = boxes.at(traj.q)  # a uniform slow-down keeps the samples' configurations
     check = _check(boxes, traj, joints, around)
     if check.brake_safe:

@@ -49,7 +49,8 @@ from ft_ompl.runtime.certified_path import CertifiedPath
 from ft_ompl.robot.kinematics import Kinematics, task_errors_batch
 from ft_ompl.plans.validator import make_validator
 from ft_ompl.plans.result import PlanResult
-from ft_ompl.runtime.trajectory import (Trajectory, braking, parametrize, path_tolerances, plan_trajectory, scenario_limits)
+from ft_ompl.runtime.trajectory import (Trajectory, braking, parametrize, parametrize_free, path_tolerances, plan_trajectory,
+                                        scenario_limits)
 from ft_ompl.checking.validation import densify
 
 __all__ = ["RecoveryInputError", "RuntimeRecovery", "RecoveryContext", "CertifiedPath", "recover_from", "context_for"]
@@ -267,7 +268,9 @@ class RecoveryContext:
                       traj)
 
     def _trajectory(self, path_from_stop: np.ndarray, brake: Trajectory) -> Trajectory:
-        traj = parametrize(path_from_stop, self.limits, **path_tolerances(self.resolution))
+        # the blends leave the checked path: the trajectory is checked too (at the resolution)
+        traj = parametrize_free(path_from_stop, self.limits, self.validator.check_polyline,
+                                **path_tolerances(self.resolution))
         return traj if brake.duration == 0 else brake.then(traj)
 
     def _replan(self, q_start: np.ndarray, joint: int, budget: float) -> tuple[np.ndarray | None, str]:

@@ -47,7 +47,7 @@ from ft_ompl.robot.motion_limits import MotionLimits, motion_limits, scenario_li
 from ft_ompl.runtime.polyline_simplify import simplify  # re-exported
 
 __all__ = ["MotionLimits", "Trajectory", "BlendedPath", "motion_limits", "scenario_limits", "parametrize", "braking",
-           "plan_trajectory", "path_tolerances", "simplify", "DEFAULT_DT"]
+           "plan_trajectory", "path_tolerances", "simplify", "DEFAULT_DT", "parametrize_free"]
 
 log = logging.getLogger(__name__)
 # toppra warns (and we fall back, see `parametrize`) when a piece is badly conditioned; keep it quiet.
@@ -275,6 +275,32 @@ def parametrize(points: np.ndarray, limits: MotionLimits, *, blend: float, dt: f
     return Trajectory(t=out.t, q=out.q, qd=out.qd, qdd=out.qdd, limits=limits, blend=float(blend + simplify_tolerance))
 
 
+# Blend and simplification scales tried in turn by `parametrize_free`, before stopping at every vertex.
+BLEND_SCALES = (1.0, 0.25, 1.0 / 16.0)
+
+
+def parametrize_free(points: np.ndarray, limits: MotionLimits, free, *, blend: float, dt: float = DEFAULT_DT,
+                     simplify_tolerance: float = 0.0, speed_cap=None) -> Trajectory:
+    """`parametrize`, for a polyline checked free: its corner blends and simplification leave
+    the polyline (by up to `blend + simplify_tolerance`) into space nobody checked, so the
+    trajectory's samples are checked with `free(q (K, n)) -> bool` and, where they fail, timed
+    again with both scaled down (`BLEND_SCALES`), and last with a stop at every vertex of the
+    polyline, which follows it exactly."""
+    for scale in BLEND_SCALES:
+        traj = parametrize(points, limits, blend=scale * blend, dt=dt, simplify_tolerance=scale * simplify_tolerance,
+                           speed_cap=speed_cap)
+        if free(traj.q):
+            return traj
+    pts = simplify(points, 0.0)  # drops only vertices on a straight line
+    out = _still(pts[:1], limits)
+    for a, b in zip(pts[:-1], pts[1:]):
+        if (a != b).any():
+            out = out.then(_piece(np.stack([a, b]), limits, 0.0, dt, speed_cap))
+    fixed = (pts == pts[0]).all(axis=0)
+    out.q[:, fixed] = pts[0, fixed]
+    return Trajectory(t=out.t, q=out.q, qd=out.qd, qdd=out.qdd, limits=limits, blend=0.0)
+
+
 def _piece(pts: np.ndarray, limits: MotionLimits, blend: float, dt: float, speed_cap=None) -> Trajectory:
     """One rest-to-rest piece: TOPP-RA on the blended polyline, else split (see `parametrize`)."""
     if len(pts) == 2:
@@ -453,10 +479,14 @@ def plan_trajectory(result, *, dt: float = DEFAULT_DT) -> Trajectory | None:
     resolution, the scenario's limits), or None for a plan without a path."""
     if result.path is None:
         return None
+    from ft_ompl.plans.validator import make_validator
+
     res = float(result.scenario.planner.collision_resolution)
+    validator = make_validator(result.scenario, conservative=False)
     # No simplification here: a smooth nominal path is cheap to time once, and staying as close
     # to it as possible keeps a lock measured along the trajectory on the certificate.
-    return parametrize(result.path, scenario_limits(result.scenario), dt=dt, blend=0.5 * res)
+    return parametrize_free(result.path, scenario_limits(result.scenario), validator.check_polyline, dt=dt,
+                            blend=0.5 * res)
 
 
 def path_tolerances(resolution: float) -> dict:
