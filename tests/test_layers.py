@@ -28,6 +28,7 @@ NON_CORE_MODULES = {
     "ft_ompl.methods.best_effort",  # plans smaller joint sets, samples coverage with RRTConnect replans
     "ft_ompl.methods.lazy.planner",  # lazy recoverability replans every recovery with OMPL
     "ft_ompl.verification.verify",  # fault injection replans with OMPL's RRTConnect
+    "ft_ompl.verification.dynamic",  # locks at speed: run-time recoveries seeded through OMPL
     "ft_ompl.runtime.recovery",  # off the certificate it replans with OMPL's RRTConnect
     "ft_ompl.study",  # the study package exports its runners
     "ft_ompl.study.runners",  # plans every study scenario with the OMPL methods

@@ -167,8 +167,10 @@ def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
     from ft_ompl.verification.verdicts import ESCALATION
     from ft_ompl.verification.verify import verify_plan
 
-    if args.injections < 1:
-        raise InputError("--injections must be at least 1")
+    if args.dynamic < 0:
+        raise InputError("--dynamic must be at least 0")
+    if args.injections < (0 if args.dynamic else 1):
+        raise InputError("--injections must be at least 1 (0 is allowed with --dynamic N)")
     if args.time_limit <= 0:
         raise InputError("--time-limit must be > 0")
     try:
@@ -177,7 +179,7 @@ def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
         raise InputError(str(exc)) from None
     result = plan_file.result
     report = verify_plan(plan_file, injections=args.injections, seed=args.seed, time_limit=args.time_limit,
-                         progress=not args.json)
+                         progress=not args.json, dynamic=args.dynamic)
     out = report.to_json()
     out["layout"] = plan_file.layout
     lines = [f"{args.plan}: {result.method} plan ({plan_file.layout} layout), status {result.status.value}"]
@@ -201,7 +203,7 @@ def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
                      f"surface intervals): {'holds' if c['ok'] else 'FAILS: ' + c['reason']}")
     if result.path is None:
         lines.append("  no path to inject failures into")
-    else:
+    elif args.injections:
         lines.append(f"  {out['injections']} injected locks: {out['recovered']} recovered by reduced-space replanning"
                      + (f", {out['certificate_recovered']} along the certificate's own recovery paths"
                         if out["certificate_recovered"] is not None else ""))
@@ -216,6 +218,8 @@ def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
             lines.append(f"    failed: t={f['time']:.3f} joint {f['joint']}: {f['why']}")
         for f in out["unconfirmed"][:5]:
             lines.append(f"    unconfirmed: t={f['time']:.3f} joint {f['joint']}: {f['why']}")
+    if report.dynamic is not None:
+        lines += _dynamic_lines(out["dynamic"])
     if result.tolerance is not None:
         lines.append(f"  partial plan: the verdict is about joints {', '.join(str(j + 1) for j in result.tolerance.tolerated())}"
                      f" (its certificate's); the others, not tolerated, were injected too (not in the verdict):")
@@ -228,11 +232,38 @@ def cmd_verify(args: argparse.Namespace) -> tuple[dict, str]:
     return out, "\n".join(lines)
 
 
+def _dynamic_lines(d: dict) -> list[str]:
+    """The lines of `verify --dynamic`'s part of the report (its JSON, `DynamicReport.to_json`)."""
+    claim = {None: "no braking claim", True: "claims brake-safe", False: "claims not brake-safe"}[d["claimed_brake_safe"]]
+    lines = [f"  trajectory: {d['timing'].replace('_', '-')} timing, {d['duration_s']:.3g} s, "
+             + ("from the file" if d["trajectory_from_file"] else "timed here (the file stores none)")
+             + f"; {claim}; braking-box check re-run: "
+             + ("brake-safe at every sample" if d["rechecked_brake_safe"] else
+                f"{100 * d['rechecked_share_unsafe']:.1f}% of moving locks fail it")
+             + ("" if d["claim_holds"] else " -- the claim does NOT hold")]
+    lines += [f"    {p}" for p in d["trajectory_problems"]]
+    if d["locks"]:
+        r = d["recoveries"]
+        lines.append(f"  {d['locks']} locks at speed (up to {d['max_speed_deg_s']:.0f} deg/s), braking simulated at "
+                     f"the acceleration limits and checked {'in the continuum' if d['continuum'] else 'at samples'}: "
+                     f"{d['recovered']} recovered ({r['certified']} on the certificate, {r['replanned']} replanned), "
+                     f"{d['unconfirmed']} unconfirmed, {d['failed']} failed")
+        for x in d["failures"][:5]:
+            lines.append(f"    failed: t={x['time_s']:.3f} s joint {x['joint']}: {x['why']}")
+        for x in d["unconfirmed_locks"][:5]:
+            lines.append(f"    unconfirmed: t={x['time_s']:.3f} s joint {x['joint']}: {x['why']}")
+    return lines
+
+
 def add_verify(p: argparse.ArgumentParser) -> None:
     from ft_ompl.verification.verdicts import ESCALATION, VERDICTS
 
     p.add_argument("plan", help="plan file written by ft-ompl plan --out")
     p.add_argument("--injections", type=int, default=200, help="number of injected failures (default 200)")
+    p.add_argument("--dynamic", type=int, default=0, metavar="N",
+                   help="also N locks at speed along the plan's trajectory (the file's, else its brake-safe timing): "
+                        "braking simulated at the acceleration limits, then the run-time recovery, each checked "
+                        "independently (default 0)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the injection times and of OMPL's replanners (default 0): the same file and seed "
                         "give the same report")

@@ -59,6 +59,7 @@ from ft_ompl.ompl_bridge.setup import reduced_setup
 from ft_ompl.methods.registry import METHODS
 from ft_ompl.plans.validator import make_validator
 from ft_ompl.verification.continuum import ContinuumCheck, recheck_continuum
+from ft_ompl.verification.dynamic import DynamicReport, verify_dynamic
 from ft_ompl.verification.meshes import MeshChecker, MeshContact
 from ft_ompl.verification.verdicts import ESCALATION, VERDICTS
 from ft_ompl.selfmotion.post_failure import post_failure_configurations
@@ -132,6 +133,8 @@ class VerifyReport:
     # a partial plan: locks of the joints it does not tolerate, replanned (no certificate to
     # check, not part of the verdict): their measured coverage
     untolerated: list[Injection] = field(default_factory=list)
+    # locks at speed along the plan's trajectory (`verify --dynamic`), None when none were asked for
+    dynamic: DynamicReport | None = None
 
     def coverage(self) -> dict[int, float]:
         """Per joint the partial plan does not tolerate (0-based): the share of its injected
@@ -151,11 +154,12 @@ class VerifyReport:
         if self.inconsistencies:
             return "inconsistent"
         if (self.path_failures or self.certificate_valid is False or self.failures() or self.mesh_contacts
-                or (self.continuum is not None and not self.continuum.ok)):
+                or (self.continuum is not None and not self.continuum.ok)
+                or (self.dynamic is not None and self.dynamic.failed)):
             return "failed"
-        if self.unconfirmed():
+        if self.unconfirmed() or (self.dynamic is not None and self.dynamic.unconfirmed()):
             return "unconfirmed"
-        return "survived" if self.injections else "no injections"
+        return "survived" if self.injections or (self.dynamic is not None and self.dynamic.locks) else "no injections"
 
     @property
     def recovered(self) -> int:
@@ -173,7 +177,8 @@ class VerifyReport:
         re-check."""
         return (self.consistent and not self.path_failures and self.certificate_valid is not False
                 and all(i.recovered and i.certificate_recovered is not False for i in self.injections)
-                and not self.mesh_contacts and (self.continuum is None or self.continuum.ok))
+                and not self.mesh_contacts and (self.continuum is None or self.continuum.ok)
+                and (self.dynamic is None or not (self.dynamic.failed or self.dynamic.unconfirmed())))
 
     def failures(self) -> list[Injection]:
         """The injections shown unrecovered (outcome "failed")."""
@@ -209,6 +214,8 @@ class VerifyReport:
         if self.mesh_contacts is not None:
             out["mesh_contacts"] = [c.to_json() for c in self.mesh_contacts]
             out["mesh_paths_checked"] = self.mesh_paths_checked
+        if self.dynamic is not None:
+            out["dynamic"] = self.dynamic.to_json()
         if self.untolerated:
             out["untolerated_coverage"] = {str(j + 1): share for j, share in self.coverage().items()}
             out["untolerated_details"] = [i.to_json() for i in self.untolerated]
@@ -284,7 +291,7 @@ def _check_certificate(result: PlanResult, validator: PathValidator) -> tuple[bo
 
 def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 200, seed: int = 0, time_limit: float = 0.5,
                 joints: list[int] | None = None, check_certificate: bool = True, progress: bool = False,
-                clock: str = "cpu") -> VerifyReport:
+                clock: str = "cpu", dynamic: int = 0) -> VerifyReport:
     """Check a plan (a plan file's path or `PlanFile` as read, with what it stores, or an
     in-memory result: then only its nominal path is stored), then inject `injections`
     single-joint locks at random times along its nominal path. A bad file raises `PlanFileError`.
@@ -295,6 +302,10 @@ def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 2
     time_limit still ends a starved replan) or, with clock="wall", of wall-clock time; one that
     runs out of it gets a second draw of ESCALATION × time_limit. `seed` draws the injection
     times and, with the injection's index, seeds OMPL (`seed_ompl`) before each injection's replans.
+
+    dynamic: that many locks at speed along the plan's trajectory (`ft_ompl.verification.dynamic`;
+    the file's trajectory, else the brake-safe timing of its path), each run-time recovery given
+    `time_limit` s of wall-clock time to replan off the certificate.
     """
     t_start = time.perf_counter()
     if isinstance(plan, (str, Path)):
@@ -333,6 +344,11 @@ def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 2
     if result.path is None:
         report.time_s = time.perf_counter() - t_start
         return report
+    if dynamic > 0:
+        certified_plan = result.certificate is not None and result.status.has_certificate
+        report.dynamic = verify_dynamic(result, dynamic, validator=cert_validator, checker=validator,
+                                        continuum=claims_continuum and certified_plan, seed=seed, budget=time_limit,
+                                        joints=joints, progress=progress)
     rng = np.random.default_rng(seed)
     goal_manifolds = plan_goal_manifolds(result)
     joints = list(robot.failure_prone) if joints is None else list(joints)
@@ -340,7 +356,7 @@ def verify_plan(plan: PlanResult | PlanFile | str | Path, *, injections: int = 2
         return report
     certified = result.certificate is not None and result.status.has_certificate
     items = range(injections)
-    if progress:
+    if progress and injections:
         from tqdm import tqdm
 
         items = tqdm(items, desc="fault injection", unit="lock")
