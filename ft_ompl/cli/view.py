@@ -28,13 +28,25 @@ def cmd_view(args: argparse.Namespace) -> tuple[dict | None, str]:
         if not (math.isfinite(t) and joint.is_integer()):
             raise InputError("--failure needs a time T in [0, 1] and a joint number J")
         failure = (t, int(joint) - 1)
+    at_speed = None
+    if args.lock_at_speed is not None:
+        if failure is not None:
+            raise InputError("give --failure or --lock-at-speed, not both")
+        try:
+            t, joint = float(args.lock_at_speed[0]), float(args.lock_at_speed[1])
+        except ValueError:
+            raise InputError("--lock-at-speed needs a time T in seconds and a joint number J") from None
+        if not (math.isfinite(t) and joint.is_integer()):
+            raise InputError("--lock-at-speed needs a time T in seconds and a joint number J")
+        at_speed = (t, int(joint) - 1)
     joints = None if args.joints is None else [j - 1 for j in args.joints]
     budget = args.replan_budget
     if not (math.isfinite(budget) and budget >= 0):
         raise InputError(f"--replan-budget needs a number of seconds >= 0, got {budget:g}")
     try:
         content = load_view(args.source, failure=failure, show_failure=not args.no_failure, joints=joints,
-                            manifolds=args.manifolds, replan_budget=budget if budget > 0 else None)
+                            manifolds=args.manifolds, replan_budget=budget if budget > 0 else None,
+                            lock_at_speed=at_speed)
     except ViewError as exc:
         raise InputError(str(exc)) from None
     out: dict = {"source": args.source, "title": content.title, "method": content.method, "status": content.status,
@@ -43,6 +55,9 @@ def cmd_view(args: argparse.Namespace) -> tuple[dict | None, str]:
     if fv is not None:
         out["failure"] = {"time": fv.t, "joint": fv.joint + 1, "value": fv.value, "recovery": fv.source, "certified": fv.source == "certificate",
                           "recovery_states": 0 if fv.after is None else len(fv.after), "valid": fv.valid}
+        if fv.time is not None:
+            out["failure"].update({"time_s": fv.time, "braking_s": fv.braking_s,
+                                   "recovery_duration_s": None if fv.trajectory is None else fv.trajectory.duration})
     lines = [content.title + (f" ({content.reason})" if content.reason else "")]
     if args.plot:
         from ft_ompl.viz.figures import plot_view
@@ -104,6 +119,10 @@ def add_view(p: argparse.ArgumentParser) -> None:
     p.add_argument("--failure", nargs=2, metavar=("T", "J"),
                    help="show joint J (1-based) locking at fraction T in [0, 1] of the nominal path "
                         "(default for plans with recovery paths: T 0.5, the failure-prone joint moving most)")
+    p.add_argument("--lock-at-speed", nargs=2, metavar=("T", "J"),
+                   help="show joint J (1-based) locking at T seconds along the plan's trajectory (plan --trajectory), "
+                        "moving: the arm brakes at its acceleration limits, then follows the run-time recovery, "
+                        "animated at the trajectory's clock")
     p.add_argument("--no-failure", action="store_true", help="show no failure")
     p.add_argument("--replan-budget", type=float, default=1.0, metavar="S",
                    help="plans without a certificate: replan the recovery of the --failure in the reduced space "

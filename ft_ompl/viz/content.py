@@ -63,6 +63,11 @@ class FailureView:
     source: str
     note: str = ""
     targets: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    # a lock at speed (`view --lock-at-speed`): `time` s along the nominal trajectory, and the
+    # run-time recovery's trajectory from there (braking at the limits first, then the recovery)
+    time: float | None = None
+    trajectory: object | None = None  # ft_ompl.runtime.trajectory.Trajectory
+    braking_s: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -290,6 +295,54 @@ def _failure_view(scenario: Scenario, path: np.ndarray, plan, alternates: Sequen
                        valid=None, source="none", note="; ".join(x for x in (note, why) if x), targets=targets)
 
 
+def _lock_at_speed_view(scenario: Scenario, path: np.ndarray, plan_result, trajectory, time: float,
+                        joint: int) -> FailureView:
+    """A lock at `time` s along the nominal trajectory, at its velocity: the run-time recovery
+    (`ft_ompl.runtime.recovery`), which brakes at the acceleration limits and then recovers."""
+    from ft_ompl.runtime.recovery import RecoveryInputError, recover_from
+    from ft_ompl.runtime.trajectory import braking
+
+    robot = scenario.robot
+    if trajectory is None or plan_result is None:
+        raise ViewError("a lock at speed needs the plan's trajectory: plan with --trajectory")
+    if not 0 <= joint < robot.n:
+        raise ViewError(f"the failed joint must be between 1 and {robot.n}, got {joint + 1}")
+    if not 0.0 <= time <= trajectory.duration:
+        raise ViewError(f"the lock time must be in [0, {trajectory.duration:.4g}] s (the trajectory), got {time:g}")
+    holder = plan_result
+    if getattr(plan_result, "trajectory", None) is not trajectory:
+        import copy
+
+        holder = copy.copy(plan_result)
+        holder.trajectory = trajectory
+    try:
+        rec = recover_from(holder, joint, time=time)
+    except RecoveryInputError as exc:
+        raise ViewError(f"no recovery from a lock at t = {time:g} s: {exc}") from None
+    q, v = trajectory.at(time)
+    v[joint] = 0.0
+    stop = braking(q, v, trajectory.limits)
+    k = int(np.searchsorted(trajectory.t, time, side="right"))
+    before = np.vstack([trajectory.q[:k], q[None]])
+    note = "" if joint in robot.failure_prone else f"joint {joint + 1} is not failure prone in this scenario"
+    speed = float(np.degrees(np.abs(v).max()))
+    said = f"locked at {speed:.0f} deg/s: braking {stop.duration:.2f} s, then recovery {rec.status}"
+    why = said + (f" ({rec.reason})" if rec.reason else "")
+    source = {"certified": "certificate", "replanned": "run-time replanning"}.get(rec.status, "braking only")
+    found = rec.found  # nothing found: the braking motion alone is shown, where it goes
+    return FailureView(t=point_fraction(path, q), joint=joint, value=float(q[joint]), configuration=q, before=before,
+                       after=rec.path if found else stop.q, valid=found, source=source,
+                       note="; ".join(x for x in (note, why) if x), time=time,
+                       trajectory=rec.trajectory if found else stop, braking_s=stop.duration)
+
+
+def point_fraction(path: np.ndarray, q: np.ndarray) -> float:
+    """The fraction of the path's joint-space length at its state nearest q."""
+    lengths = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    k = int(np.argmin(np.abs(path - q).max(axis=1)))
+    return float(lengths[k] / lengths[-1]) if lengths[-1] > 0 else 0.0
+
+
 def _check_alternate(scenario: Scenario, q: np.ndarray, joint: int,
                      what: str = "the alternate trajectory") -> tuple[bool, str]:
     """The viewer's own check of a stored alternate trajectory: the joint stays locked, the
@@ -310,7 +363,7 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
                  show_failure: bool = True, joints: Sequence[int] | None = None, manifolds: bool | None = None,
                  alternates: Sequence[AlternatePath] = (), method: str | None = None, status: str | None = None,
                  reason: str = "", path: np.ndarray | None = None, plan=None, trajectory=None, plan_result=None,
-                 replan_budget: float | None = 1.0) -> ViewContent:
+                 replan_budget: float | None = 1.0, lock_at_speed: tuple[float, int] | None = None) -> ViewContent:
     """Content of a scenario and, optionally, a plan (`result`: a `PlanResult`, or give `method`,
     `status`, `path`, `plan` (its certificate) and `alternates` for plan files).
 
@@ -318,7 +371,9 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
     plans with a recovery (certified surface plans, files with alternates). `manifolds`: trace the
     start and goal manifolds (None: when the plan carries them or they are cheap to trace).
     A failure of a plan without a certificate (`plan_result` or `result`, a `PlanResult`) gets a
-    recovery by reduced-space replanning within `replan_budget` s (None: none), not certified."""
+    recovery by reduced-space replanning within `replan_budget` s (None: none), not certified.
+    `lock_at_speed` = (time s along the nominal trajectory, joint 0-based): instead of `failure`,
+    a lock at the trajectory's velocity, braking and the run-time recovery (`_lock_at_speed_view`)."""
     robot = scenario.robot
     joints3 = _joints(joints, robot.n)
     ms = mg = None
@@ -354,9 +409,13 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
             notes.append("the goal has no inverse-kinematics solution within the limits")
     fv = None
     if path is not None and len(path) >= 2:
-        if failure is None and show_failure and (certificate is not None or alternates):
+        if lock_at_speed is not None:
+            fv = _lock_at_speed_view(scenario, path, plan_result, trajectory, float(lock_at_speed[0]),
+                                     int(lock_at_speed[1]))
+            notes.append(fv.note)
+        elif failure is None and show_failure and (certificate is not None or alternates):
             failure = default_failure(robot, path, alternates)
-        if failure is not None:
+        if failure is not None and fv is None:
             fv = _failure_view(scenario, path, certificate, alternates, float(failure[0]), int(failure[1]), mg,
                                plan_result, replan_budget)
             if fv.note:

@@ -260,8 +260,9 @@ def build_scene(vis, content: ViewContent, *, meshes: str = "auto", fps: int = 3
         if len(fv.targets):
             info.legend.append((RECOVERY, "free goal configurations with the joint locked"))
         valid = {True: "valid", False: "INVALID", None: "not checked"}[fv.valid]
-        info.lines.append(f"failure: joint {fv.joint + 1} locks at {math.degrees(fv.value):.2f} deg, "
-                          f"t = {fv.t:.3f} of the nominal path; recovery: "
+        when = (f"t = {fv.time:.3f} s of the trajectory, moving; braking {fv.braking_s:.2f} s at the "
+                f"acceleration limits, then" if fv.time is not None else f"t = {fv.t:.3f} of the nominal path;")
+        info.lines.append(f"failure: joint {fv.joint + 1} locks at {math.degrees(fv.value):.2f} deg, {when} recovery: "
                           + (f"{len(fv.after)} states from the {fv.source}, {valid}" if fv.after is not None else "none"))
     for k, alt in enumerate(content.alternates[:50]):
         polyline(g, ws["traces"]["alternates"][f"a{k}"], _tips(robot, alt.configurations), ALTERNATE, opacity=0.6)
@@ -348,8 +349,12 @@ def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js:
             if q is path:
                 return nominal_frames
             if q is getattr(fv, "before", None):  # the nominal trajectory up to the failure configuration
+                if fv.time is not None:  # a lock at speed: up to its time
+                    return np.vstack([nominal_frames[: int(math.ceil(fv.time * fps - 1e-9))], fv.configuration[None]])
                 k = int(np.argmin(np.abs(nominal_frames - fv.configuration).max(axis=1)))
                 return np.vstack([nominal_frames[: k + 1], fv.configuration[None]])
+            if q is getattr(fv, "after", None) and fv.trajectory is not None:  # braking, then the recovery
+                return timed(fv.trajectory)[1:]
             return timed(parametrize(q, clock.limits, **path_tolerances(res)))
 
     hold = int(0.5 * fps)
@@ -361,7 +366,9 @@ def _animate(vis, Animation, content: ViewContent, main, ghost_node, locked, js:
         if not len(first):
             first = fv.configuration[None]
         fail_frame = len(first)
-        seq = np.vstack([first, np.repeat(fv.configuration[None], int(0.8 * fps), axis=0), frames(fv.after)])
+        # A lock at speed goes on braking at once; otherwise the arm pauses where it locked.
+        pause = 0 if fv.trajectory is not None and clock is not None else int(0.8 * fps)
+        seq = np.vstack([first, np.repeat(fv.configuration[None], pause, axis=0), frames(fv.after)])
     seq = np.vstack([np.repeat(seq[:1], hold, axis=0), seq, np.repeat(seq[-1:], 2 * hold, axis=0)])
     if fail_frame is not None:
         fail_frame += hold
