@@ -214,6 +214,7 @@ def test_bench_recovery_reports_latency(tmp_path):
     out = measure_ratios("recovery", directory=str(tmp_path), locks=5, off_locks=2)
     assert out["corridor_on_certified"] == 1.0 and 0 < out["corridor_on_median_ms"] <= out["corridor_on_max_ms"]
     assert out["corridor_on_cpu_median_ms"] > 0 and 0 < out["corridor_off_median_ms"] <= out["corridor_off_max_ms"]
+    assert out["corridor_speed_max_deg_s"] > 1.0  # the locks are at speed, along the brake-safe trajectory
     # two off-path locks: each found or not, and only a found recovery can be certified
     assert out["corridor_off_found"] in (0.0, 0.5, 1.0) and 0.0 <= out["corridor_off_certified"] <= out["corridor_off_found"]
 
