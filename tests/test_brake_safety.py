@@ -11,7 +11,7 @@ from ft_ompl.cli import main
 from ft_ompl.methods.run import plan
 from ft_ompl.planfile.format import PlanFileError, plan_to_json, read_plan_data
 from ft_ompl.plans.validator import make_validator
-from ft_ompl.runtime.brake_safety import (braking_half_widths, brake_check, brake_safe_trajectory,
+from ft_ompl.runtime.brake_safety import (braking_reach, brake_check, brake_safe_trajectory,
                                           time_optimal_trajectory)
 from ft_ompl.runtime.recovery import recover_from
 from ft_ompl.scenario.definition import load_scenario
@@ -57,8 +57,9 @@ def test_a_lock_at_speed_is_recovered_on_the_brake_safe_trajectory_only(far_star
 
 
 def test_every_braking_box_the_check_passes_is_free(far_start):
-    """Independently: random configurations inside the braking boxes of passing samples (the
-    locked joint at its value), checked at the samples by a validator of the real geometry."""
+    """Independently: random configurations inside the braking boxes of passing samples (from
+    the sample to the braking stop, the locked joint at its value) and their corners, checked by
+    a validator of the real geometry."""
     result, optimal, optimal_check, _, _ = far_start
     sc = result.scenario
     validator = make_validator(sc, conservative=False)
@@ -67,9 +68,9 @@ def test_every_braking_box_the_check_passes_is_free(far_start):
     for i, joint in enumerate(optimal_check.joints):
         rows = np.flatnonzero(optimal_check.safe[:, i])
         for k in rng.choice(rows, size=min(15, len(rows)), replace=False):
-            half = braking_half_widths(optimal, joint)[k]
-            box = optimal.q[k] + rng.uniform(-1.0, 1.0, size=(60, sc.robot.n)) * half
-            corners = optimal.q[k] + np.array(np.meshgrid(*[[-1, 1]] * sc.robot.n)).reshape(sc.robot.n, -1).T * half
+            reach = braking_reach(optimal, joint)[k]
+            box = optimal.q[k] + rng.uniform(0.0, 1.0, size=(60, sc.robot.n)) * reach
+            corners = optimal.q[k] + np.array(np.meshgrid(*[[0, 1]] * sc.robot.n)).reshape(sc.robot.n, -1).T * reach
             assert validator.states_valid(np.vstack([box, corners])).all(), (joint, k)
             checked += 1
     assert checked >= 30

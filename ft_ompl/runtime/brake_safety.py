@@ -2,17 +2,20 @@
 
 A certificate is about paths: wherever the arm is when joint j locks, a recovery exists from
 there. A moving arm cannot stop where it is. Model: at the lock joint j stops at once; every
-other joint k decelerates at its acceleration limit a_k and travels at most q̇_k²/(2 a_k). So the
-braking motion stays in the box around q(t) with those half-widths (0 for joint j), and from
-the rest state the arm can go straight back to q(t) with q_j held (the box is convex) and follow
-the certificate's recovery.
+other joint k decelerates at its acceleration limit a_k and travels q̇_k²/(2 a_k) in the
+direction it was moving. So the braking motion stays in the box between q(t) and its stop
+(q_j held), and from the rest state the arm can go straight back to q(t) (the box is convex)
+and follow the certificate's recovery.
 
 `brake_check` tests, at every sample of a trajectory and for every failure-prone joint, a
-sufficient condition for that box to be collision free and within the limits: every clearance
-group's clearance at q(t) exceeds its displacement bound over the box (the continuum bounds of
-`ft_ompl.checking.continuum`, with the levers at q(t)). Where the test fails the box may still be
-free; where it holds, every configuration of the box is free. The check is about the samples of
-the trajectory (its dt); between them the speeds change by at most one step of acceleration.
+sufficient condition for that box to be collision free and within the limits: the stop is
+within the limits and, for every clearance group, the clearances at q(t) and at the stop
+together exceed the group's displacement bound across the box (the two-end rule of
+`ft_ompl.checking.continuum`: every point p of the box has |p − q| + |stop − p| = |stop − q|
+joint by joint, and the bound is linear in those, with levers valid over the box). Where the
+test fails the box may still be free; where it holds, every configuration of the box is free.
+The check is about the samples of the trajectory (its dt); between them the speeds change by at
+most one step of acceleration.
 """
 
 from __future__ import annotations
@@ -25,16 +28,8 @@ from ft_ompl.plans.validator import make_validator
 from ft_ompl.runtime.trajectory import DEFAULT_DT, Trajectory, parametrize_free, plan_trajectory, scenario_limits
 from ft_ompl.scenario.definition import Scenario
 
-__all__ = ["BrakeCheck", "braking_half_widths", "brake_check", "speed_caps", "brake_safe_trajectory",
+__all__ = ["BrakeCheck", "braking_reach", "brake_check", "speed_caps", "brake_safe_trajectory",
            "time_optimal_trajectory"]
-
-
-def braking_half_widths(trajectory: Trajectory, joint: int) -> np.ndarray:
-    """(K, n) rad: how far each joint travels while braking from each sample's velocity at its
-    acceleration limit, with `joint` locked (0 for it)."""
-    half = trajectory.qd ** 2 / (2.0 * np.asarray(trajectory.limits.acceleration, dtype=float))
-    half[:, joint] = 0.0
-    return half
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -89,24 +84,51 @@ class _BrakingBoxes:
         self.validator, self.links = validator, validator.links
         self.lo, self.hi = scenario.robot.limits[:, 0], scenario.robot.limits[:, 1]
 
-    def at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(clearances (M, G), levers (M, n, L)) at configurations (M, n): what every box around
-        them is tested against, whatever its size."""
-        data = self.validator.group_clearance(np.ascontiguousarray(np.atleast_2d(q), dtype=float))
-        return self.links.clearance(data), self.links.levers_at(data)
+    def at(self, q: np.ndarray) -> np.ndarray:
+        """(M, G + n·L) the data rows (clearances and levers) at configurations (M, n): one end of
+        every box around them, whatever its size."""
+        return self.validator.group_clearance(np.ascontiguousarray(np.atleast_2d(q), dtype=float))
 
-    def passes(self, q: np.ndarray, around: tuple[np.ndarray, np.ndarray], half: np.ndarray) -> np.ndarray:
-        """(M,) bool: the boxes of half-widths half (M, n) around q (M, n) (`at(q)` given as
-        `around`) lie within the limits and pass the clearance test."""
-        clear, levers = around
-        inside = ((q - half >= self.lo) & (q + half <= self.hi)).all(axis=-1)
-        return inside & (clear > self.links.bound_spread(half, levers)).all(axis=-1)
+    def passes(self, q: np.ndarray, around: np.ndarray, reach: np.ndarray) -> np.ndarray:
+        """(M,) bool: the boxes between q (M, n) (`at(q)` given as `around`) and q + reach (the
+        braking stops) lie within the limits and every configuration in them is free: by the
+        clearance at q alone where that covers the bound, else by the two-end rule (module
+        docstring), which needs the clearances at the stops."""
+        links = self.links
+        stop = q + reach
+        spread = np.abs(reach)
+        clear_q = links.clearance(around)
+        ok = ((stop >= self.lo) & (stop <= self.hi)).all(axis=-1) & (clear_q > 0).all(axis=-1)
+        alone = ok & (clear_q > links.bound_spread(spread, links.levers_at(around))).all(axis=-1)
+        rest = np.flatnonzero(ok & ~alone)
+        if rest.size:
+            data = self.at(stop[rest])
+            clear_s = links.clearance(data)
+            levers = np.minimum(links.levers_at(around[rest]), links.levers_at(data))
+            ok[rest] = (clear_s > 0).all(axis=-1) & (
+                clear_q[rest] + clear_s > links.bound_spread(spread[rest], levers)).all(axis=-1)
+        ok[alone] = True
+        return ok
+
+
+def braking_reach(trajectory: Trajectory, joint: int | None) -> np.ndarray:
+    """(K, n) rad: from each sample, where braking stops relative to it (signed, along the
+    velocity), with `joint` locked (None: no joint locked, the box that holds every lock's)."""
+    half = trajectory.qd ** 2 / (2.0 * np.asarray(trajectory.limits.acceleration, dtype=float))
+    if joint is not None:
+        half[:, joint] = 0.0
+    return np.sign(trajectory.qd) * half
 
 
 def _check(boxes: _BrakingBoxes, trajectory: Trajectory, joints: tuple[int, ...], around) -> BrakeCheck:
-    safe = np.zeros((len(trajectory.t), len(joints)), dtype=bool)
-    for i, joint in enumerate(joints):
-        safe[:, i] = boxes.passes(trajectory.q, around, braking_half_widths(trajectory, joint))
+    q = trajectory.q
+    # A sample whose box with no joint locked passes passes for every lock (their boxes lie in it).
+    every = boxes.passes(q, around, braking_reach(trajectory, None))
+    safe = np.repeat(every[:, None], len(joints), axis=1)
+    rest = np.flatnonzero(~every)
+    if rest.size:
+        for i, joint in enumerate(joints):
+            safe[rest, i] = boxes.passes(q[rest], around[rest], braking_reach(trajectory, joint)[rest])
     return BrakeCheck(times=np.asarray(trajectory.t, dtype=float), joints=joints, safe=safe)
 
 
@@ -128,8 +150,9 @@ def speed_caps(scenario: Scenario, q: np.ndarray, dq: np.ndarray, *, steps: int 
     boxes = boxes or _BrakingBoxes(scenario)
     limits = scenario_limits(scenario)
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
-    u = np.abs(np.atleast_2d(np.asarray(dq, dtype=float)))
-    u = u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+    dq = np.atleast_2d(np.asarray(dq, dtype=float))
+    u = np.abs(dq) / np.maximum(np.linalg.norm(dq, axis=1, keepdims=True), 1e-300)
+    direction = np.sign(dq)
     around = boxes.at(q)
     vel, acc = np.asarray(limits.velocity), np.asarray(limits.acceleration)
     with np.errstate(divide="ignore"):
@@ -137,7 +160,7 @@ def speed_caps(scenario: Scenario, q: np.ndarray, dq: np.ndarray, *, steps: int 
     top = np.where(np.isfinite(top), top, 0.0)
 
     def passes(speed: np.ndarray) -> np.ndarray:
-        return boxes.passes(q, around, (speed[:, None] * u) ** 2 / (2.0 * acc))
+        return boxes.passes(q, around, direction * (speed[:, None] * u) ** 2 / (2.0 * acc))
 
     low = np.where(passes(top), top, 0.0)  # full speed where it passes, else bisect from rest
     high = top.copy()
