@@ -100,7 +100,6 @@ def test_the_bundled_ur5_scenario_is_certified_and_survives_injections():
 BAD = [
     ('model = "ur5"', 'position = [0.45, 0.05, 0.2]\naxis = [0, 0, 0]', "task.start.axis"),
     ('model = "panda"', 'position = [0.45, 0.05, 0.2]\naxis = [0, 0, -1]', "task.start.axis"),
-    ('model = "panda"\ntask = "axis"', 'position = [0.45, 0.05, 0.2]\naxis = [0, 0, -1]', "robot.task"),
     ('model = "iiwa14"\ntool_axis = [0, 0, 1]', 'position = [0.45, 0.05, 0.2]\norientation_rpy_deg = [180, 0, 0]',
      "robot.tool_axis"),
     ('model = "ur5"\ntool_axis = [0, 0, 0]', 'position = [0.45, 0.05, 0.2]\naxis = [0, 0, -1]', "robot.tool_axis"),
@@ -117,6 +116,20 @@ def test_bad_axis_input_exits_2_naming_the_key(tmp_path, robot, start, key):
                     "axis = [0, 0, -1]\n")
     out = subprocess.run([sys.executable, "-m", "ft_ompl.cli", "info", str(path)], capture_output=True, text=True)
     assert out.returncode == 2 and key in out.stderr and "Traceback" not in out.stderr, out.stderr
+
+
+def test_an_axis_task_that_leaves_r_2_loads_and_no_planner_takes_it(tmp_path):
+    """A 7-joint arm with an axis task (r = 2): `info` and `manifold` work, `plan` refuses in one
+    line naming the redundancy (exit 2, no traceback)."""
+    path = tmp_path / "panda_axis.toml"
+    path.write_text('[robot]\nmodel = "panda"\ntask = "axis"\n[task.start]\nposition = [0.45, 0.05, 0.2]\n'
+                    'axis = [0, 0, -1]\n[task.goal]\nposition = [0.45, -0.05, 0.2]\naxis = [0, 0, -1]\n')
+    info = subprocess.run([sys.executable, "-m", "ft_ompl.cli", "info", str(path)], capture_output=True, text=True)
+    assert info.returncode == 0 and "r=2" in info.stdout, info.stderr
+    for method in ("surface", "lazy", "rrtconnect"):
+        out = subprocess.run([sys.executable, "-m", "ft_ompl.cli", "plan", str(path), "--method", method],
+                             capture_output=True, text=True)
+        assert out.returncode == 2 and "r = 2" in out.stderr and "Traceback" not in out.stderr, out.stderr
 
 
 def test_the_fixed_path_baseline_refuses_an_axis_task():

@@ -87,9 +87,13 @@ def cmd_manifold(args: argparse.Namespace) -> tuple[dict, str]:
     from ft_ompl.selfmotion.scenario_manifolds import trace_target
 
     sc = load_scenario(args.scenario)
-    joints = joint_triple(args.joints, sc.robot.n)
     target = sc.start if args.which == "start" else sc.goal
     valid = make_validator(sc, conservative=False).states_valid  # collision free and within the limits
+    if sc.robot.r >= 2:
+        return _manifold_set(args, sc, target, valid)
+    if args.step_deg is not None:
+        raise InputError("--step-deg is for self-motion sets (r >= 2); a traced manifold uses the scenario's step")
+    joints = joint_triple(args.joints, sc.robot.n)
     tm = trace_target(sc, target, valid, np.random.default_rng(sc.planner.seed))
     out = {
         "which": args.which,
@@ -118,10 +122,48 @@ def cmd_manifold(args: argparse.Namespace) -> tuple[dict, str]:
     return out, "\n".join(lines)
 
 
+def _manifold_set(args: argparse.Namespace, sc, target, valid) -> tuple[dict, str]:
+    """`manifold` for r >= 2: the sampled self-motion set, its components and their ranges."""
+    from ft_ompl.selfmotion.sets import sample_self_motion_set
+
+    step_deg = 5.0 if args.step_deg is None else args.step_deg
+    if not 0 < step_deg <= 30:
+        raise InputError("--step-deg must be in (0, 30]")
+    found = sample_self_motion_set(sc.robot, target, step=math.radians(step_deg), seeds=sc.planner.ik_seeds,
+                                   rng=np.random.default_rng(sc.planner.seed), valid=valid)
+    ranges = found.ranges()
+    out = {"which": args.which, "redundancy": sc.robot.r, "step_deg": step_deg, "samples": len(found.samples),
+           "truncated": found.truncated, "components": found.components, "free_fraction": float(found.free.mean())
+           if len(found.free) else 0.0, "ranges_deg": [np.degrees(r).tolist() for r in ranges],
+           "kappa_deg": np.degrees(found.kappa()).tolist(),
+           "timings_ms": {k: 1e3 * v for k, v in found.timings.items()}}
+    lines = [f"{sc.name}: {args.which} {np.round(target.position, 6).tolist()}: a self-motion set of dimension "
+             f"r = {sc.robot.r}, {len(found.samples)} samples at {step_deg:g} deg"
+             + (" (TRUNCATED at the sample limit)" if found.truncated else "")
+             + f", {found.components} component(s), {100 * out['free_fraction']:.1f}% free"]
+    for c, r in enumerate(ranges):
+        count = int((found.component == c).sum())
+        shown = ", ".join(f"q{i + 1} [{(a + 180) % 360 - 180:.0f}, {(a + 180) % 360 - 180 + b - a:.0f}]"
+                          if b - a < 359.999 else f"q{i + 1} all" for i, (a, b) in enumerate(np.degrees(r)))
+        lines.append(f"  component {c + 1}: {count} samples; lock values (deg): {shown}")
+    lines.append("  κ (deg): " + ", ".join(f"q{i + 1} {k:.1f}" for i, k in enumerate(out["kappa_deg"])))
+    lines.append(f"  sampled in {out['timings_ms']['sample']:.0f} ms, checked in {out['timings_ms']['check']:.0f} ms")
+    if args.plot:
+        from ft_ompl.viz.figures import plot_self_motion_set
+
+        plot_self_motion_set(found.samples, found.free, args.plot, title=f"{sc.name}: {args.which} self-motion set")
+        lines.append(f"  plot: {args.plot} (the samples on joint pairs)")
+        out["plot"] = args.plot
+    return out, "\n".join(lines)
+
+
 def add_manifold(p: argparse.ArgumentParser) -> None:
     add_scenario(p)
     p.add_argument("--which", choices=["start", "goal"], default="start", help="task point (default start)")
-    p.add_argument("--plot", metavar="FILE.png", help="write a 3-joint projection of the manifolds")
+    p.add_argument("--step-deg", type=float, metavar="D",
+                   help="r >= 2: resolution of the sampled self-motion set, degrees (default 5)")
+    p.add_argument("--plot", metavar="FILE.png", help="write a 3-joint projection of the manifolds (r >= 2: the "
+                                                      "samples on joint pairs)")
     p.add_argument("--joints", type=int, nargs=3, metavar="J", help="joints of the projection (1-based, default 1 2 3)")
 
 
@@ -132,9 +174,6 @@ def cmd_measure(args: argparse.Namespace) -> tuple[dict, str]:
 
     if (args.scenario is None) == (args.robot is None):
         raise InputError("give a SCENARIO or --robot NAME (with --at)")
-    step = math.radians(args.step_deg)
-    if not 0 < args.step_deg <= 30:
-        raise InputError("--step-deg must be in (0, 30]")
     if args.scenario is not None:
         sc = load_scenario(args.scenario)
         robot, label = sc.robot, sc.name
@@ -142,6 +181,10 @@ def cmd_measure(args: argparse.Namespace) -> tuple[dict, str]:
     else:
         robot, label = catalog_robot(args.robot), args.robot
         target = None
+    step_deg = args.step_deg if args.step_deg is not None else (5.0 if robot.r >= 2 else 2.0)
+    if not 0 < step_deg <= 30:
+        raise InputError("--step-deg must be in (0, 30]")
+    step = math.radians(step_deg)
     if args.map:
         if not robot.is_planar:
             raise InputError("--map is for planar arms")
@@ -173,7 +216,8 @@ def cmd_measure(args: argparse.Namespace) -> tuple[dict, str]:
     m = tolerance_measures(robot, target, step=step, rng=np.random.default_rng(0))
     out = m.to_json()
     names = ", ".join(f"q{i + 1} {math.degrees(k):.1f}" for i, k in enumerate(m.kappa))
-    text = [f"{label}: {m.manifolds} manifold(s); κ (deg): {names}",
+    what = "manifold(s)" if robot.r < 2 else f"component(s) of its self-motion set (r = {robot.r}, sampled at {step_deg:g} deg)"
+    text = [f"{label}: {m.manifolds} {what}; κ (deg): {names}",
             f"κ_min {math.degrees(m.kappa_min):.2f} deg, κ_ave {m.kappa_ave:.4f}, κ_ratio {m.kappa_ratio:.4f}, "
             f"κ_prod {m.kappa_prod:.4g}"]
     if out["globally_intolerant"]:
@@ -187,6 +231,7 @@ def add_measure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", help="catalog robot name instead of a scenario")
     p.add_argument("--at", type=float, nargs="+", metavar="X", help="task position (with --robot)")
     p.add_argument("--rpy-deg", type=float, nargs=3, metavar="A", help="tip orientation for pose tasks")
-    p.add_argument("--step-deg", type=float, default=2.0, help="manifold step (default 2)")
+    p.add_argument("--step-deg", type=float, help="manifold step, degrees (default 2; r >= 2: the resolution of "
+                                                  "the sampled self-motion set, default 5)")
     p.add_argument("--map", metavar="FILE.png", help="planar arms: plot κ_min over a grid of task points")
     p.add_argument("--grid", type=int, default=41, help="grid points per axis for --map (default 41)")

@@ -95,11 +95,18 @@ class MethodRecord:
     task_kinds: tuple[str, ...] = ("planar", "position", "axis", "pose")
 
     def check_task(self, scenario: Scenario) -> str | None:
-        """Why this method cannot plan the scenario's task kind, or None."""
-        kind = scenario.robot.task.value
-        if kind in self.task_kinds:
-            return None
-        return f"the {self.name} method plans {', '.join(self.task_kinds)} tasks, not {kind} tasks"
+        """Why this method cannot plan the scenario's task, or None: its kind, or the redundancy
+        it leaves (every method plans on traced self-motion curves, r = 1; the sets of r >= 2
+        are sampled by `ft_ompl.selfmotion.sets`, which no planner uses yet)."""
+        robot = scenario.robot
+        kind = robot.task.value
+        if kind not in self.task_kinds:
+            return f"the {self.name} method plans {', '.join(self.task_kinds)} tasks, not {kind} tasks"
+        if robot.r != 1:
+            return (f"the {self.name} method plans tasks that leave one redundant degree of freedom (r = 1); this "
+                    f"{kind} task on {robot.n} joints leaves r = {robot.r} (`ft-ompl manifold` samples its "
+                    "self-motion sets)")
+        return None
 
     def plan(self, scenario: Scenario, setup: Any, time_limit: float, clock: str = "wall") -> PlanResult:
         """Run the method's OMPL planner on a setup (see `planner`)."""

@@ -158,9 +158,6 @@ def parse_robot(rd: FileReader, data: dict, base_dir: Path | None) -> Robot:
             robot = robot.with_options(tool_axis=rd.vector(r["tool_axis"], "robot.tool_axis", length=3))
         except RobotError as exc:
             raise rd.fail("robot.tool_axis", str(exc)) from None
-    if robot.task is TaskKind.AXIS and robot.r != 1:
-        raise rd.fail("robot.task", f"an axis task (m = 5) on this {robot.n}-joint arm leaves r = {robot.r}; "
-                                    "planning supports r = 1 (a 6-joint arm such as the catalog's ur5 or ur10)")
     return robot
 
 

@@ -101,10 +101,20 @@ def joint_excursions(robot: Robot, manifolds: Sequence[SelfMotionManifold]) -> n
 def tolerance_measures(robot: Robot, target: TaskPoint, *, step: float = math.radians(2.0),
                        seeds: int = 64, rng: np.random.Generator | None = None,
                        manifolds: Sequence[SelfMotionManifold] | None = None) -> ToleranceMeasures:
-    """Global failure-tolerance measures of `target` (traces its manifolds unless given)."""
+    """Global failure-tolerance measures of `target` (traces its manifolds unless given; for
+    r >= 2 samples its self-motion set at `step`, κ over its components, `manifolds` counting
+    the components)."""
+    if robot.r >= 2 and manifolds is None:
+        from ft_ompl.selfmotion.sets import sample_self_motion_set
+
+        found = sample_self_motion_set(robot, target, step=step, seeds=seeds, rng=rng)
+        return _measures(found.kappa(), found.components)
     if manifolds is None:
         manifolds = trace_manifolds(robot, target, step=step, seeds=seeds, rng=rng)
-    kappa = joint_excursions(robot, manifolds)
+    return _measures(joint_excursions(robot, manifolds), len(manifolds))
+
+
+def _measures(kappa: np.ndarray, count: int) -> ToleranceMeasures:
     top = float(kappa.max()) if len(kappa) else 0.0
     return ToleranceMeasures(
         kappa=kappa,
@@ -112,8 +122,8 @@ def tolerance_measures(robot: Robot, target: TaskPoint, *, step: float = math.ra
         kappa_ave=float(np.linalg.norm(kappa)),
         kappa_ratio=float(kappa.min() / top) if top > 0 else 0.0,
         kappa_prod=float(np.prod(kappa)),
-        manifolds=len(manifolds),
-        reachable=bool(manifolds),
+        manifolds=count,
+        reachable=bool(count),
     )
 
 

@@ -66,6 +66,33 @@ def plot_manifolds(
     return path
 
 
+def plot_self_motion_set(samples: np.ndarray, free: np.ndarray, path: str | Path, *, title: str = "",
+                         pairs: int = 6) -> Path:
+    """The samples of a self-motion set of r >= 2 projected on joint pairs (degrees): (q1, q2),
+    (q1, q3), … up to `pairs` panels; free samples green, blocked red."""
+    plt = _pyplot()
+    n = samples.shape[1]
+    chosen = [(i, j) for i in range(n) for j in range(i + 1, n)][:pairs]
+    cols = min(3, len(chosen))
+    rows = -(-len(chosen) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.3 * rows), squeeze=False)
+    pts = np.degrees(samples)
+    for ax, (i, j) in zip(axes.ravel(), chosen):
+        ax.scatter(pts[free, i], pts[free, j], s=1, color="tab:green", label="free")
+        ax.scatter(pts[~free, i], pts[~free, j], s=1, color="tab:red", label="blocked")
+        ax.set_xlabel(f"q{i + 1} (deg)")
+        ax.set_ylabel(f"q{j + 1} (deg)")
+    for ax in axes.ravel()[len(chosen):]:
+        ax.set_axis_off()
+    axes[0, 0].legend(loc="upper right", markerscale=6, fontsize="small")
+    fig.suptitle(title or f"self-motion set, {len(samples)} samples")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_kappa_map(xs: np.ndarray, ys: np.ndarray, kappa_min: np.ndarray, path: str | Path, *, title: str = "") -> Path:
     """Map of κ_min (degrees) over a grid of planar task points; white where unreachable."""
     plt = _pyplot()

@@ -1,0 +1,281 @@
+"""Self-motion sets of redundancy r >= 2, sampled (docs/design.md §21).
+
+With r = n − m >= 2 the configurations that reach one task point form r-dimensional sets: no
+curve to trace. They are represented by samples, each on the task (Newton-corrected to 1e-12,
+so within 1e-9 of the task point) and inside the limits:
+
+1. IK solutions from many random seeds (`discover_seeds`);
+2. expansion: from every new sample, steps of the resolution h (max-norm) along ± each vector
+   of an orthonormal basis of the Jacobian's null space and along one random null direction,
+   each corrected back onto the task by Newton steps; a corrected step is kept when it stays
+   within the limits, moved less than h in the correction, and lies farther than h/2 (max-norm,
+   on the torus for wrapping joints) from every sample already kept. The expansion ends when a
+   round keeps nothing, or at `max_samples` (then `truncated`).
+3. components: samples closer than `LINK` · h are joined (on the torus).
+
+Per component and joint the range of the joint's values is an interval — on the circle for a
+wrapping joint, the whole circle when no gap wider than the linking distance is left — the
+values a lock of that joint can take and still be on the component. Everything here is to the
+resolution: the sampled range can fall short of the true one by up to about h at each end.
+
+`SelfMotionSet` answers what the failure-tolerance tests ask of it: κ per joint (the measure of
+the union of the ranges, `kappa`), the necessary condition at start samples (`reaches`), and the
+post-failure goal set of a lock (`post_failure_configurations`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from ft_ompl.angles import TWO_PI, nearest_representative
+from ft_ompl.robot.kinematics import (TaskPoint, axis_basis, jacobians_batch, solve_ik_batch, task_errors_batch)
+from ft_ompl.robot.model import Robot, TaskKind
+from ft_ompl.selfmotion.manifolds import discover_seeds
+
+__all__ = ["SelfMotionSet", "sample_self_motion_set", "circular_range", "LINK"]
+
+LINK = 2.5  # samples closer than LINK · h (max-norm) belong to one component
+KEEP = 0.5  # a corrected step is new when farther than KEEP · h from every kept sample
+BOX = 1e4  # the "period" of a joint that does not wrap, for the periodic KD-tree
+
+
+def _embed(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """Coordinates for a periodic KD-tree: wrapping joints modulo 2π, the others shifted into
+    [0, BOX) (far from any wrap-around)."""
+    out = np.where(robot.wraps, np.mod(q, TWO_PI), q + 0.5 * BOX)
+    return np.minimum(out, np.where(robot.wraps, np.nextafter(TWO_PI, 0), BOX))
+
+
+def _tree(robot: Robot, q: np.ndarray) -> cKDTree:
+    return cKDTree(_embed(robot, q), boxsize=np.where(robot.wraps, TWO_PI, BOX))
+
+
+def task_jacobians(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(N, m, n) task Jacobians whose null space is the self-motion tangent: position rows, and
+    for pose tasks the angular rows, for axis tasks the two tilt rows of the tool axis."""
+    _, rot, jac = jacobians_batch(robot, q)
+    if robot.task is TaskKind.AXIS:
+        tool = rot @ np.asarray(robot.tool_axis, dtype=float)
+        basis = np.array([np.stack(axis_basis(t)) for t in tool])  # (N, 2, 3), orthogonal to the tool axis
+        tilt = np.cross(tool[:, None, :], basis)
+        return np.concatenate([jac[:, :3], tilt @ jac[:, 3:]], axis=1)
+    return jac
+
+
+def null_bases(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(N, n, r) orthonormal bases of the task Jacobians' null spaces (the last r right singular
+    vectors)."""
+    jac = task_jacobians(robot, q)
+    _, _, vt = np.linalg.svd(jac, full_matrices=True)
+    return vt[:, robot.m:, :].transpose(0, 2, 1)
+
+
+def circular_range(values: np.ndarray, gap: float) -> tuple[float, float]:
+    """(lo, hi) of angles on the circle, hi − lo <= 2π: the complement of their largest gap, or
+    (lo, lo + 2π) when no gap is wider than `gap` (rad)."""
+    v = np.sort(np.mod(values, TWO_PI))
+    gaps = np.diff(np.concatenate([v, v[:1] + TWO_PI]))
+    k = int(np.argmax(gaps))
+    if gaps[k] <= gap:
+        return float(v[0]), float(v[0] + TWO_PI)
+    lo, hi = float(v[(k + 1) % len(v)]), float(v[k])  # from the gap's far end round to its near end
+    return lo, hi if hi >= lo else hi + TWO_PI
+
+
+def _union_on_line(intervals: list[tuple[float, float]]) -> float:
+    total, end = 0.0, -math.inf
+    for lo, hi in sorted(intervals):
+        if hi > end:
+            total += hi - max(lo, end)
+            end = hi
+    return total
+
+
+def _union_on_circle(intervals: list[tuple[float, float]]) -> float:
+    if any(hi - lo >= TWO_PI for lo, hi in intervals):
+        return TWO_PI
+    pieces = []
+    for lo, hi in intervals:
+        lo0 = lo % TWO_PI
+        end = lo0 + (hi - lo)
+        pieces += [(lo0, min(end, TWO_PI))] + ([(0.0, end - TWO_PI)] if end > TWO_PI else [])
+    return _union_on_line(pieces)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class SelfMotionSet:
+    """The sampled self-motion set of one task point (module docstring). samples (N, n) rad;
+    component (N,) its component index; free (N,) collision free and within the limits (all
+    True when no check was given); step h (rad)."""
+
+    robot: Robot
+    target: TaskPoint
+    samples: np.ndarray
+    component: np.ndarray
+    free: np.ndarray
+    step: float
+    truncated: bool = False
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def components(self) -> int:
+        return int(self.component.max()) + 1 if len(self.component) else 0
+
+    def ranges(self, which: np.ndarray | None = None, *, free_only: bool = False) -> list[np.ndarray]:
+        """Per component, (n, 2) [lo, hi] of each joint (rad; a wrapping joint's on the circle,
+        hi − lo = 2π for the whole circle); `free_only`: over the free samples, each free
+        component (joined at the linking distance) on its own."""
+        parts = self._free_parts() if free_only else [np.flatnonzero(self.component == c)
+                                                       for c in range(self.components)]
+        out = []
+        for idx in parts:
+            pts = self.samples[idx]
+            r = np.empty((self.robot.n, 2))
+            for i in range(self.robot.n):
+                if self.robot.wraps[i]:
+                    r[i] = circular_range(pts[:, i], LINK * self.step)
+                else:
+                    r[i] = pts[:, i].min(), pts[:, i].max()
+            out.append(r)
+        return out
+
+    def _free_parts(self) -> list[np.ndarray]:
+        idx = np.flatnonzero(self.free)
+        if not len(idx):
+            return []
+        labels = _components(self.robot, self.samples[idx], LINK * self.step)
+        return [idx[labels == c] for c in range(int(labels.max()) + 1)]
+
+    def kappa(self) -> np.ndarray:
+        """(n,) κ_i (rad): the measure of the union over components of joint i's range."""
+        rs = self.ranges()
+        out = np.zeros(self.robot.n)
+        for i in range(self.robot.n):
+            intervals = [(float(r[i, 0]), float(r[i, 1])) for r in rs]
+            out[i] = _union_on_circle(intervals) if self.robot.wraps[i] else _union_on_line(intervals)
+        return out
+
+    def reaches(self, theta: np.ndarray, joints) -> np.ndarray:
+        """(S,) bool, the necessary condition at start configurations θ (S, n): for every joint
+        in `joints`, some free component's range of that joint holds θ's value (a lock at the
+        very start must still meet the goal set)."""
+        theta = np.atleast_2d(theta)
+        ok = np.ones(len(theta), dtype=bool)
+        ranges = self.ranges(free_only=True)
+        for i in joints:
+            hit = np.zeros(len(theta), dtype=bool)
+            for r in ranges:
+                lo, hi = r[i]
+                if self.robot.wraps[i]:
+                    hit |= np.mod(theta[:, i] - lo, TWO_PI) <= hi - lo
+                else:
+                    hit |= (theta[:, i] >= lo) & (theta[:, i] <= hi)
+            ok &= hit
+        return ok
+
+    def post_failure_configurations(self, joint: int, value: float, *, valid=None, reference: np.ndarray | None = None,
+                                    limit: int | None = None) -> np.ndarray:
+        """Configurations of the set with q[joint] = value exactly (M, n): the post-failure goal
+        set of that lock (dimension r − 1), sampled from the free samples within LINK · h of the
+        hyperplane, Newton-corrected with the joint locked, kept when on the task (1e-9), inside
+        the limits and `valid` (a (K, n) -> (K,) bool check); one per KEEP · h. Representatives
+        near `reference` for wrapping joints; the `limit` nearest to it when given."""
+        robot = self.robot
+        pts = self.samples[self.free]
+        if robot.wraps[joint]:
+            off = np.abs(np.mod(pts[:, joint] - value + math.pi, TWO_PI) - math.pi)
+        else:
+            off = np.abs(pts[:, joint] - value)
+        seeds = pts[off <= LINK * self.step].copy()
+        if not len(seeds):
+            return np.zeros((0, robot.n))
+        seeds[:, joint] = value
+        q, ok, _ = solve_ik_batch(robot, self.target, seeds, locked=np.full(len(seeds), joint), max_iterations=40,
+                                  step_norm="max", max_step=self.step)
+        q = q[ok]
+        q[:, joint] = value
+        if reference is not None:
+            q = nearest_representative(q, reference, robot.wraps)
+            q[:, joint] = value
+        lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+        keep = ((q >= lo) | robot.wraps).all(axis=1) & ((q <= hi) | robot.wraps).all(axis=1)
+        keep &= task_errors_batch(robot, q, self.target) < 1e-9
+        q = q[keep]
+        if valid is not None and len(q):
+            q = q[np.asarray(valid(q), dtype=bool)]
+        q = _thin(robot, q, KEEP * self.step)
+        if limit is not None and reference is not None and len(q) > limit:
+            q = q[np.argsort(np.abs(q - reference).max(axis=1))[:limit]]
+        return q
+
+
+def _components(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
+    """(N,) component labels of samples joined when closer than `distance` (max-norm, torus)."""
+    if len(q) == 0:
+        return np.zeros(0, dtype=int)
+    pairs = _tree(robot, q).query_pairs(distance, p=np.inf, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(q), len(q)))
+    return connected_components(graph, directed=False)[1]
+
+
+def _thin(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
+    """q without the samples closer than `distance` to an earlier one (greedy, in order)."""
+    if len(q) < 2:
+        return q
+    pairs = _tree(robot, q).query_pairs(distance, p=np.inf, output_type="ndarray")
+    drop = np.zeros(len(q), dtype=bool)
+    for i, j in pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]:
+        if not drop[i]:
+            drop[j] = True
+    return q[~drop]
+
+
+def sample_self_motion_set(robot: Robot, target: TaskPoint, *, step: float = math.radians(5.0), seeds: int = 64,
+                           rng: np.random.Generator | None = None, valid=None,
+                           max_samples: int = 60_000) -> SelfMotionSet:
+    """The self-motion set of `target` for an arm with r >= 2, sampled at resolution `step` (rad)
+    as the module docstring says; `valid` ((N, n) -> (N,) bool) marks the free samples."""
+    import time
+
+    if robot.r < 2:
+        raise ValueError(f"{robot.name}'s task leaves r = {robot.r}: trace its self-motion manifolds instead")
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(0) if rng is None else rng
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    found = discover_seeds(robot, target, count=seeds, rng=rng)
+    kept = _thin(robot, found, KEEP * step) if len(found) else found
+    frontier = kept
+    truncated = False
+    while len(frontier) and not truncated:
+        basis = null_bases(robot, frontier)  # (F, n, r)
+        extra = basis @ rng.normal(size=(len(frontier), robot.r, 1))  # one random null direction
+        dirs = np.concatenate([basis, -basis, extra], axis=2).transpose(0, 2, 1)  # (F, 2r + 1, n)
+        dirs /= np.maximum(np.abs(dirs).max(axis=2, keepdims=True), 1e-300)
+        start = np.repeat(frontier, dirs.shape[1], axis=0)
+        guess = start + step * dirs.reshape(-1, robot.n)
+        q, ok, _ = solve_ik_batch(robot, target, guess, max_iterations=20, step_norm="max", max_step=step)
+        ok &= np.abs(q - guess).max(axis=1) < step
+        ok &= ((q >= lo) | robot.wraps).all(axis=1) & ((q <= hi) | robot.wraps).all(axis=1)
+        q = q[ok]
+        if not len(q):
+            break
+        near, _ = _tree(robot, kept).query(_embed(robot, q), k=1, p=np.inf, distance_upper_bound=KEEP * step)
+        q = _thin(robot, q[np.isinf(near)], KEEP * step)
+        if len(kept) + len(q) > max_samples:
+            q, truncated = q[: max_samples - len(kept)], True
+        kept = np.vstack([kept, q])
+        frontier = q
+    samples = np.asarray(kept, dtype=float).reshape(-1, robot.n)
+    t1 = time.perf_counter()
+    component = _components(robot, samples, LINK * step)
+    free = np.ones(len(samples), dtype=bool) if valid is None or not len(samples) else \
+        np.asarray(valid(samples), dtype=bool)
+    t2 = time.perf_counter()
+    return SelfMotionSet(robot=robot, target=target, samples=samples, component=component, free=free, step=step,
+                         truncated=truncated, timings={"sample": t1 - t0, "check": t2 - t1})
