@@ -90,12 +90,16 @@ def _work_counter(path: str, expected, actual) -> bool:
 
 
 def cases() -> list[tuple[str, str]]:
-    """(scenario file, method): every bundled scenario with the default method, and the planar
-    ones with the fixed-path baseline too (its spatial runs take 10 s and more)."""
+    """(scenario file, method): every bundled scenario of r = 1 with the default method, and the
+    planar 3R ones with the fixed-path baseline too (its spatial runs take 10 s and more). The
+    planar 4R (r = 2) plans with lazy recoverability, whose recoveries are replanned within CPU
+    budgets: not bit-stable across machines, it is checked by tests/test_lazy_r2.py instead."""
     out = []
     for f in sorted((ROOT / "scenarios").glob("*.toml")):
+        if f.name.startswith("planar4r"):
+            continue
         out.append((f.name, "surface"))
-        if f.name.startswith("planar"):
+        if f.name.startswith("planar3r"):
             out.append((f.name, "pk"))
     return out
 

@@ -19,7 +19,7 @@ __all__ = ["cmd_plan", "add_plan", "cmd_verify", "add_verify"]
 def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
     # First, before the heavy imports: on a cold kernel cache a second process starts compiling
     # part of the kernels while this one imports OMPL and compiles the rest.
-    helper = start_helper(args.scenario, method=args.method, conservative=args.continuum)
+    helper = start_helper(args.scenario, method=args.method or "surface", conservative=args.continuum)
     try:
         return _plan(args, helper)
     finally:
@@ -29,17 +29,18 @@ def cmd_plan(args: argparse.Namespace) -> tuple[dict, str]:
 
 def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, str]:
     from ft_ompl.methods.registry import METHODS, method_record
-    from ft_ompl.methods.run import plan
+    from ft_ompl.methods.run import default_method, plan
     from ft_ompl.plans.method import resolve
     from ft_ompl.planfile.format import plan_to_json, save_plan
 
     if args.time_limit is not None and args.time_limit <= 0:
         raise InputError("--time-limit must be > 0")
     sc = load_scenario(args.scenario)
+    args.method = args.method or default_method(sc)
     record = method_record(args.method)
     why = record.check_task(sc)
     if why:
-        raise InputError(why if sc.robot.r != 1 else f"{why} (choose another --method)")
+        raise InputError(why if "--method" in why or sc.robot.r < 1 else f"{why} (choose another --method)")
     if args.time_optimal and not args.trajectory:
         raise InputError("--time-optimal goes with --trajectory")
     given = [name for name in ("grid_step_deg", "grid_refine") if getattr(args, name) is not None]
@@ -135,7 +136,8 @@ def add_plan(p: argparse.ArgumentParser) -> None:
     from ft_ompl.methods.registry import METHODS
 
     add_scenario(p)
-    p.add_argument("--method", choices=list(METHODS), default="surface", help="planning method (default surface): " + "; ".join(f"{m.name}, {m.summary}" for m in METHODS.values()))
+    p.add_argument("--method", choices=list(METHODS), help="planning method (default surface; lazy for a task that "
+                   "leaves r >= 2): " + "; ".join(f"{m.name}, {m.summary}" for m in METHODS.values()))
     p.add_argument("--out", metavar="PLAN.json", help="write the plan file (compact: the certificate by its parameters)")
     p.add_argument("--full", action="store_true",
                    help="write the full layout: also the dense surface paths / pk alternate trajectories")

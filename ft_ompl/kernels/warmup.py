@@ -84,6 +84,8 @@ def run_step(step: str, scenario: Scenario, validator: PathValidator) -> None:
 
 
 def _coarse_trace(scenario: Scenario) -> None:
+    if scenario.robot.r != 1:  # a set of r >= 2 is sampled with numpy: nothing to compile
+        return
     trace_manifolds(scenario.robot, scenario.start, step=_TRACE_STEP, seeds=_TRACE_SEEDS, rng=np.random.default_rng(0))
 
 

@@ -34,7 +34,7 @@ from ft_ompl.plans.result import PlanResult, PlanStatus
 from ft_ompl.scenario.definition import Scenario
 from ft_ompl.selfmotion.scenario_manifolds import ScenarioManifolds
 
-__all__ = ["METHODS", "plan", "run_method"]
+__all__ = ["METHODS", "default_method", "plan", "run_method"]
 
 log = logging.getLogger(__name__)
 
@@ -61,9 +61,16 @@ def run_method(scenario: Scenario, ctx: ScenarioSetup, method: str, time_limit: 
     return result
 
 
-def plan(scenario: Scenario, method: str = "surface", *, time_limit: float | None = None,
+def default_method(scenario: Scenario) -> str:
+    """The method a scenario is planned with when none is named: the failure surface, or lazy
+    recoverability for a task that leaves r >= 2 (the surface needs r = 1)."""
+    return "surface" if scenario.robot.r == 1 else "lazy"
+
+
+def plan(scenario: Scenario, method: str | None = None, *, time_limit: float | None = None,
          helper: WarmUpHelper | None = None) -> PlanResult:
-    """Plan a scenario with one of `METHODS`; `time_limit` (s) defaults to the scenario's.
+    """Plan a scenario with one of `METHODS` (default: `default_method`); `time_limit` (s)
+    defaults to the scenario's.
 
     The kernels are warmed up first (`ft_ompl.kernels.warmup`: loaded, or compiled on a cold
     cache, with a `helper` process compiling part of them meanwhile if one was started for this
@@ -73,6 +80,7 @@ def plan(scenario: Scenario, method: str = "surface", *, time_limit: float | Non
     numba still compiled after it, and "plan_total" the setup and the planning without the
     warm-up, comparable between a first and a later run (all ms). Methods that draw OMPL's random
     numbers (RRTConnect, lazy) start from OMPL's generator seeded with the scenario's seed."""
+    method = method or default_method(scenario)
     record = method_record(method)
     why = record.check_task(scenario)
     if why:

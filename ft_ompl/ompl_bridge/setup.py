@@ -69,6 +69,11 @@ class ScenarioSetup:
     keep: list
 
 
+# The start states a plan on a sampled set of r >= 2 hands OMPL (every sample of a traced curve
+# for r = 1): enough to spread over the set, few enough for RRTConnect's start tree.
+MAX_SET_STARTS = 256
+
+
 def scenario_setup(scenario: Scenario, *, validator: PathValidator | None = None,
                    rng: np.random.Generator | None = None) -> ScenarioSetup:
     """Trace the start and goal manifolds and build the OMPL problem around them. Joints that
@@ -76,6 +81,9 @@ def scenario_setup(scenario: Scenario, *, validator: PathValidator | None = None
     validator = validator or make_validator(scenario)
     found = scenario_manifolds(scenario, validator, rng)
     starts, goals = found.starts, found.goals
+    if scenario.robot.r >= 2 and len(starts) > MAX_SET_STARTS:  # a sampled set: thousands of samples
+        pick = np.random.default_rng(scenario.planner.seed).choice(len(starts), MAX_SET_STARTS, replace=False)
+        starts = starts[np.sort(pick)]
     si, keep = space_information(joint_bounds(scenario.robot, center=np.vstack([starts, goals]), wrap_span=math.pi),
                                  validator)
     ss = og.SimpleSetup(si)

@@ -72,6 +72,7 @@ class MethodRecord:
       the study re-seeds OMPL before running it;
     - `cli_options`: the `ft-ompl plan` options only this method takes;
     - `task_kinds`: the task kinds (`TaskKind` values) it plans (`check_task` says why not);
+      `any_redundancy`: it plans tasks that leave r >= 2 (else r = 1 only);
     - `figure`: "module:function" of its own figure, plot(result, path) (None: the generic one).
     """
 
@@ -93,19 +94,20 @@ class MethodRecord:
     cli_options: tuple[str, ...] = ()
     figure: str | None = None
     task_kinds: tuple[str, ...] = ("planar", "position", "axis", "pose")
+    any_redundancy: bool = False  # it plans tasks that leave r >= 2 too (on sampled self-motion sets)
 
     def check_task(self, scenario: Scenario) -> str | None:
         """Why this method cannot plan the scenario's task, or None: its kind, or the redundancy
-        it leaves (every method plans on traced self-motion curves, r = 1; the sets of r >= 2
-        are sampled by `ft_ompl.selfmotion.sets`, which no planner uses yet)."""
+        it leaves (a method built on traced self-motion curves needs r = 1)."""
         robot = scenario.robot
         kind = robot.task.value
         if kind not in self.task_kinds:
             return f"the {self.name} method plans {', '.join(self.task_kinds)} tasks, not {kind} tasks"
-        if robot.r != 1:
-            return (f"the {self.name} method plans tasks that leave one redundant degree of freedom (r = 1); this "
-                    f"{kind} task on {robot.n} joints leaves r = {robot.r} (`ft-ompl manifold` samples its "
-                    "self-motion sets)")
+        if robot.r == 0:
+            return f"this {kind} task on {robot.n} joints leaves no redundancy (r = 0): no self-motion to tolerate a lock"
+        if robot.r != 1 and not self.any_redundancy:
+            return (f"the {self.name} method needs one redundant degree of freedom (r = 1); this {kind} task on "
+                    f"{robot.n} joints leaves r = {robot.r}: use --method lazy")
         return None
 
     def plan(self, scenario: Scenario, setup: Any, time_limit: float, clock: str = "wall") -> PlanResult:

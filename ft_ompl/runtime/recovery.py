@@ -132,8 +132,17 @@ class RecoveryContext:
 
     @cached_property
     def goal_manifolds(self):
+        """The goal manifolds (a list), or for r >= 2 the sampled goal set."""
+        from ft_ompl.selfmotion.sets import SelfMotionSet
+
+        if isinstance(self.plan.goal_manifolds, SelfMotionSet):
+            return self.plan.goal_manifolds
         if self.plan.goal_manifolds is not None:
             return self.plan.goal_manifolds.manifolds
+        if self.robot.r >= 2:
+            from ft_ompl.selfmotion.scenario_manifolds import goal_set
+
+            return goal_set(self.scenario, self.validator)
         from ft_ompl.selfmotion.manifolds import trace_manifolds
 
         sc = self.scenario

@@ -437,6 +437,10 @@ class TaskManifolds:
         return float(sum(m.length for m in self.manifolds))
 
     @property
+    def reachable(self) -> bool:
+        return bool(self.manifolds)
+
+    @property
     def free_fraction(self) -> float:
         """Share of samples that are free (0 when there is no sample)."""
         total = sum(len(f) for f in self.free)

@@ -171,8 +171,11 @@ def minimal_windows_brute_force(position: np.ndarray, joint: np.ndarray, joints:
 # --- the cheap test: arc ranges -----------------------------------------------------------------
 
 
-def arc_ranges(arc: FreeArc) -> np.ndarray:
-    """(n, 2) [min, max] of each joint over the arc (a closed arc that winds a joint covers 2π)."""
+def arc_ranges(arc) -> np.ndarray:
+    """(n, 2) [min, max] of each joint over a free arc (a closed arc that winds a joint covers 2π),
+    or the ranges a free component of a sampled set (r >= 2) states itself."""
+    if not isinstance(arc, FreeArc):
+        return arc.ranges()
     pts = arc.samples
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     if arc.closed:

@@ -16,15 +16,22 @@ from ft_ompl.robot.kinematics import Kinematics, TaskPoint, task_errors_batch
 from ft_ompl.selfmotion.necessary import crossing_events
 from ft_ompl.robot.model import Robot
 from ft_ompl.selfmotion.manifolds import SelfMotionManifold
+from ft_ompl.selfmotion.sets import SelfMotionSet
 from ft_ompl.checking.validation import PathValidator
 
 __all__ = ["post_failure_configurations"]
 
 
-def post_failure_configurations(robot: Robot, goal: TaskPoint, manifolds: Sequence[SelfMotionManifold], joint: int,
-                                value: float, validator: PathValidator, *, reference: np.ndarray) -> np.ndarray:
+def post_failure_configurations(robot: Robot, goal: TaskPoint, manifolds: Sequence[SelfMotionManifold] | SelfMotionSet,
+                                joint: int, value: float, validator: PathValidator, *, reference: np.ndarray,
+                                limit: int = 64) -> np.ndarray:
     """Free goal configurations with q[joint] = value exactly, (M, n), representatives near
-    `reference` for wrapping joints (the locked joint keeps `value`)."""
+    `reference` for wrapping joints (the locked joint keeps `value`): every crossing of the
+    traced goal manifolds, or for a sampled set of r >= 2 (a post-failure set of dimension
+    r − 1) its `limit` samples nearest `reference`."""
+    if isinstance(manifolds, SelfMotionSet):
+        return manifolds.post_failure_configurations(joint, value, valid=validator.states_valid, reference=reference,
+                                                     limit=limit)
     kin = Kinematics(robot)
     theta = np.zeros(robot.n)
     theta[joint] = value

@@ -1,5 +1,7 @@
 """Steps 1-2 of every method (docs/design.md §3): the start and goal self-motion manifolds of a
-scenario, traced at its step and IK seeds, with their free arcs (collision free, within limits)."""
+scenario, traced at its step and IK seeds, with their free arcs (collision free, within limits);
+for a task that leaves r >= 2, its sampled self-motion sets (§21), which answer the same
+questions (free configurations, free pieces with lock ranges, post-failure configurations)."""
 
 from __future__ import annotations
 
@@ -13,20 +15,30 @@ from ft_ompl.checking.validation import PathValidator
 from ft_ompl.robot.kinematics import TaskPoint
 from ft_ompl.scenario.definition import Scenario
 from ft_ompl.selfmotion.manifolds import TaskManifolds, task_manifolds
+from ft_ompl.selfmotion.sets import SET_STEP, SelfMotionSet, sample_self_motion_set
 
-__all__ = ["trace_target", "free_samples", "ScenarioManifolds", "scenario_manifolds"]
+__all__ = ["TaskSet", "trace_target", "free_samples", "goal_set", "ScenarioManifolds", "scenario_manifolds"]
+
+
+TaskSet = TaskManifolds | SelfMotionSet  # what a task point's self-motion is, by redundancy
 
 
 def trace_target(scenario: Scenario, target: TaskPoint, valid: Callable[[np.ndarray], np.ndarray],
-                 rng: np.random.Generator) -> TaskManifolds:
+                 rng: np.random.Generator) -> TaskSet:
     """The self-motion manifolds of one task point at the scenario's step and IK seeds, their
-    samples checked with `valid` ((N, n) radians -> (N,) bool)."""
+    samples checked with `valid` ((N, n) radians -> (N,) bool); for r >= 2 its set sampled at
+    `SET_STEP`."""
     settings = scenario.planner
+    if scenario.robot.r >= 2:
+        return sample_self_motion_set(scenario.robot, target, step=SET_STEP, seeds=settings.ik_seeds, rng=rng,
+                                      valid=valid)
     return task_manifolds(scenario.robot, target, valid, step=settings.manifold_step, seeds=settings.ik_seeds, rng=rng)
 
 
-def free_samples(tm: TaskManifolds, n: int) -> np.ndarray:
+def free_samples(tm: TaskSet, n: int) -> np.ndarray:
     """The free samples of every manifold, stacked: (S, n) radians (S may be 0)."""
+    if isinstance(tm, SelfMotionSet):
+        return tm.free_configurations()
     parts = [m.samples[f] for m, f in zip(tm.manifolds, tm.free)]
     return np.vstack(parts) if parts else np.zeros((0, n))
 
@@ -35,8 +47,8 @@ def free_samples(tm: TaskManifolds, n: int) -> np.ndarray:
 class ScenarioManifolds:
     """Steps 1-2 of a scenario: its start and goal self-motion manifolds with their free arcs."""
 
-    start: TaskManifolds
-    goal: TaskManifolds
+    start: TaskSet
+    goal: TaskSet
     n: int
 
     @cached_property
@@ -52,9 +64,9 @@ class ScenarioManifolds:
     @property
     def unreachable_reason(self) -> str | None:
         """Why the plan cannot start (the start or goal has no manifold), or None."""
-        if self.start.manifolds and self.goal.manifolds:
+        if self.start.reachable and self.goal.reachable:
             return None
-        which = "start" if not self.start.manifolds else "goal"
+        which = "start" if not self.start.reachable else "goal"
         return f"the {which} has no inverse-kinematics solution within the limits"
 
 
@@ -67,3 +79,20 @@ def scenario_manifolds(scenario: Scenario, validator: PathValidator,
     start = trace_target(scenario, scenario.start, validator.states_valid, rng)
     goal = trace_target(scenario, scenario.goal, validator.states_valid, rng)
     return ScenarioManifolds(start=start, goal=goal, n=scenario.robot.n)
+
+
+def goal_set(scenario: Scenario, validator: PathValidator | None = None) -> TaskSet:
+    """The goal's self-motion set as a plan's checker regenerates it (verification, run-time
+    recovery): traced, or sampled for r >= 2, from the scenario's seed; `validator` marks the free
+    samples (None: all are taken as free, as for a bare trace)."""
+    rng = np.random.default_rng(scenario.planner.seed)
+    if scenario.robot.r >= 2:
+        valid = None if validator is None else validator.states_valid
+        return sample_self_motion_set(scenario.robot, scenario.goal, step=SET_STEP, seeds=scenario.planner.ik_seeds,
+                                      rng=rng, valid=valid)
+    from ft_ompl.selfmotion.manifolds import trace_manifolds
+
+    manifolds = trace_manifolds(scenario.robot, scenario.goal, step=scenario.planner.manifold_step,
+                                seeds=scenario.planner.ik_seeds, rng=rng)
+    return TaskManifolds(target=scenario.goal, manifolds=manifolds, free=[np.ones(len(m.samples), bool) for m in manifolds],
+                         arcs=[], trace_time=0.0, check_time=0.0)

@@ -38,7 +38,9 @@ from ft_ompl.robot.kinematics import (TaskPoint, axis_basis, jacobians_batch, so
 from ft_ompl.robot.model import Robot, TaskKind
 from ft_ompl.selfmotion.manifolds import discover_seeds
 
-__all__ = ["SelfMotionSet", "sample_self_motion_set", "circular_range", "LINK"]
+__all__ = ["SelfMotionSet", "SetComponent", "sample_self_motion_set", "circular_range", "LINK", "SET_STEP"]
+
+SET_STEP = math.radians(5.0)  # the resolution planners sample a set at
 
 LINK = 2.5  # samples closer than LINK · h (max-norm) belong to one component
 KEEP = 0.5  # a corrected step is new when farther than KEEP · h from every kept sample
@@ -109,6 +111,18 @@ def _union_on_circle(intervals: list[tuple[float, float]]) -> float:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
+class SetComponent:
+    """A free component of a sampled set: its samples and its lock ranges (n, 2), the role a
+    free arc plays for r = 1 in the necessary condition."""
+
+    samples: np.ndarray
+    range: np.ndarray
+
+    def ranges(self) -> np.ndarray:
+        return self.range
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class SelfMotionSet:
     """The sampled self-motion set of one task point (module docstring). samples (N, n) rad;
     component (N,) its component index; free (N,) collision free and within the limits (all
@@ -126,6 +140,37 @@ class SelfMotionSet:
     @property
     def components(self) -> int:
         return int(self.component.max()) + 1 if len(self.component) else 0
+
+    # --- what planners ask of a task set (the traced `TaskManifolds` answers the same) ----------
+    @property
+    def reachable(self) -> bool:
+        return len(self.samples) > 0
+
+    @property
+    def trace_time(self) -> float:
+        return float(self.timings.get("sample", 0.0))
+
+    @property
+    def check_time(self) -> float:
+        return float(self.timings.get("check", 0.0))
+
+    @property
+    def free_fraction(self) -> float:
+        return float(self.free.mean()) if len(self.free) else 0.0
+
+    def free_configurations(self) -> np.ndarray:
+        """(S, n) the free samples."""
+        return self.samples[self.free]
+
+    @property
+    def arcs(self) -> list[SetComponent]:
+        """The free components with their lock ranges (what the necessary condition reads)."""
+        cached = self.__dict__.get("_arcs")
+        if cached is None:
+            cached = [SetComponent(samples=self.samples[idx], range=r)
+                      for idx, r in zip(self._free_parts(), self.ranges(free_only=True))]
+            object.__setattr__(self, "_arcs", cached)
+        return cached
 
     def ranges(self, which: np.ndarray | None = None, *, free_only: bool = False) -> list[np.ndarray]:
         """Per component, (n, 2) [lo, hi] of each joint (rad; a wrapping joint's on the circle,

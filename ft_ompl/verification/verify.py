@@ -67,6 +67,8 @@ from ft_ompl.planfile.format import PlanFile, read_plan_file
 from ft_ompl.planfile.reader import Inconsistency, compare_paths
 from ft_ompl.plans.result import PlanResult, PlanStatus
 from ft_ompl.selfmotion.manifolds import SelfMotionManifold, trace_manifolds
+from ft_ompl.selfmotion.scenario_manifolds import goal_set
+from ft_ompl.selfmotion.sets import SelfMotionSet
 from ft_ompl.checking.validation import PathValidator, point_at_fraction
 
 __all__ = ["lock_recovered", "plan_goal_manifolds", "Injection", "VerifyReport", "verify_plan", "seed_ompl", "VERDICTS", "ESCALATION"]
@@ -261,11 +263,16 @@ def _replan(result: PlanResult, validator, goal_manifolds: list[SelfMotionManifo
                    + f" s ({clock} time)"), len(budgets)
 
 
-def plan_goal_manifolds(result: PlanResult) -> list[SelfMotionManifold]:
-    """The goal manifolds of a plan: its own, or traced again as the planner did (its seed)."""
+def plan_goal_manifolds(result: PlanResult) -> list[SelfMotionManifold] | SelfMotionSet:
+    """The goal manifolds of a plan: its own, or traced again as the planner did (its seed); for
+    r >= 2 its sampled goal set (its own, or sampled again from the seed)."""
     sc = result.scenario
+    if isinstance(result.goal_manifolds, SelfMotionSet):
+        return result.goal_manifolds
     if result.goal_manifolds is not None:
         return result.goal_manifolds.manifolds
+    if sc.robot.r >= 2:
+        return goal_set(sc, make_validator(sc, conservative=False))
     return trace_manifolds(sc.robot, sc.goal, step=sc.planner.manifold_step, seeds=sc.planner.ik_seeds,
                            rng=np.random.default_rng(sc.planner.seed))
 

@@ -30,6 +30,7 @@ from ft_ompl.methods.lazy.certificate import GOAL_TOL, LazyOptions, locked_ik_ba
 from ft_ompl.selfmotion.post_failure import post_failure_configurations
 from ft_ompl.scenario.definition import Scenario
 from ft_ompl.selfmotion.manifolds import SelfMotionManifold
+from ft_ompl.selfmotion.sets import SelfMotionSet
 from ft_ompl.checking.validation import PathValidator, densify
 
 __all__ = ["LazyCounters", "CandidateOutcome", "RecoverabilityCheck", "Replan"]
@@ -75,7 +76,7 @@ class RecoverabilityCheck:
         self.scenario = scenario
         self.robot = scenario.robot
         self.validator = validator
-        self.manifolds = list(goal_manifolds)
+        self.manifolds = goal_manifolds if isinstance(goal_manifolds, SelfMotionSet) else list(goal_manifolds)
         self.replan = replan
         self.options = options
         self.counters = counters

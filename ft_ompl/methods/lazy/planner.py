@@ -43,6 +43,7 @@ from ft_ompl.plans.validator import make_validator
 from ft_ompl.plans.result import PlanResult, PlanStatus
 from ft_ompl.scenario.definition import Scenario
 from ft_ompl.selfmotion.manifolds import TaskManifolds
+from ft_ompl.selfmotion.sets import SelfMotionSet
 from ft_ompl.checking.validation import PathValidator, densify
 
 __all__ = ["ForbiddenBalls", "LazyRecoverabilityPlanner", "plan_lazy"]
@@ -276,7 +277,8 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
         goal = SelfMotionGoal(si, robot, scenario.goal, goal_ok, seed=scenario.planner.seed)
         ss.setGoal(goal)
         ptc = ob.PlannerTerminationCondition(lambda: bool(should_stop()))
-        check = RecoverabilityCheck(scenario, validator, goal_manifolds.manifolds,
+        targets = goal_manifolds if isinstance(goal_manifolds, SelfMotionSet) else goal_manifolds.manifolds
+        check = RecoverabilityCheck(scenario, validator, targets,
                                     _reduced_replanner(scenario, validator, options, should_stop), options, counters)
         result.status = PlanStatus.BUDGET_EXHAUSTED  # unless certified, or the search ends on its own
         result.reason = "the budget ran out before a candidate was certified"

@@ -22,4 +22,4 @@ def describe(result: PlanResult) -> list[str]:
 
 RECORD = MethodRecord(name="lazy", summary=SUMMARY, planner="ft_ompl.methods.lazy.ompl:plan_on_setup",
                       codec=planfile.CODEC, describe=describe, runtime_hook=runtime.hook, recheck=recheck.recheck,
-                      draws_ompl_random=True)
+                      draws_ompl_random=True, any_redundancy=True)

@@ -29,4 +29,4 @@ STUDY_FIELDS = StudyFields(prefix="rrt", fields={"rrt_ms": "timings.total"}, fou
 
 RECORD = MethodRecord(name="rrtconnect", summary=SUMMARY, planner="ft_ompl.methods.rrtconnect.ompl:plan_on_setup",
                       codec=planfile.CODEC, describe=describe, study_fields=STUDY_FIELDS,
-                      study_injection_prefix="rrt", draws_ompl_random=True)
+                      study_injection_prefix="rrt", draws_ompl_random=True, any_redundancy=True)

@@ -1,0 +1,64 @@
+"""Lazy recoverability on tasks that leave r = 2 (sampled self-motion sets), on the planar 4R
+test bed: every recovery of the certificate checked against the locked arm's closed form."""
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from planar4r_closed_form import post_failure_set
+
+from ft_ompl.methods.run import plan
+from ft_ompl.plans.result import PlanStatus
+from ft_ompl.plans.validator import make_validator
+from ft_ompl.robot.kinematics import task_errors_batch
+from ft_ompl.scenario.definition import load_scenario
+from ft_ompl.verification.verify import verify_plan
+
+SCENARIOS = Path(__file__).parent.parent / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def planar4r():
+    sc = load_scenario(SCENARIOS / "planar4r_reach.toml")
+    return sc, plan(sc)  # lazy: the default for r = 2
+
+
+def test_lazy_certifies_a_planar_4r_and_every_recovery_is_exact(planar4r):
+    sc, result = planar4r
+    assert sc.robot.r == 2 and result.status is PlanStatus.CERTIFIED, result.reason
+    validator = make_validator(sc, conservative=False)
+    cert = result.certificate
+    checked = 0
+    for k in range(len(cert.waypoints)):
+        for joint in cert.joints:
+            path = cert.recovery(k, joint)
+            value = path[0, joint]
+            assert np.all(path[:, joint] == value)  # the locked joint exactly constant
+            assert validator.check_polyline(path)
+            assert float(task_errors_batch(sc.robot, path[-1:], sc.goal)[0]) < 1e-9
+            exact = post_failure_set(sc.robot.link_lengths, sc.goal.position, joint, float(value), grid=2880)
+            gap = np.abs(np.mod(exact - path[-1] + math.pi, 2 * math.pi) - math.pi).max(axis=1).min()
+            assert gap < math.radians(1.0), (joint, math.degrees(gap))  # on the locked arm's closed-form curve
+            checked += 1
+    assert checked >= 3 * len(cert.waypoints)
+
+
+def test_a_planar_4r_plan_survives_fault_injection(planar4r):
+    _, result = planar4r
+    report = verify_plan(result, injections=60, seed=2)
+    assert report.verdict == "survived" and report.certificate_recovered == 60
+
+
+def test_rrtconnect_plans_r2_unprotected_and_the_r1_methods_refuse_naming_lazy(planar4r):
+    sc, _ = planar4r
+    assert plan(sc, "rrtconnect").status is PlanStatus.UNPROTECTED
+    path = SCENARIOS / "planar4r_reach.toml"
+    for method in ("surface", "pk", "grid"):
+        out = subprocess.run([sys.executable, "-m", "ft_ompl.cli", "plan", str(path), "--method", method],
+                             capture_output=True, text=True)
+        assert out.returncode == 2 and "r = 2: use --method lazy" in out.stderr and "Traceback" not in out.stderr, \
+            out.stderr
+        assert out.stderr.count("\n") == 1  # one line
