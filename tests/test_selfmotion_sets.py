@@ -150,5 +150,5 @@ def test_cli_manifold_and_measure_sample_the_set(tmp_path, capsys):
     kappa = json.loads(capsys.readouterr().out)["kappa_deg"]
     assert np.allclose(kappa, out["kappa_deg"], atol=2 * math.degrees(H))  # goal set of both (same point, 5 deg)
     assert main(["manifold", str(path), "--step-deg", "0"]) == 2
-    assert main(["plan", str(path)]) == 2
-    assert "r = 2" in capsys.readouterr().err
+    assert main(["plan", str(path), "--method", "surface"]) == 2
+    assert "r = 2: use --method lazy" in capsys.readouterr().err

@@ -34,13 +34,13 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ft_ompl.angles import TWO_PI, nearest_representative
-from ft_ompl.robot.kinematics import (TaskPoint, axis_basis, jacobians_batch, solve_ik_batch, task_errors_batch)
+from ft_ompl.robot.kinematics import TaskPoint, jacobians_batch, solve_ik_batch, task_errors_batch
 from ft_ompl.robot.model import Robot, TaskKind
 from ft_ompl.selfmotion.manifolds import discover_seeds
 
 __all__ = ["SelfMotionSet", "SetComponent", "sample_self_motion_set", "circular_range", "LINK", "SET_STEP"]
 
-SET_STEP = math.radians(5.0)  # the resolution planners sample a set at
+SET_STEP = math.radians(8.0)  # the resolution planners sample a set at
 
 LINK = 2.5  # samples closer than LINK · h (max-norm) belong to one component
 KEEP = 0.5  # a corrected step is new when farther than KEEP · h from every kept sample
@@ -63,10 +63,12 @@ def task_jacobians(robot: Robot, q: np.ndarray) -> np.ndarray:
     for pose tasks the angular rows, for axis tasks the two tilt rows of the tool axis."""
     _, rot, jac = jacobians_batch(robot, q)
     if robot.task is TaskKind.AXIS:
+        # The tilt rows (t × b_k)ᵀ J_ω span the rows of (I − t tᵀ) J_ω: the same null space, and
+        # (I − t tᵀ) needs no basis per sample. Six rows of rank 5: the last n − 5 right singular
+        # vectors still span the null space.
         tool = rot @ np.asarray(robot.tool_axis, dtype=float)
-        basis = np.array([np.stack(axis_basis(t)) for t in tool])  # (N, 2, 3), orthogonal to the tool axis
-        tilt = np.cross(tool[:, None, :], basis)
-        return np.concatenate([jac[:, :3], tilt @ jac[:, 3:]], axis=1)
+        across = np.eye(3) - tool[:, :, None] * tool[:, None, :]
+        return np.concatenate([jac[:, :3], across @ jac[:, 3:]], axis=1)
     return jac
 
 
