@@ -297,3 +297,44 @@ def test_every_geometry_plans_the_same_scenes():
     assert np.array_equal(urdf.scenario.start.position, thin.scenario.start.position)
     assert urdf.scenario.robot.geometry == "urdf" and thin.scenario.robot.geometry == "capsules"
     assert scenario_from_dict(json.loads(json.dumps(thin.scenario.source))).robot.geometry == "capsules"
+
+
+def test_task_kinds_plan_the_same_scenes():
+    pose = spatial_scenario("iiwa", 0, 3, 1).scenario
+    axis = spatial_scenario("iiwa", 0, 3, 1, task="axis").scenario
+    position = spatial_scenario("iiwa", 0, 3, 1, task="position").scenario
+    assert axis.source["obstacles"] == pose.source["obstacles"] == position.source["obstacles"]
+    for which in ("start", "goal"):
+        assert axis.source["task"][which]["position"] == pose.source["task"][which]["position"]
+        assert axis.source["task"][which]["axis"] == [0.0, 0.0, -1.0]
+        assert set(position.source["task"][which]) == {"position"}
+    assert (pose.robot.r, axis.robot.r, position.robot.r) == (1, 2, 4)
+    with pytest.raises(ValueError, match="task"):
+        StudySpec(counts=(0,), per_count=1, seed=0, task="axis")  # the planar study's task is a point
+    assert "task" not in StudySpec(counts=(0,), per_count=1, seed=0, robot="iiwa").identity()
+    assert StudySpec(counts=(0,), per_count=1, seed=0, robot="iiwa", task="axis").identity()["task"] == "axis"
+
+
+def test_an_axis_study_runs_lazy_skips_the_r1_methods_and_reports_task_kinds_side_by_side(tmp_path):
+    from ft_ompl.study.report import write_reports
+    from ft_ompl.study.runners import run_scenario
+
+    dbs = []
+    for task in ("pose", "axis"):
+        spec = StudySpec(counts=(0,), per_count=1, seed=0, methods=("surface", "lazy"), robot="iiwa", task=task)
+        rec = run_scenario(spec.identity(), 0, 0)
+        assert rec["task"] == task and "lazy_status" in rec and "nc_satisfied" in rec
+        if task == "axis":
+            assert "use --method lazy" in rec["surface_refused"] and "surface_status" not in rec
+            assert rec["start_manifolds"] >= 1 and rec["start_length_deg"] is None  # components of a sampled set
+        else:
+            assert "surface_status" in rec and "surface_refused" not in rec
+        dbs.append(tmp_path / f"{task}.db")
+        store = StudyStore(dbs[-1], spec.identity())
+        store.add(rec)
+        store.close()
+    out = write_reports(dbs, tmp_path / "report")
+    text = Path(out["markdown"]).read_text()
+    assert "Task kinds side by side" in text and "| iiwa | pose | 1 |" in text and "| iiwa | axis | 1 |" in text
+    assert set(out["task_kinds"]) == {"iiwa", "iiwa-axis"}
+    assert "axis (the same poses' positions" in Path(out["reports"]["iiwa-axis"]).read_text()

@@ -19,7 +19,8 @@ def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
                          methods=tuple(m.strip() for m in args.methods.split(",") if m.strip()),
                          time_limit=args.time_limit, pk_time_limit=args.pk_time_limit, injections=args.injections,
                          injection_time_limit=args.injection_time_limit, grid_time_limit=args.grid_time_limit,
-                         lazy_time_limit=args.lazy_time_limit, robot=args.robot, geometry=args.geometry)
+                         lazy_time_limit=args.lazy_time_limit, robot=args.robot, geometry=args.geometry,
+                         task=args.task)
     except ValueError as exc:
         raise InputError(str(exc)) from None
     if args.workers is not None and args.workers < 0:
@@ -49,6 +50,9 @@ def add_study(p: argparse.ArgumentParser) -> None:
     p.add_argument("--geometry", choices=("urdf", "capsules"),
                    help="collision geometry of a URDF arm (panda): urdf (its default: capsules enclosing its meshes) "
                         "or capsules (one thin capsule per chain segment); the scenes are the same")
+    p.add_argument("--task", choices=("pose", "axis", "position"), default="pose",
+                   help="spatial robots: plan the scenes' tool-down poses as poses (default), as tool axes pointing "
+                        "down with the yaw free (r = 2 on a 7-joint arm), or as positions; the same scenes")
     p.add_argument("--obstacles", default="0:20:2", help="obstacle counts, START:STOP:STEP (stop included) or 0,4,8 "
                                                           "(default 0:20:2)")
     p.add_argument("--per", type=int, default=1000, help="scenarios per obstacle count (default 1000)")

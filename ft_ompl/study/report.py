@@ -15,6 +15,8 @@ from ft_ompl.verification.verdicts import ESCALATION
 
 __all__ = ["REPORT_TABLES", "SPATIAL_TABLES", "report_rows", "write_report", "write_reports"]
 
+TASK_ORDER = ("pose", "axis", "position")
+
 # Tables of the report: (title, [(column header, summary key, format)]). Formats: "pct" (a rate
 # as a percentage), "ms", "deg", "frac", "int", "num".
 REPORT_TABLES: list[tuple[str, list[tuple[str, str, str]]]] = [
@@ -144,10 +146,12 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
              "times grow on a busy machine; CPU times do not).", ""]
     robot = identity.get("robot")
     if robot:
-        lines[0] = f"# Spatial study, {robot}: {Path(db).name}"
+        task = identity.get("task", "pose")
+        lines[0] = f"# Spatial study, {robot}, {task} tasks: {Path(db).name}"
         lines += [f"Robot {robot} at a table with 0-10 random spheres and boxes (docs/design.md §16); the obstacle "
                   "count leaves out the table. A method 'certifies' when its status is certified; RRTConnect plans "
-                  "are unprotected and only fault-injected.", ""]
+                  "are unprotected and only fault-injected.", "",
+                  f"Task kind: {TASK_NOTES[task]}", ""]
     spatial = {title for title, _ in SPATIAL_TABLES}
     for title, cols in REPORT_TABLES + (SPATIAL_TABLES if robot else []):
         if title == BUDGET_TABLE and all(row.get(k) is None for _, k, _ in cols for row in rows.values()):
@@ -201,6 +205,32 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
             "tables": [t for t, _ in REPORT_TABLES + (SPATIAL_TABLES if robot else [])], "robot": robot or "planar3r"}
 
 
+TASK_NOTES = {
+    "pose": "pose (the tool-down start and goal poses, yaw included: m = 6, r = 1 on a 7-joint arm).",
+    "axis": "axis (the same poses' positions with the tool axis pointing down and the yaw free: m = 5, r = 2 on a "
+            "7-joint arm; the failure surface and the fixed-path baseline need r = 1 and are not run).",
+    "position": "position (the same poses' positions alone: m = 3, r = 4 on a 7-joint arm; only lazy "
+                "recoverability and RRTConnect run).",
+}
+
+
+def _overall(records: list[dict]) -> dict:
+    """One row over every scene of a study: certified shares of each certifying method run and
+    of any of them, and median CPU (ms) of the scene setup, of lazy and of the whole scene."""
+    from ft_ompl.study.summary import CERTIFYING
+
+    n = len(records)
+    ran = [m for m in CERTIFYING if any(f"{m}_found" in r for r in records)]
+    row: dict = {"n": n, "any": sum(any(r.get(f"{m}_found") for m in ran) for r in records) / n if n and ran else None}
+    for m in CERTIFYING:
+        row[m] = sum(bool(r.get(f"{m}_found")) for r in records) / n if n and m in ran else None
+    row["nc"] = (sum(bool(r.get("nc_satisfied")) for r in records) / n) if n and any("nc_satisfied" in r for r in records) else None
+    for key, source in (("setup_cpu", "setup_cpu_ms"), ("lazy_cpu", "lazy_cpu_ms"), ("cpu", "cpu_ms")):
+        xs = sorted(float(r[source]) for r in records if r.get(source) is not None)
+        row[key] = xs[len(xs) // 2] if xs else None
+    return row
+
+
 def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
     """The report of one database (`write_report`), or of several (one robot each: the spatial
     study writes a database per robot) in `out_dir/<robot>/`, with `out_dir/report.md` putting
@@ -209,12 +239,17 @@ def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
         return write_report(dbs[0], out_dir)
     out = Path(out_dir)
     parts, names = [], []
+    kinds, overall = [], []
     for db in dbs:
         store = StudyStore(db)
         robot = store.identity.get("robot", "planar3r")
+        task = store.identity.get("task", "pose")
+        overall.append(_overall(store.records()))
         store.close()
-        name = robot if robot not in names else f"{robot}-{Path(db).stem}"
+        base = robot if task == "pose" else f"{robot}-{task}"
+        name = base if base not in names else f"{base}-{Path(db).stem}"
         names.append(name)
+        kinds.append((robot, task))
         parts.append(write_report(db, out / name))
     lines = ["# Study reports", "", "Certified rates per obstacle count (fractions of the scenarios of a count) and the "
              "share of RRTConnect plans surviving fault injection; each robot's full report is linked.", ""]
@@ -226,9 +261,21 @@ def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
         lines += [f"| {c} | {row['n']} | " + " | ".join(_cell(row.get(k), f) for _, k, f in cols) + " |"
                   for c, row in rows.items()]
         lines += ["", f"![{name}: rates]({name}/rates.png)", ""]
+    if len({t for _, t in kinds}) > 1:  # task kinds side by side, per robot
+        pct = lambda x: "–" if x is None else f"{100 * x:.1f} %"  # noqa: E731
+        ms = lambda x: "–" if x is None else f"{x:.0f}"  # noqa: E731
+        lines += ["## Task kinds side by side (every scene of each study)", "",
+                  "| robot | task | scenes | NC holds | surface | PK | lazy | any method | setup CPU median (ms) | "
+                  "lazy CPU median (ms) | scene CPU median (ms) |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        for (robot, task), row in sorted(zip(kinds, overall), key=lambda x: (x[0][0], TASK_ORDER.index(x[0][1]))):
+            lines.append(f"| {robot} | {task} | {row['n']} | {pct(row['nc'])} | {pct(row['surface'])} | {pct(row['pk'])} | "
+                         f"{pct(row['lazy'])} | {pct(row['any'])} | {ms(row['setup_cpu'])} | {ms(row['lazy_cpu'])} | "
+                         f"{ms(row['cpu'])} |")
+        lines.append("")
     md = out / "report.md"
     md.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return {"markdown": str(md), "plots": [p for part in parts for p in part["plots"]],
+            "task_kinds": {name: dict(row, robot=r, task=t) for name, (r, t), row in zip(names, kinds, overall)},
             "reports": {name: part["markdown"] for name, part in zip(names, parts)},
             "summary": {"scenarios": sum(part["summary"]["scenarios"] for part in parts),
                         "per_robot": {name: part["summary"] for name, part in zip(names, parts)}}}

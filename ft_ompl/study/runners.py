@@ -68,12 +68,22 @@ def _scene(identity: dict, count: int, index: int) -> tuple[Scenario, dict]:
         return sc, {"obstacles": len(sc.obstacles)}
     from ft_ompl.study.spatial import spatial_scenario
 
+    task = identity.get("task", "pose")
     scene = spatial_scenario(robot, identity["seed"], count, index, planner={"time_limit_s": 120.0},
-                             geometry=identity.get("geometry"))
+                             geometry=identity.get("geometry"), task=task)
     # obstacle 0 is the table; the witnesses let a reader check the scene's start and goal
-    return scene.scenario, {"robot": robot, "obstacles": len(scene.scenario.obstacles) - 1,
+    return scene.scenario, {"robot": robot, "task": task, "obstacles": len(scene.scenario.obstacles) - 1,
                             "generation_ms": scene.ms, "start_witness_deg": np.degrees(scene.start_q).tolist(),
                             "goal_witness_deg": np.degrees(scene.goal_q).tolist()}
+
+
+def _pieces(tm) -> int:
+    """Manifolds traced (r = 1) or components sampled (r >= 2)."""
+    return len(tm.manifolds) if hasattr(tm, "manifolds") else tm.components
+
+
+def _length_deg(tm) -> float | None:
+    return math.degrees(tm.length) if hasattr(tm, "length") else None
 
 
 def _record_generic(method: str):
@@ -158,19 +168,27 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
     ctx = scenario_setup(sc)
     ms, mg = ctx.start_manifolds, ctx.goal_manifolds
     rec["setup_ms"] = 1e3 * (time.perf_counter() - t0)
-    rec.update({
-        "start_manifolds": len(ms.manifolds), "goal_manifolds": len(mg.manifolds),
-        "start_length_deg": math.degrees(ms.length), "goal_length_deg": math.degrees(mg.length),
+    rec.update({  # for r >= 2 the sets' components (and no length)
+        "start_manifolds": _pieces(ms), "goal_manifolds": _pieces(mg),
+        "start_length_deg": _length_deg(ms), "goal_length_deg": _length_deg(mg),
         "trace_ms": 1e3 * (ms.trace_time + mg.trace_time),
         "start_free_fraction": ms.free_fraction, "goal_free_fraction": mg.free_fraction,
         "free_ms": 1e3 * (ms.check_time + mg.check_time),
     })
+    if not hasattr(mg, "manifolds") and len(ctx.starts):  # r >= 2: the necessary condition on the sampled sets
+        meets = mg.reaches(ctx.starts, sc.robot.failure_prone)
+        rec["nc_satisfied"], rec["nc_start_fraction"] = bool(meets.any()), float(meets.mean())
     rec["setup_cpu_ms"] = 1e3 * (time.process_time() - cpu_start)  # scene, manifolds, free arcs
     steps["manifolds"] = {k: rec[k] for k in ("start_manifolds", "goal_manifolds", "start_length_deg",
                                               "goal_length_deg", "trace_ms")}
     steps["free_arcs"] = {k: rec[k] for k in ("start_free_fraction", "goal_free_fraction", "free_ms")}
     for method in identity["methods"]:
         record = METHODS[method]
+        why = record.check_task(sc)
+        if why:  # e.g. the surface on a task that leaves r = 2: not run, not a failure
+            rec[f"{method}_refused"] = why
+            steps[method] = {"refused": why}
+            continue
         if record.draws_ompl_random:
             _seed_ompl()
         before = (ctx.validator.stats.linear, ctx.validator.stats.shaped, ctx.validator.stats.between)

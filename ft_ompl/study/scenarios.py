@@ -46,7 +46,9 @@ class StudySpec:
     recovery); grid_time_limit: the grid method's budget for further maps while undecided;
     lazy_time_limit: lazy recoverability's budget; robot: "planar3r" (the planar study of
     section 10) or a spatial arm of section 16 ("pa10", "panda", "iiwa"; the grid method is
-    planar only).
+    planar only); task: for a spatial arm, the kind of task its scenes' poses are planned as
+    ("pose", "axis", "position": the same scenes; methods that cannot plan the task's redundancy
+    are skipped, and their record says why).
     """
 
     counts: tuple[int, ...]
@@ -61,6 +63,7 @@ class StudySpec:
     lazy_time_limit: float = 2.5
     robot: str = PLANAR_ROBOT
     geometry: str | None = None  # a URDF arm's collision geometry ("urdf", "capsules"; None: its default)
+    task: str = "pose"  # spatial scenes: the task kind their tool-down poses are planned as
 
     def __post_init__(self) -> None:
         bad = [m for m in self.methods if m not in STUDY_METHODS]
@@ -75,6 +78,10 @@ class StudySpec:
                              f"for robot {self.robot}")
         if self.geometry is not None and (self.geometry not in ("urdf", "capsules") or self.robot != "panda"):
             raise ValueError("--geometry (urdf or capsules) goes with a URDF arm of the study (panda)")
+        if self.task not in ("pose", "axis", "position"):
+            raise ValueError(f"unknown task kind {self.task!r}; choose from pose, axis, position")
+        if self.task != "pose" and self.robot == PLANAR_ROBOT:
+            raise ValueError("--task goes with a spatial robot (the planar study's task is a point)")
         if self.per_count < 1 or not self.counts or min(self.counts) < 0:
             raise ValueError("need at least one scenario and obstacle counts >= 0")
         if min(self.time_limit, self.pk_time_limit, self.injection_time_limit, self.grid_time_limit,
@@ -96,6 +103,8 @@ class StudySpec:
             del d["robot"]
         if self.geometry is None:  # studies from before the choice existed still resume
             del d["geometry"]
+        if self.task == "pose":  # likewise
+            del d["task"]
         d["methods"] = list(self.methods)
         d["format"] = STUDY_FORMAT
         return d

@@ -38,7 +38,7 @@ from ft_ompl.scenario.definition import Scenario, scenario_from_dict
 from ft_ompl.scenario.reader import DEG, FileReader
 from ft_ompl.scenario.robot_section import parse_robot
 
-__all__ = ["SpatialRobot", "SPATIAL_ROBOTS", "SpatialScene", "spatial_scenario", "TABLE_DEPTH", "TABLE_WIDTH",
+__all__ = ["SpatialRobot", "SPATIAL_ROBOTS", "SpatialScene", "TASK_KINDS", "spatial_scenario", "TABLE_DEPTH", "TABLE_WIDTH",
            "TABLE_NEAR_EDGE", "TABLE_THICKNESS", "IK_SEEDS", "MIN_SEPARATION"]
 
 TABLE_DEPTH = 1.2  # along x (m)
@@ -184,12 +184,29 @@ def _pose(rng: np.random.Generator, geo: _Geometry, checker: CollisionChecker, d
     raise RuntimeError(f"no {key} pose with a free configuration in {_MAX_DRAWS} draws")
 
 
+TASK_KINDS = ("pose", "axis", "position")  # the study's task kinds, on the same scenes
+
+
+def _task_entry(entry: dict, task: str) -> dict:
+    """A scene's tool-down pose as a task point of `task`: the pose; its position and the tool
+    axis straight down (the yaw left free); or its position alone."""
+    if task == "pose":
+        return entry
+    if task == "axis":
+        return {"position": entry["position"], "axis": [0.0, 0.0, -1.0]}
+    return {"position": entry["position"]}
+
+
 def spatial_scenario(robot: str, seed: int, count: int, index: int, *, planner: dict | None = None,
-                     name: str | None = None, geometry: str | None = None) -> SpatialScene:
+                     name: str | None = None, geometry: str | None = None, task: str = "pose") -> SpatialScene:
     """Scene (count, index) of the spatial study with this seed for `robot` (a key of
     `SPATIAL_ROBOTS`); `planner` is the scenario's [planner] table (its seed defaults to one
     drawn from the scene's seed sequence); `geometry` the robot's collision geometry ("urdf" or
-    "capsules" for a URDF arm; None: the robot's default). The scene is the same for any geometry."""
+    "capsules" for a URDF arm; None: the robot's default); `task` one of `TASK_KINDS` (the tool-
+    down poses as poses, as tool axes pointing down with the yaw free, or as positions). The scene
+    is the same for any geometry and task kind: the poses and their witnesses are drawn alike."""
+    if task not in TASK_KINDS:
+        raise ValueError(f"unknown task kind {task!r}; choose from {', '.join(TASK_KINDS)}")
     if robot not in SPATIAL_ROBOTS:
         raise ValueError(f"unknown study robot {robot!r}; choose from {', '.join(SPATIAL_ROBOTS)}")
     t0 = time.perf_counter()
@@ -216,8 +233,9 @@ def spatial_scenario(robot: str, seed: int, count: int, index: int, *, planner: 
     data = {
         "name": label,
         "description": f"spatial study scene: {robot} at a table with {count} obstacles (obstacle 0 is the table)",
-        "robot": dict(SPATIAL_ROBOTS[robot].table) | ({"geometry": geometry} if geometry else {}),
-        "task": {"start": start_entry, "goal": goal_entry},
+        "robot": dict(SPATIAL_ROBOTS[robot].table) | ({"geometry": geometry} if geometry else {})
+                 | ({"task": task} if task != "pose" else {}),
+        "task": {"start": _task_entry(start_entry, task), "goal": _task_entry(goal_entry, task)},
         "obstacles": [table, *entries],
         "planner": {"seed": planner_seed} | dict(planner or {}),
     }
