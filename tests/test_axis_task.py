@@ -118,18 +118,18 @@ def test_bad_axis_input_exits_2_naming_the_key(tmp_path, robot, start, key):
     assert out.returncode == 2 and key in out.stderr and "Traceback" not in out.stderr, out.stderr
 
 
-def test_an_axis_task_that_leaves_r_2_loads_and_no_planner_takes_it(tmp_path):
-    """A 7-joint arm with an axis task (r = 2): `info` and `manifold` work, `plan` refuses in one
-    line naming the redundancy (exit 2, no traceback)."""
+def test_an_axis_task_that_leaves_r_2_loads_and_the_surface_refuses_it_naming_lazy(tmp_path):
+    """A 7-joint arm with an axis task (r = 2) loads; the failure surface refuses it in one line
+    naming the redundancy and lazy recoverability (exit 2, no traceback)."""
     path = tmp_path / "panda_axis.toml"
     path.write_text('[robot]\nmodel = "panda"\ntask = "axis"\n[task.start]\nposition = [0.45, 0.05, 0.2]\n'
                     'axis = [0, 0, -1]\n[task.goal]\nposition = [0.45, -0.05, 0.2]\naxis = [0, 0, -1]\n')
     info = subprocess.run([sys.executable, "-m", "ft_ompl.cli", "info", str(path)], capture_output=True, text=True)
     assert info.returncode == 0 and "r=2" in info.stdout, info.stderr
-    for method in ("surface", "lazy", "rrtconnect"):
-        out = subprocess.run([sys.executable, "-m", "ft_ompl.cli", "plan", str(path), "--method", method],
-                             capture_output=True, text=True)
-        assert out.returncode == 2 and "r = 2" in out.stderr and "Traceback" not in out.stderr, out.stderr
+    out = subprocess.run([sys.executable, "-m", "ft_ompl.cli", "plan", str(path), "--method", "surface"],
+                         capture_output=True, text=True)
+    assert out.returncode == 2 and "r = 2: use --method lazy" in out.stderr and "Traceback" not in out.stderr, \
+        out.stderr
 
 
 def test_the_fixed_path_baseline_refuses_an_axis_task():
