@@ -155,5 +155,6 @@ def plan_best_effort(scenario: Scenario, method: str = "surface", *, time_limit:
     full.stats = dict(full.stats, best_effort_attempts=attempts, best_effort_hopeless=len(hopeless))
     full.timings_ms = dict(full.timings_ms, best_effort=1e3 * (time.perf_counter() - t0))
     if hopeless:
-        full.reason = f"{full.reason}; best effort found no smaller tolerated set ({'; '.join(reasons[j] for j in hopeless)})"
+        said = list(dict.fromkeys(reasons[j] for j in hopeless))  # a reason shared by every joint, once
+        full.reason = f"{full.reason}; best effort found no smaller tolerated set ({'; '.join(said)})"
     return full
