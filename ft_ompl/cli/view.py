@@ -15,30 +15,27 @@ __all__ = ["cmd_view", "add_view"]
 
 
 
+def _time_and_joint(given, message: str) -> tuple[float, int] | None:
+    """(T, joint 0-based) from an option's two values "T J" (J 1-based), or None if not given."""
+    if given is None:
+        return None
+    try:
+        t, joint = float(given[0]), float(given[1])
+    except ValueError:
+        raise InputError(message) from None
+    if not (math.isfinite(t) and joint.is_integer()):
+        raise InputError(message)
+    return t, int(joint) - 1
+
+
 def cmd_view(args: argparse.Namespace) -> tuple[dict | None, str]:
     from ft_ompl.viz.content import ViewError, load_view
     from ft_ompl.viz.meshcat_scene import ViewerUnavailable
 
-    failure = None
-    if args.failure is not None:
-        try:
-            t, joint = float(args.failure[0]), float(args.failure[1])
-        except ValueError:
-            raise InputError("--failure needs a time T in [0, 1] and a joint number J") from None
-        if not (math.isfinite(t) and joint.is_integer()):
-            raise InputError("--failure needs a time T in [0, 1] and a joint number J")
-        failure = (t, int(joint) - 1)
-    at_speed = None
-    if args.lock_at_speed is not None:
-        if failure is not None:
-            raise InputError("give --failure or --lock-at-speed, not both")
-        try:
-            t, joint = float(args.lock_at_speed[0]), float(args.lock_at_speed[1])
-        except ValueError:
-            raise InputError("--lock-at-speed needs a time T in seconds and a joint number J") from None
-        if not (math.isfinite(t) and joint.is_integer()):
-            raise InputError("--lock-at-speed needs a time T in seconds and a joint number J")
-        at_speed = (t, int(joint) - 1)
+    failure = _time_and_joint(args.failure, "--failure needs a time T in [0, 1] and a joint number J")
+    at_speed = _time_and_joint(args.lock_at_speed, "--lock-at-speed needs a time T in seconds and a joint number J")
+    if failure is not None and at_speed is not None:
+        raise InputError("give --failure or --lock-at-speed, not both")
     joints = None if args.joints is None else [j - 1 for j in args.joints]
     budget = args.replan_budget
     if not (math.isfinite(budget) and budget >= 0):
