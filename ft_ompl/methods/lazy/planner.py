@@ -272,6 +272,10 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
         result.status = PlanStatus.NO_FEASIBLE_START
         result.reason = ("no free start sample meets the necessary condition" if not len(feasible)
                          else "no free goal sample meets the necessary condition")
+        cut = [name for name, tm in (("start", start_manifolds), ("goal", goal_manifolds))
+               if isinstance(tm, SelfMotionSet) and tm.truncated]
+        if cut:  # the sampled ranges fall short of the sets': not a proof that no start exists
+            result.reason += f" (on samples of the {' and '.join(cut)} set truncated at the sample limit)"
     else:
         ss = og.SimpleSetup(si)
         goal = SelfMotionGoal(si, robot, scenario.goal, goal_ok, seed=scenario.planner.seed)
