@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -164,17 +165,13 @@ class SelfMotionSet:
         """(S, n) the free samples."""
         return self.samples[self.free]
 
-    @property
+    @cached_property
     def arcs(self) -> list[SetComponent]:
         """The free components with their lock ranges (what the necessary condition reads)."""
-        cached = self.__dict__.get("_arcs")
-        if cached is None:
-            cached = [SetComponent(samples=self.samples[idx], range=r)
-                      for idx, r in zip(self._free_parts(), self.ranges(free_only=True))]
-            object.__setattr__(self, "_arcs", cached)
-        return cached
+        return [SetComponent(samples=self.samples[idx], range=r)
+                for idx, r in zip(self._free_parts(), self.ranges(free_only=True))]
 
-    def ranges(self, which: np.ndarray | None = None, *, free_only: bool = False) -> list[np.ndarray]:
+    def ranges(self, *, free_only: bool = False) -> list[np.ndarray]:
         """Per component, (n, 2) [lo, hi] of each joint (rad; a wrapping joint's on the circle,
         hi − lo = 2π for the whole circle); `free_only`: over the free samples, each free
         component (joined at the linking distance) on its own."""
@@ -214,7 +211,7 @@ class SelfMotionSet:
         very start must still meet the goal set)."""
         theta = np.atleast_2d(theta)
         ok = np.ones(len(theta), dtype=bool)
-        ranges = self.ranges(free_only=True)
+        ranges = [a.range for a in self.arcs]
         for i in joints:
             hit = np.zeros(len(theta), dtype=bool)
             for r in ranges:
