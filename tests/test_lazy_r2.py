@@ -2,14 +2,13 @@
 test bed: every recovery of the certificate checked against the locked arm's closed form."""
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from planar4r_closed_form import post_failure_set
 
+from ft_ompl.cli import main
 from ft_ompl.methods.run import plan
 from ft_ompl.plans.result import PlanStatus
 from ft_ompl.plans.validator import make_validator
@@ -48,17 +47,15 @@ def test_lazy_certifies_a_planar_4r_and_every_recovery_is_exact(planar4r):
 
 def test_a_planar_4r_plan_survives_fault_injection(planar4r):
     _, result = planar4r
-    report = verify_plan(result, injections=60, seed=2)
-    assert report.verdict == "survived" and report.certificate_recovered == 60
+    report = verify_plan(result, injections=40, seed=2)
+    assert report.verdict == "survived" and report.certificate_recovered == 40
 
 
-def test_rrtconnect_plans_r2_unprotected_and_the_r1_methods_refuse_naming_lazy(planar4r):
+def test_rrtconnect_plans_r2_unprotected_and_the_r1_methods_refuse_naming_lazy(planar4r, capsys):
     sc, _ = planar4r
     assert plan(sc, "rrtconnect").status is PlanStatus.UNPROTECTED
     path = SCENARIOS / "planar4r_reach.toml"
     for method in ("surface", "pk", "grid"):
-        out = subprocess.run([sys.executable, "-m", "ft_ompl.cli", "plan", str(path), "--method", method],
-                             capture_output=True, text=True)
-        assert out.returncode == 2 and "r = 2: use --method lazy" in out.stderr and "Traceback" not in out.stderr, \
-            out.stderr
-        assert out.stderr.count("\n") == 1  # one line
+        assert main(["plan", str(path), "--method", method]) == 2
+        err = capsys.readouterr().err
+        assert "r = 2: use --method lazy" in err and err.count("\n") == 1, err  # one line

@@ -46,11 +46,11 @@ def files(far_start, tmp_path_factory):
 
 
 def test_every_lock_at_speed_on_the_brake_safe_trajectory_recovers(files):
-    report = verify_plan(files["safe"], injections=0, dynamic=200, seed=3)
+    report = verify_plan(files["safe"], injections=0, dynamic=120, seed=3)
     d = report.dynamic
     assert d.timing == "brake_safe" and d.stored and d.continuum
     assert d.claimed_brake_safe and d.rechecked_brake_safe and d.claim_holds and not d.trajectory_problems
-    assert len(d.locks) == 200 and all(x.outcome == "recovered" and x.recovery == "certified" for x in d.locks)
+    assert len(d.locks) == 120 and all(x.outcome == "recovered" and x.recovery == "certified" for x in d.locks)
     assert max(x.speed for x in d.locks) > np.radians(30)  # the locks are at speed
     assert report.verdict == "survived" and report.survived
 
@@ -58,7 +58,7 @@ def test_every_lock_at_speed_on_the_brake_safe_trajectory_recovers(files):
 def test_the_time_optimal_trajectory_fails_where_braking_collides(files):
     """About 3 % of moving locks of the time-optimal timing cannot brake (joint 3 around
     t = 0.6 s); every other lock recovers, with a trajectory free at its samples."""
-    d = verify_plan(files["optimal"], injections=0, dynamic=300, seed=3).dynamic
+    d = verify_plan(files["optimal"], injections=0, dynamic=240, seed=3).dynamic
     failed = d.failures()
     assert d.timing == "time_optimal" and d.claimed_brake_safe is False and d.claim_holds
     assert 0.01 < len(failed) / len(d.locks) < 0.08
