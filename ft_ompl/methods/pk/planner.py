@@ -108,13 +108,33 @@ class PKOptions:
 # --- the planner ----------------------------------------------------------------------------------------
 
 
-def _preimage(scenario: Scenario, target: TaskPoint, validator: PathValidator, rng: np.random.Generator) -> PathPreimage:
+class _Stopped(Exception):
+    """The budget ran out inside a preimage's clearance checks."""
+
+
+# Samples per batch of a preimage's clearance checks, between two looks at the budget: a whole
+# preimage of a spatial arm at once took 0.09-0.12 CPU-s, more than a small budget's slack.
+CLEARANCE_BATCH = 256
+
+
+def _clearances(validator: PathValidator, q: np.ndarray, stop: Callable[[], bool]) -> np.ndarray:
+    """validator.clearance(q) in batches, raising _Stopped when `stop()` says the budget is out."""
+    parts = []
+    for a in range(0, len(q), CLEARANCE_BATCH):
+        if stop():
+            raise _Stopped
+        parts.append(validator.clearance(q[a:a + CLEARANCE_BATCH]))
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def _preimage(scenario: Scenario, target: TaskPoint, validator: PathValidator, rng: np.random.Generator,
+              stop: Callable[[], bool] = lambda: False) -> PathPreimage:
     """The preimage of a path point, with the clearances of its samples (computed once, as the
-    free test of the manifold samples)."""
+    free test of the manifold samples; raises _Stopped when `stop()` fires meanwhile)."""
     stash: list[np.ndarray] = []
 
     def valid(q: np.ndarray) -> np.ndarray:
-        c = validator.clearance(q)
+        c = _clearances(validator, q, stop)
         stash.append(c)
         return c > 0
 
@@ -218,9 +238,15 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
             return finish(PlanStatus.BUDGET_EXHAUSTED, "time limit reached", "time limit")
         t0 = time.perf_counter()
         given = start_manifolds if k == 0 else goal_manifolds if k == P - 1 else None
-        pre = PathPreimage.from_manifolds(given, robot.n) if given is not None else _preimage(scenario, points[k], validator, rng)
-        if pre.clearance is None:
-            pre = pre.with_clearance(validator)
+        try:
+            pre = (PathPreimage.from_manifolds(given, robot.n) if given is not None
+                   else _preimage(scenario, points[k], validator, rng, stop))
+            if pre.clearance is None:
+                c = _clearances(validator, pre.q, stop)
+                pre = PathPreimage(q=pre.q, succ=pre.succ, succ_shift=pre.succ_shift, free=pre.free & (c > 0),
+                                   clearance=c)
+        except _Stopped:
+            return finish(PlanStatus.BUDGET_EXHAUSTED, "time limit reached", "time limit")
         search.pre[k] = pre
         t1 = time.perf_counter()
         timings["preimages"] += 1e3 * (t1 - t0)
