@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["TWO_PI", "wrap_to_pi", "torus_difference", "torus_distance", "nearest_representative", "wrap_angle"]
+__all__ = ["TWO_PI", "wrap_to_pi", "torus_difference", "torus_distance", "nearest_representative", "wrap_angle",
+           "union_length", "circle_union_length"]
 
 TWO_PI = 2.0 * np.pi
 
@@ -42,3 +43,33 @@ def nearest_representative(q: np.ndarray, reference: np.ndarray, wraps: np.ndarr
 def wrap_angle(x: float) -> float:
     """One angle (rad) mapped into [-π, π) (compiled `wrap_to_pi`)."""
     return (x + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def union_length(intervals: list[tuple[float, float]]) -> float:
+    """Measure of a union of intervals [a, b] on the line."""
+    if not intervals:
+        return 0.0
+    intervals = sorted(intervals)
+    total, (lo, hi) = 0.0, intervals[0]
+    for a, b in intervals[1:]:
+        if a > hi:
+            total += hi - lo
+            lo, hi = a, b
+        else:
+            hi = max(hi, b)
+    return total + hi - lo
+
+
+def circle_union_length(intervals: list[tuple[float, float]]) -> float:
+    """Measure of a union of arcs [a, b] on the circle (b - a >= 2π covers everything)."""
+    pieces = []
+    for a, b in intervals:
+        if b - a >= TWO_PI:
+            return TWO_PI
+        a0 = a % TWO_PI
+        b0 = a0 + (b - a)
+        if b0 <= TWO_PI:
+            pieces.append((a0, b0))
+        else:
+            pieces += [(a0, TWO_PI), (0.0, b0 - TWO_PI)]
+    return min(TWO_PI, union_length(pieces))

@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ft_ompl.angles import TWO_PI
+from ft_ompl.angles import TWO_PI, circle_union_length, union_length
 from ft_ompl.robot.kinematics import TaskPoint
 from ft_ompl.robot.model import Robot
 from ft_ompl.selfmotion.manifolds import SelfMotionManifold, trace_manifolds
@@ -55,35 +55,6 @@ class ToleranceMeasures:
         }
 
 
-def _union_length(intervals: list[tuple[float, float]]) -> float:
-    if not intervals:
-        return 0.0
-    intervals = sorted(intervals)
-    total, (lo, hi) = 0.0, intervals[0]
-    for a, b in intervals[1:]:
-        if a > hi:
-            total += hi - lo
-            lo, hi = a, b
-        else:
-            hi = max(hi, b)
-    return total + hi - lo
-
-
-def _circle_union_length(intervals: list[tuple[float, float]]) -> float:
-    """Measure of a union of arcs [a, b] on the circle (b - a >= 2π covers everything)."""
-    pieces = []
-    for a, b in intervals:
-        if b - a >= TWO_PI:
-            return TWO_PI
-        a0 = a % TWO_PI
-        b0 = a0 + (b - a)
-        if b0 <= TWO_PI:
-            pieces.append((a0, b0))
-        else:
-            pieces += [(a0, TWO_PI), (0.0, b0 - TWO_PI)]
-    return min(TWO_PI, _union_length(pieces))
-
-
 def joint_excursions(robot: Robot, manifolds: Sequence[SelfMotionManifold]) -> np.ndarray:
     """κ_i (rad) of every joint over the given manifolds (see the module docstring)."""
     kappa = np.zeros(robot.n)
@@ -94,7 +65,7 @@ def joint_excursions(robot: Robot, manifolds: Sequence[SelfMotionManifold]) -> n
             if m.closed and m.shift[i] != 0:
                 hi = lo + TWO_PI  # the curve winds once around joint i's circle
             intervals.append((lo, hi))
-        kappa[i] = _circle_union_length(intervals) if robot.wraps[i] else _union_length(intervals)
+        kappa[i] = circle_union_length(intervals) if robot.wraps[i] else union_length(intervals)
     return kappa
 
 

@@ -34,7 +34,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ft_ompl.angles import TWO_PI, nearest_representative
+from ft_ompl.angles import TWO_PI, circle_union_length, nearest_representative, union_length
 from ft_ompl.robot.kinematics import TaskPoint, jacobians_batch, solve_ik_batch, task_errors_batch
 from ft_ompl.robot.model import Robot, TaskKind
 from ft_ompl.selfmotion.manifolds import discover_seeds
@@ -91,26 +91,6 @@ def circular_range(values: np.ndarray, gap: float) -> tuple[float, float]:
         return float(v[0]), float(v[0] + TWO_PI)
     lo, hi = float(v[(k + 1) % len(v)]), float(v[k])  # from the gap's far end round to its near end
     return lo, hi if hi >= lo else hi + TWO_PI
-
-
-def _union_on_line(intervals: list[tuple[float, float]]) -> float:
-    total, end = 0.0, -math.inf
-    for lo, hi in sorted(intervals):
-        if hi > end:
-            total += hi - max(lo, end)
-            end = hi
-    return total
-
-
-def _union_on_circle(intervals: list[tuple[float, float]]) -> float:
-    if any(hi - lo >= TWO_PI for lo, hi in intervals):
-        return TWO_PI
-    pieces = []
-    for lo, hi in intervals:
-        lo0 = lo % TWO_PI
-        end = lo0 + (hi - lo)
-        pieces += [(lo0, min(end, TWO_PI))] + ([(0.0, end - TWO_PI)] if end > TWO_PI else [])
-    return _union_on_line(pieces)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -202,7 +182,7 @@ class SelfMotionSet:
         out = np.zeros(self.robot.n)
         for i in range(self.robot.n):
             intervals = [(float(r[i, 0]), float(r[i, 1])) for r in rs]
-            out[i] = _union_on_circle(intervals) if self.robot.wraps[i] else _union_on_line(intervals)
+            out[i] = circle_union_length(intervals) if self.robot.wraps[i] else union_length(intervals)
         return out
 
     def reaches(self, theta: np.ndarray, joints) -> np.ndarray:
