@@ -140,8 +140,7 @@ def _preimage(scenario: Scenario, target: TaskPoint, validator: PathValidator, r
 
     tm = trace_target(scenario, target, valid, rng)
     pre = PathPreimage.from_manifolds(tm, scenario.robot.n)
-    c = np.concatenate(stash) if stash else np.zeros(0)
-    return PathPreimage(q=pre.q, succ=pre.succ, succ_shift=pre.succ_shift, free=pre.free & (c > 0), clearance=c)
+    return pre.with_clearance(np.concatenate(stash) if stash else np.zeros(0))
 
 
 def _backward_step(robot: Robot, points: Sequence[TaskPoint], k: int, search: Search, validator: PathValidator,
@@ -242,9 +241,7 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
             pre = (PathPreimage.from_manifolds(given, robot.n) if given is not None
                    else _preimage(scenario, points[k], validator, rng, stop))
             if pre.clearance is None:
-                c = _clearances(validator, pre.q, stop)
-                pre = PathPreimage(q=pre.q, succ=pre.succ, succ_shift=pre.succ_shift, free=pre.free & (c > 0),
-                                   clearance=c)
+                pre = pre.with_clearance(_clearances(validator, pre.q, stop))
         except _Stopped:
             return finish(PlanStatus.BUDGET_EXHAUSTED, "time limit reached", "time limit")
         search.pre[k] = pre

@@ -99,9 +99,8 @@ class PathPreimage:
     free: np.ndarray
     clearance: np.ndarray | None = None
 
-    def with_clearance(self, validator: PathValidator) -> PathPreimage:
-        """A copy with the clearances of the samples (free = clearance > 0)."""
-        c = validator.clearance(self.q) if len(self.q) else np.zeros(0)
+    def with_clearance(self, c: np.ndarray) -> PathPreimage:
+        """A copy with the clearances c of the samples (free also needs clearance > 0)."""
         return PathPreimage(q=self.q, succ=self.succ, succ_shift=self.succ_shift, free=self.free & (c > 0), clearance=c)
 
     @staticmethod
