@@ -103,10 +103,8 @@ class _BrakingBoxes:
         rest = np.flatnonzero(ok & ~alone)
         if rest.size:
             data = self.at(stop[rest])
-            clear_s = links.clearance(data)
-            levers = np.minimum(links.levers_at(around[rest]), links.levers_at(data))
-            ok[rest] = (clear_s > 0).all(axis=-1) & (
-                clear_q[rest] + clear_s > links.bound_spread(spread[rest], levers)).all(axis=-1)
+            ok[rest] = (links.clearance(data) > 0).all(axis=-1) & self.validator.covered(q[rest], stop[rest],
+                                                                                          around[rest], data)
         ok[alone] = True
         return ok
 
