@@ -40,7 +40,7 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
     record = method_record(args.method)
     why = record.check_task(sc)
     if why:
-        raise InputError(why if "--method" in why or sc.robot.r < 1 else f"{why} (choose another --method)")
+        raise InputError(why)
     if args.time_optimal and not args.trajectory:
         raise InputError("--time-optimal goes with --trajectory")
     given = [name for name in ("grid_step_deg", "grid_refine") if getattr(args, name) is not None]

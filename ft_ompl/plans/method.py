@@ -102,9 +102,11 @@ class MethodRecord:
         robot = scenario.robot
         kind = robot.task.value
         if kind not in self.task_kinds:
-            return f"the {self.name} method plans {', '.join(self.task_kinds)} tasks, not {kind} tasks"
+            return (f"the {self.name} method plans {', '.join(self.task_kinds)} tasks, not {kind} tasks "
+                    "(choose another --method)")
         if robot.r == 0:
-            return f"this {kind} task on {robot.n} joints leaves no redundancy (r = 0): no self-motion to tolerate a lock"
+            return (f"this {kind} task on {robot.n} joints leaves no redundancy (r = 0): no self-motion to tolerate "
+                    "a lock")
         if robot.r != 1 and not self.any_redundancy:
             return (f"the {self.name} method needs one redundant degree of freedom (r = 1); this {kind} task on "
                     f"{robot.n} joints leaves r = {robot.r}: use --method lazy")
