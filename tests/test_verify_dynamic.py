@@ -16,7 +16,8 @@ from ft_ompl.robot.motion_limits import scenario_limits
 from ft_ompl.runtime.brake_safety import brake_safe_trajectory, time_optimal_trajectory
 from ft_ompl.runtime.trajectory import parametrize_free
 from ft_ompl.scenario.definition import load_scenario
-from ft_ompl.verification.dynamic import braking_motion, check_braking
+from ft_ompl.runtime.trajectory import braking_positions
+from ft_ompl.verification.dynamic import check_braking
 from ft_ompl.verification.verify import verify_plan
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
@@ -78,7 +79,7 @@ def test_a_braking_motion_found_colliding_collides_and_one_found_free_is_free(fa
         v[2] = 0.0
         verdict = check_braking(q, v, limits, conservative, continuum=True)
         stop = float((np.abs(v) / limits.acceleration).max())
-        dense = plain.states_valid(braking_motion(q, v, limits, np.linspace(0.0, stop, 2000)))
+        dense = plain.states_valid(braking_positions(q, v, limits, np.linspace(0.0, stop, 2000)))
         assert verdict != "free" or dense.all(), t
         assert verdict != "collides" or not dense.all(), t
         verdicts.append(verdict)
@@ -90,7 +91,7 @@ def test_the_braking_motion_brakes_at_the_limits(far_start):
     limits = scenario_limits(far_start[0].scenario)
     q, v = optimal.at(0.6)
     tau = np.linspace(0.0, 2.0, 4001)
-    path = braking_motion(q, v, limits, tau)
+    path = braking_positions(q, v, limits, tau)
     speed = np.diff(path, axis=0) / np.diff(tau)[:, None]
     assert np.allclose(speed[0], v, atol=limits.acceleration.max() * 1e-3)
     assert np.allclose(path[-1], q + np.sign(v) * v * v / (2 * limits.acceleration))

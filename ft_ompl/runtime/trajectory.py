@@ -47,7 +47,7 @@ from ft_ompl.robot.motion_limits import MotionLimits, motion_limits, scenario_li
 from ft_ompl.runtime.polyline_simplify import simplify  # re-exported
 
 __all__ = ["MotionLimits", "Trajectory", "BlendedPath", "motion_limits", "scenario_limits", "parametrize", "braking",
-           "plan_trajectory", "path_tolerances", "simplify", "DEFAULT_DT", "parametrize_free"]
+           "plan_trajectory", "path_tolerances", "simplify", "DEFAULT_DT", "parametrize_free", "braking_positions"]
 
 log = logging.getLogger(__name__)
 # toppra warns (and we fall back, see `parametrize`) when a piece is badly conditioned; keep it quiet.
@@ -447,6 +447,18 @@ def _slowdown(qd: np.ndarray, qdd: np.ndarray, limits: MotionLimits) -> float:
     return k * (1.0 + 1e-9) if k > 1.0 else 1.0
 
 
+def braking_positions(q0: np.ndarray, v0: np.ndarray, limits: MotionLimits, tau: np.ndarray) -> np.ndarray:
+    """(K, n) rad: the braking motion from (q0, v0) at times tau (K,) s: every joint at constant
+    deceleration a_k until it stops at |v0_k| / a_k, then still (a joint with v0_k = 0 stays
+    exactly where it is)."""
+    q0, v0 = np.asarray(q0, dtype=float), np.asarray(v0, dtype=float)
+    acc = np.asarray(limits.acceleration, dtype=float)
+    s = np.minimum(np.asarray(tau, dtype=float)[:, None], np.abs(v0) / acc)
+    q = q0 + v0 * s - 0.5 * np.sign(v0) * acc * s * s
+    q[:, v0 == 0.0] = q0[v0 == 0.0]
+    return q
+
+
 def braking(q0: np.ndarray, v0: np.ndarray, limits: MotionLimits, *, dt: float = DEFAULT_DT) -> Trajectory:
     """Brake from (q0, v0) to rest, every joint at its own acceleration limit (constant
     deceleration until it stops at T_j = |v0_j| / a_j): each joint goes the least distance it
@@ -463,11 +475,10 @@ def braking(q0: np.ndarray, v0: np.ndarray, limits: MotionLimits, *, dt: float =
     t = np.linspace(0.0, stop, count)[:, None]
     tau = np.minimum(t, t_stop)
     dec = np.sign(v0) * limits.acceleration
-    q = q0 + v0 * tau - 0.5 * dec * tau * tau
+    q = braking_positions(q0, v0, limits, t[:, 0])
     qd = np.where(t < t_stop, v0 - dec * tau, 0.0)
     qdd = np.where(t < t_stop, -dec, 0.0)
     still = v0 == 0.0
-    q[:, still] = q0[still]
     qd[:, still] = 0.0
     qdd[:, still] = 0.0
     qd[-1] = 0.0

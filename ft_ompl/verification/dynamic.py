@@ -39,9 +39,9 @@ from ft_ompl.robot.kinematics import task_errors_batch
 from ft_ompl.robot.motion_limits import MotionLimits, scenario_limits
 from ft_ompl.runtime.brake_safety import brake_check, brake_safe_trajectory
 from ft_ompl.runtime.recovery import RecoveryContext, RecoveryInputError
-from ft_ompl.runtime.trajectory import Trajectory
+from ft_ompl.runtime.trajectory import Trajectory, braking_positions
 
-__all__ = ["DynamicLock", "DynamicReport", "braking_motion", "check_braking", "verify_dynamic"]
+__all__ = ["DynamicLock", "DynamicReport", "check_braking", "verify_dynamic"]
 
 # Relative slack on the limits and the continuity of sampled trajectories (round-off of TOPP-RA's
 # grid and of the Hermite evaluation at a lock time between samples).
@@ -131,17 +131,6 @@ class DynamicReport:
 # --- braking ---------------------------------------------------------------------------------
 
 
-def braking_motion(q0: np.ndarray, v0: np.ndarray, limits: MotionLimits, tau: np.ndarray) -> np.ndarray:
-    """(K, n) rad: the braking motion from (q0, v0) at times tau (K,) s: every joint at constant
-    deceleration a_k until it stops at |v0_k| / a_k, then still (a joint with v0_k = 0 stays put)."""
-    acc = np.asarray(limits.acceleration, dtype=float)
-    t_stop = np.abs(v0) / acc
-    s = np.minimum(np.asarray(tau, dtype=float)[:, None], t_stop)
-    q = q0 + v0 * s - 0.5 * np.sign(v0) * acc * s * s
-    q[:, v0 == 0.0] = q0[v0 == 0.0]
-    return q
-
-
 def check_braking(q0: np.ndarray, v0: np.ndarray, limits: MotionLimits, validator: PathValidator, *,
                   continuum: bool, depth: int = 10) -> str:
     """"free", "unproven" or "collides" for the braking motion from (q0, v0) (module docstring).
@@ -153,7 +142,7 @@ def check_braking(q0: np.ndarray, v0: np.ndarray, limits: MotionLimits, validato
     speed = float(np.abs(v0).max(initial=0.0))
     count = 2 if stop <= 0.0 else max(2, int(math.ceil(stop * speed / validator.resolution)) + 1)
     tau = np.linspace(0.0, stop, count)
-    q = braking_motion(q0, v0, limits, tau)
+    q = braking_positions(q0, v0, limits, tau)
     if not continuum:
         return "free" if bool(validator.states_valid(q).all()) else "collides"
     data = validator.group_clearance(q)
@@ -166,7 +155,7 @@ def check_braking(q0: np.ndarray, v0: np.ndarray, limits: MotionLimits, validato
             return "free"
         ta, tb, qa, qb, ca, cb = ta[todo], tb[todo], qa[todo], qb[todo], ca[todo], cb[todo]
         tm = 0.5 * (ta + tb)
-        qm = braking_motion(q0, v0, limits, tm)
+        qm = braking_positions(q0, v0, limits, tm)
         cm = validator.group_clearance(qm)
         if not validator.links.free(cm).all():
             return "collides"
