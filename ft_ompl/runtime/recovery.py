@@ -132,22 +132,10 @@ class RecoveryContext:
 
     @cached_property
     def goal_manifolds(self):
-        """The goal manifolds (a list), or for r >= 2 the sampled goal set."""
-        from ft_ompl.selfmotion.sets import SelfMotionSet
+        """The goal manifolds (a list), or for r >= 2 the sampled goal set (`recovery_goal`)."""
+        from ft_ompl.selfmotion.scenario_manifolds import recovery_goal
 
-        if isinstance(self.plan.goal_manifolds, SelfMotionSet):
-            return self.plan.goal_manifolds
-        if self.plan.goal_manifolds is not None:
-            return self.plan.goal_manifolds.manifolds
-        if self.robot.r >= 2:
-            from ft_ompl.selfmotion.scenario_manifolds import goal_set
-
-            return goal_set(self.scenario, self.validator)
-        from ft_ompl.selfmotion.manifolds import trace_manifolds
-
-        sc = self.scenario
-        return trace_manifolds(self.robot, sc.goal, step=sc.planner.manifold_step, seeds=sc.planner.ik_seeds,
-                               rng=np.random.default_rng(sc.planner.seed))
+        return recovery_goal(self.scenario, self.plan.goal_manifolds, self.validator)
 
     def warm_up(self) -> RecoveryContext:
         """Build everything a recovery needs now (validator, goal manifolds, paths, the nominal

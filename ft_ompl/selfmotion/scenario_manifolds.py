@@ -14,10 +14,11 @@ import numpy as np
 from ft_ompl.checking.validation import PathValidator
 from ft_ompl.robot.kinematics import TaskPoint
 from ft_ompl.scenario.definition import Scenario
-from ft_ompl.selfmotion.manifolds import TaskManifolds, task_manifolds
+from ft_ompl.selfmotion.manifolds import SelfMotionManifold, TaskManifolds, task_manifolds
 from ft_ompl.selfmotion.sets import SET_STEP, SelfMotionSet, sample_self_motion_set
 
-__all__ = ["TaskSet", "trace_target", "free_samples", "goal_set", "ScenarioManifolds", "scenario_manifolds"]
+__all__ = ["TaskSet", "trace_target", "free_samples", "goal_set", "recovery_goal", "ScenarioManifolds",
+           "scenario_manifolds"]
 
 
 TaskSet = TaskManifolds | SelfMotionSet  # what a task point's self-motion is, by redundancy
@@ -96,3 +97,14 @@ def goal_set(scenario: Scenario, validator: PathValidator | None = None) -> Task
                                 seeds=scenario.planner.ik_seeds, rng=rng)
     return TaskManifolds(target=scenario.goal, manifolds=manifolds, free=[np.ones(len(m.samples), bool) for m in manifolds],
                          arcs=[], trace_time=0.0, check_time=0.0)
+
+
+def recovery_goal(scenario: Scenario, stored: TaskSet | None,
+                  validator: PathValidator | None = None) -> list[SelfMotionManifold] | SelfMotionSet:
+    """What a recovery after a lock plans to (verification, run-time recovery): the goal
+    manifolds (a list), or for r >= 2 the sampled goal set, of the plan itself (`stored`: its
+    goal TaskSet) or, for a plan read from a file, regenerated from the scenario's seed
+    (`goal_set`, with `validator` marking a sampled set's free samples)."""
+    found = stored if stored is not None else goal_set(scenario, validator)
+    return found if isinstance(found, SelfMotionSet) else found.manifolds
+

@@ -66,8 +66,8 @@ from ft_ompl.selfmotion.post_failure import post_failure_configurations
 from ft_ompl.planfile.format import PlanFile, read_plan_file
 from ft_ompl.planfile.reader import Inconsistency, compare_paths
 from ft_ompl.plans.result import PlanResult, PlanStatus
-from ft_ompl.selfmotion.manifolds import SelfMotionManifold, trace_manifolds
-from ft_ompl.selfmotion.scenario_manifolds import goal_set
+from ft_ompl.selfmotion.manifolds import SelfMotionManifold
+from ft_ompl.selfmotion.scenario_manifolds import recovery_goal
 from ft_ompl.selfmotion.sets import SelfMotionSet
 from ft_ompl.checking.validation import PathValidator, point_at_fraction
 
@@ -264,17 +264,11 @@ def _replan(result: PlanResult, validator, goal_manifolds: list[SelfMotionManifo
 
 
 def plan_goal_manifolds(result: PlanResult) -> list[SelfMotionManifold] | SelfMotionSet:
-    """The goal manifolds of a plan: its own, or traced again as the planner did (its seed); for
-    r >= 2 its sampled goal set (its own, or sampled again from the seed)."""
+    """The goal manifolds of a plan, or for r >= 2 its sampled goal set: its own, or generated
+    again from its seed (`recovery_goal`)."""
     sc = result.scenario
-    if isinstance(result.goal_manifolds, SelfMotionSet):
-        return result.goal_manifolds
-    if result.goal_manifolds is not None:
-        return result.goal_manifolds.manifolds
-    if sc.robot.r >= 2:
-        return goal_set(sc, make_validator(sc, conservative=False))
-    return trace_manifolds(sc.robot, sc.goal, step=sc.planner.manifold_step, seeds=sc.planner.ik_seeds,
-                           rng=np.random.default_rng(sc.planner.seed))
+    again = result.goal_manifolds is None and sc.robot.r >= 2  # only a sampled set needs the check
+    return recovery_goal(sc, result.goal_manifolds, make_validator(sc, conservative=False) if again else None)
 
 
 def lock_recovered(result: PlanResult, validator: PathValidator, q: np.ndarray, joint: int, time_limit: float, *,
