@@ -291,3 +291,46 @@ def test_warm_up_compiles_every_kernel_a_recorded_scenario_needs():
     out = subprocess.run([sys.executable, "-c", _NEW_SPECIALISATIONS], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
+
+
+def test_best_effort_in_a_study_records_the_tolerated_joints_and_both_coverages():
+    from ft_ompl.study import run_scenario
+
+    assert "best_effort" not in SPEC.identity()  # databases of studies without it still resume
+    identity = StudySpec(counts=(4,), per_count=1, seed=11, methods=("surface",), best_effort=True,
+                         injections=12).identity()
+    rec = run_scenario(identity, 4, 2)  # no surface for all three joints; one for joints 1 and 3
+    assert rec["surface_status"] == "no_surface" and rec["surface_partial"] and rec["free_start_and_goal"]
+    tolerated = rec["surface_tolerated_joints"]
+    left = sorted(set(rec["failure_prone"]) - set(tolerated))
+    assert rec["failure_prone"] == [1, 2, 3] and rec["surface_tolerated"] == len(tolerated) == 2 and left == [2]
+    assert sorted(int(j) for j in rec["surface_stated_coverage"]) == left
+    assert sorted(int(j) for j in rec["surface_injected_coverage"]) == left
+    assert all(0.0 <= x <= 1.0 for x in rec["surface_injected_coverage"].values())
+    assert rec["surface_partial_survived"] is True and rec["surface_best_effort_cpu_ms"] > 0
+    certified = run_scenario(identity, 4, 1)
+    assert certified["surface_status"] == "certified" and certified["surface_tolerated_joints"] == [1, 2, 3]
+    assert not certified["surface_partial"] and certified["surface_stated_coverage"] == {}
+
+
+def test_best_protection_takes_each_scenes_best_plan_and_rates_joints_over_free_scenes():
+    from ft_ompl.study.summary import best_protection_row
+
+    def rec(free, **tolerated):
+        r = {"count": 0, "failure_prone": [1, 2, 3], "free_start_and_goal": free}
+        for m, joints in tolerated.items():
+            r |= {f"{m}_tolerated": len(joints), f"{m}_tolerated_joints": joints, f"{m}_best_effort_cpu_ms": 10.0}
+        return r
+
+    partial = rec(True, surface=[1, 3], lazy=[2]) | {"surface_stated_coverage": {"2": 0.5},
+                                                     "surface_injected_coverage": {"2": 0.25},
+                                                     "surface_partial_survived": True}
+    records = [rec(True, surface=[1, 2, 3]), partial, rec(True, surface=[3]), rec(False, surface=[])]
+    row = best_protection_row(records)
+    assert row["partial_rate"] == 0.5 and row["partial_tolerated_mean"] == 1.5 and row["free_scenes"] == 3
+    assert row["all_but_one_rate_of_free"] == pytest.approx(2 / 3)
+    assert row["joint_rates"] == {1: pytest.approx(2 / 3), 2: pytest.approx(1 / 3), 3: 1.0}
+    assert (row["stated_coverage_mean"], row["injected_coverage_mean"], row["coverage_pairs"]) == (0.5, 0.25, 1)
+    assert (row["partial_injected"], row["partial_survived"]) == (1, 1)
+    assert row["best_effort_cpu_ms_median"] == 10.0  # per scene the sum of its methods' searches: 10, 20, 10, 10
+    assert best_protection_row([{"count": 0, "surface_status": "certified"}]) == {}  # no best effort run

@@ -258,11 +258,11 @@ def test_a_tiny_spatial_study_resumes_after_an_interruption_and_reports(tmp_path
     out = json.loads(capsys.readouterr().out)
     md = Path(out["markdown"]).read_text()
     assert md.startswith("# Spatial study, iiwa") and out["robot"] == "iiwa"
-    for title, cols in SPATIAL_TABLES:
-        assert f"## {title}" in md
+    for title, cols in SPATIAL_TABLES:  # every table but best protection (not run)
+        assert (f"## {title}" in md) == (not title.startswith("Best protection"))
     sole = md.split("## The only method that certifies\n\n")[1].split("\n")[0]
     assert sole == "| obstacles | n | surface only | none | none, RRTConnect plan survived |"  # only methods run
-    assert md.count("\n| 0 | 1 |") == md.count("\n| 2 | 1 |") >= len(SPATIAL_TABLES)
+    assert md.count("\n| 0 | 1 |") == md.count("\n| 2 | 1 |") >= len(SPATIAL_TABLES) - 1
     assert "lazy recoverability" not in md.split("\n")[2]  # not run: its budget is not stated
     budgets = next(line for line in md.split("\n") if line.startswith("**Budgets**"))
     assert "surface " in budgets and "RRTConnect " in budgets  # the budgets of the methods run
@@ -338,3 +338,32 @@ def test_an_axis_study_runs_lazy_skips_the_r1_methods_and_reports_task_kinds_sid
     assert "Task kinds side by side" in text and "| iiwa | pose | 1 |" in text and "| iiwa | axis | 1 |" in text
     assert set(out["task_kinds"]) == {"iiwa", "iiwa-axis"}
     assert "axis (the same poses' positions" in Path(out["reports"]["iiwa-axis"]).read_text()
+
+
+def test_a_best_effort_study_reports_partial_plans_per_joint_and_beside_the_other_task_kind(tmp_path):
+    from ft_ompl.study.report import write_reports
+
+    dbs = []
+    for task, joints in (("pose", [1, 2, 3, 5, 6, 7]), ("axis", [1, 2, 3, 4, 5, 6, 7])):
+        spec = StudySpec(counts=(0,), per_count=2, seed=0, methods=("surface", "lazy"), robot="iiwa", task=task,
+                         best_effort=True)
+        dbs.append(tmp_path / f"{task}.db")
+        store = StudyStore(dbs[-1], spec.identity())
+        for k in range(2):
+            rec = _record(0, k, {"lazy": len(joints) == 7}, {"cpu_ms": 100.0}) | {
+                "robot": "iiwa", "task": task, "failure_prone": list(range(1, 8)), "free_start_and_goal": True,
+                "lazy_tolerated": len(joints), "lazy_tolerated_joints": joints, "lazy_best_effort_cpu_ms": 40.0}
+            if len(joints) < 7:
+                rec |= {"lazy_stated_coverage": {"4": 0.3}, "lazy_injected_coverage": {"4": 0.2},
+                        "lazy_partial_survived": True}
+            store.add(rec)
+        store.close()
+    out = write_reports(dbs, tmp_path / "report")
+    text = Path(out["markdown"]).read_text()
+    assert "## Best protection" in text
+    assert "| iiwa | pose | 2 | 0.0 % / 100.0 % | 100.0 % | 6.0 | 1: 100, 2: 100, 3: 100, 4: 0, 5: 100" in text
+    assert "30.0 % / 20.0 % | 2 of 2 | 40 |" in text
+    assert "| iiwa | axis | 2 | 100.0 % / 0.0 % | 100.0 % | – |" in text
+    pose = Path(out["reports"]["iiwa"]).read_text()
+    assert "## Best protection" in pose and "## Tolerance per joint" in pose
+    assert "| tolerated | 100.0% | 100.0% | 100.0% | 0.0% | 100.0% | 100.0% | 100.0% |" in pose

@@ -20,7 +20,7 @@ def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
                          time_limit=args.time_limit, pk_time_limit=args.pk_time_limit, injections=args.injections,
                          injection_time_limit=args.injection_time_limit, grid_time_limit=args.grid_time_limit,
                          lazy_time_limit=args.lazy_time_limit, robot=args.robot, geometry=args.geometry,
-                         task=args.task)
+                         task=args.task, best_effort=args.best_effort)
     except ValueError as exc:
         raise InputError(str(exc)) from None
     if args.workers is not None and args.workers < 0:
@@ -53,6 +53,10 @@ def add_study(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", choices=("pose", "axis", "position"), default="pose",
                    help="spatial robots: plan the scenes' tool-down poses as poses (default), as tool axes pointing "
                         "down with the yaw free (r = 2 on a 7-joint arm), or as positions; the same scenes")
+    p.add_argument("--best-effort", action="store_true",
+                   help="where surface, pk or lazy finds no plan tolerating every failure-prone joint, plan the largest "
+                        "set it can tolerate (status partial), and measure its coverage of the others by injection "
+                        "(--injections locks per joint)")
     p.add_argument("--obstacles", default="0:20:2", help="obstacle counts, START:STOP:STEP (stop included) or 0,4,8 "
                                                           "(default 0:20:2)")
     p.add_argument("--per", type=int, default=1000, help="scenarios per obstacle count (default 1000)")

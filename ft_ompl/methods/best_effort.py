@@ -13,10 +13,10 @@ largest subset T of F is still worth having, if it says exactly what it covers:
    order of their joints' shares of passing start samples; at most `max_attempts` plans. The
    first certified one wins (among the sets of its size it is the first in that order, not the
    one with the best coverage of the joints left out).
-4. Each joint of F outside T gets its coverage: the share of `coverage_states` evenly spaced
-   states of the nominal path where a lock of it is still recovered by a reduced-space
-   RRTConnect replan (`ft_ompl.verification.verify.lock_recovered`): a sampled estimate, no
-   guarantee.
+4. Each joint of F outside T gets its coverage: the share of `coverage_states` states of the
+   nominal path (the midpoints of equal parts of its length, `plans.tolerance.coverage_fractions`)
+   where a lock of it is still recovered by a reduced-space RRTConnect replan
+   (`ft_ompl.verification.verify.lock_recovered`): a sampled estimate, no guarantee.
 
 The result has status `partial`, the scenario with failure-prone set T (so its certificate,
 `verify` and run-time recovery are about T exactly as for a certified plan) and
@@ -28,20 +28,21 @@ from __future__ import annotations
 
 import itertools
 import time
+from typing import Callable
 
 import numpy as np
 
 from ft_ompl.checking.validation import point_at_fraction
 from ft_ompl.methods.run import plan
 from ft_ompl.plans.result import PlanResult, PlanStatus
-from ft_ompl.plans.tolerance import Tolerance, Untolerated
+from ft_ompl.plans.tolerance import Tolerance, Untolerated, coverage_fractions
 from ft_ompl.plans.validator import make_validator
 from ft_ompl.scenario.definition import Scenario
 from ft_ompl.selfmotion.necessary import arc_ranges, nc_mask
 from ft_ompl.selfmotion.scenario_manifolds import ScenarioManifolds, scenario_manifolds
 from ft_ompl.verification.verify import lock_recovered, plan_goal_manifolds
 
-__all__ = ["plan_best_effort", "joint_shares", "BEST_EFFORT_METHODS", "RETRY_STATUSES"]
+__all__ = ["plan_best_effort", "best_effort", "joint_shares", "BEST_EFFORT_METHODS", "RETRY_STATUSES"]
 
 # Methods whose plans can be asked for a subset of the failure-prone joints.
 BEST_EFFORT_METHODS = ("surface", "lazy", "pk")
@@ -94,14 +95,14 @@ def _candidates(joints: list[int], shares: dict[int, float]) -> list[tuple[int, 
 
 
 def _coverage(result: PlanResult, joint: int, states: int, time_limit: float) -> tuple[float, int, tuple[float, ...]]:
-    """The share of `states` evenly spaced states of the nominal path where a lock of `joint` is
+    """The share of `states` states of the nominal path (`coverage_fractions`) where a lock of `joint` is
     recovered (reduced-space RRTConnect, `time_limit` CPU-s per state and escalation), the
     number checked, and the path fractions of those recovered."""
     sc = result.scenario
     validator = make_validator(sc, conservative=False)
     goals = plan_goal_manifolds(result)
     recovered = []
-    for t in np.linspace(0.0, 1.0, states):
+    for t in coverage_fractions(states):
         q, _ = point_at_fraction(result.path, float(t))
         if lock_recovered(result, validator, q, joint, time_limit, goal_manifolds=goals):
             recovered.append(float(t))
@@ -120,6 +121,21 @@ def plan_best_effort(scenario: Scenario, method: str = "surface", *, time_limit:
         raise ValueError(f"best effort works with {', '.join(BEST_EFFORT_METHODS)}, not {method!r}")
     t0 = time.perf_counter()
     full = plan(scenario, method, time_limit=time_limit, helper=helper)
+    return best_effort(full, lambda sc: plan(sc, method, time_limit=time_limit), max_attempts=max_attempts,
+                       coverage_states=coverage_states, coverage_time_limit=coverage_time_limit, started=t0)
+
+
+def best_effort(full: PlanResult, plan_subset: Callable[[Scenario], PlanResult], *, max_attempts: int = 16,
+                coverage_states: int = 20, coverage_time_limit: float = 0.2,
+                started: float | None = None) -> PlanResult:
+    """Steps 2-4 of the module docstring after `full`, the plan for every failure-prone joint of
+    `full.scenario`: returned as it is unless it says no plan tolerates them all; else the
+    first certified plan of `plan_subset` (the same method on the scenario with a smaller
+    failure-prone set), made `partial`. `started`: the `time.perf_counter()` the search began
+    at (default now), for `timings_ms["best_effort"]`."""
+    t0 = time.perf_counter() if started is None else started
+    scenario = full.scenario
+    method = full.method
     if full.status not in RETRY_STATUSES or len(scenario.robot.failure_prone) < 2:
         return full
     requested = scenario.robot.failure_prone
@@ -135,7 +151,7 @@ def plan_best_effort(scenario: Scenario, method: str = "surface", *, time_limit:
         if len(subset) == len(requested):
             continue  # the full set was planned first
         attempts += 1
-        result = plan(scenario.with_failure_prone(subset), method, time_limit=time_limit)
+        result = plan_subset(scenario.with_failure_prone(subset))
         if result.status is not PlanStatus.CERTIFIED:
             continue
         left = [j for j in requested if j not in subset]

@@ -14,13 +14,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Untolerated", "Tolerance"]
+import numpy as np
+
+__all__ = ["Untolerated", "Tolerance", "coverage_fractions"]
+
+
+def coverage_fractions(states: int) -> np.ndarray:
+    """The path fractions (0 start, 1 goal; by length) where a joint left out is checked: the
+    midpoints of `states` equal parts of the path, so the share recovered estimates the share of
+    the path's length where a lock is recovered (the midpoint rule), as uniformly random locks
+    (`verify`) measure it; the ends, where a lock is trivially recovered at the goal, would bias it."""
+    return (np.arange(states) + 0.5) / max(states, 1)
 
 
 @dataclass(frozen=True, kw_only=True)
 class Untolerated:
     """A failure-prone joint the plan does not tolerate: why, and the share `coverage` (0-1) of
-    the `checked` states along the nominal path (evenly spaced in its length) where its lock was
+    the `checked` states along the nominal path (`coverage_fractions`) where its lock was
     recovered anyway; `recovered_at` are those states' path fractions (0 start, 1 goal)."""
 
     joint: int

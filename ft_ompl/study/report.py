@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ft_ompl.study.runners import method_budget
 from ft_ompl.study.store import StudyStore
-from ft_ompl.study.summary import summarize
+from ft_ompl.study.summary import best_protection_row, summarize
 from ft_ompl.verification.verdicts import ESCALATION
 
 __all__ = ["REPORT_TABLES", "SPATIAL_TABLES", "report_rows", "write_report", "write_reports"]
@@ -82,6 +82,13 @@ SPATIAL_TABLES: list[tuple[str, list[tuple[str, str, str]]]] = [
         ("RRTConnect + injection", "rrtconnect_cpu_ms_median", "ms"), ("p90", "rrtconnect_cpu_ms_p90", "ms"),
         ("whole scenario", "scenario_cpu_ms_median", "ms"), ("p90", "scenario_cpu_ms_p90", "ms"),
         ("scene generation (wall)", "generation_ms_mean", "ms")]),
+    ("Best protection (with --best-effort: the best plan of the methods run, per scene)", [
+        ("partial", "partial_rate", "pct"), ("tolerated joints, partial (mean)", "partial_tolerated_mean", "num"),
+        ("free start and goal", "free_scenes", "int"), ("all but at most one, of those", "all_but_one_rate_of_free", "pct"),
+        ("stated coverage of the rest", "stated_coverage_mean", "pct"),
+        ("injected coverage of the rest", "injected_coverage_mean", "pct"),
+        ("partial plans injected", "partial_injected", "int"), ("of those survived", "partial_survived", "int"),
+        ("best-effort CPU median (ms)", "best_effort_cpu_ms_median", "ms")]),
 ]
 
 
@@ -166,6 +173,12 @@ def write_report(db: str | Path, out_dir: str | Path) -> dict:
         for c, row in rows.items():
             lines.append(f"| {c} | {row['n']} | " + " | ".join(_cell(row.get(k), f) for _, k, f in cols) + " |")
         lines.append("")
+    best = best_protection_row(records)
+    if best.get("free_scenes"):
+        lines += ["## Tolerance per joint (best effort; scenes with a free start and goal)", "",
+                  "| joint | " + " | ".join(str(j) for j in best["joint_rates"]) + " |",
+                  "|---|" + "---:|" * len(best["joint_rates"]),
+                  "| tolerated | " + " | ".join(_cell(x, "pct") for x in best["joint_rates"].values()) + " |", ""]
     plots = {
         "rates.png": ({"necessary condition": "nc_rate", "failure surface": "surface_rate", "Paredis-Khosla": "pk_rate",
                        "lazy recoverability": "lazy_rate", "grid certified": "grid_rate", "grid infeasible (proof)": "grid_infeasible_rate",
@@ -216,7 +229,8 @@ TASK_NOTES = {
 
 def _overall(records: list[dict]) -> dict:
     """One row over every scene of a study: certified shares of each certifying method run and
-    of any of them, and median CPU (ms) of the scene setup, of lazy and of the whole scene."""
+    of any of them, median CPU (ms) of the scene setup, of lazy and of the whole scene, and with
+    best effort its columns (`best_protection_row`)."""
     from ft_ompl.study.summary import CERTIFYING
 
     n = len(records)
@@ -228,7 +242,7 @@ def _overall(records: list[dict]) -> dict:
     for key, source in (("setup_cpu", "setup_cpu_ms"), ("lazy_cpu", "lazy_cpu_ms"), ("cpu", "cpu_ms")):
         xs = sorted(float(r[source]) for r in records if r.get(source) is not None)
         row[key] = xs[len(xs) // 2] if xs else None
-    return row
+    return row | best_protection_row(records)
 
 
 def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
@@ -271,6 +285,24 @@ def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
             lines.append(f"| {robot} | {task} | {row['n']} | {pct(row['nc'])} | {pct(row['surface'])} | {pct(row['pk'])} | "
                          f"{pct(row['lazy'])} | {pct(row['any'])} | {ms(row['setup_cpu'])} | {ms(row['lazy_cpu'])} | "
                          f"{ms(row['cpu'])} |")
+        lines.append("")
+    best = [(kind, row) for kind, row in zip(kinds, overall) if row.get("free_scenes")]
+    if best:
+        pct = lambda x: "–" if x is None else f"{100 * x:.1f} %"  # noqa: E731
+        lines += ["## Best protection (every scene of each study run with --best-effort)", "",
+                  "Shares of the scenes with a free start and goal configuration unless marked; coverage: the partial plans' "
+                  "stated (sampled) and injected shares of recovered locks of the joints they leave out.", "",
+                  "| robot | task | free scenes | certified / partial (of all scenes) | all but at most one | partial: tolerated "
+                  "(mean) | per joint | stated / injected coverage | partial survived | best-effort CPU median (ms) |",
+                  "|---|---|---:|---:|---:|---:|---|---:|---:|---:|"]
+        num = lambda x, fmt: "–" if x is None else format(x, fmt)  # noqa: E731
+        for (robot, task), row in best:
+            joints = ", ".join(f"{j}: {100 * x:.0f}" for j, x in row["joint_rates"].items() if x is not None)
+            lines.append(f"| {robot} | {task} | {row['free_scenes']} | {pct(row['any'])} / {pct(row['partial_rate'])} | "
+                         f"{pct(row['all_but_one_rate_of_free'])} | {num(row['partial_tolerated_mean'], '.1f')} | "
+                         f"{joints} % | {pct(row['stated_coverage_mean'])} / {pct(row['injected_coverage_mean'])} | "
+                         f"{row['partial_survived']} of {row['partial_injected']} | "
+                         f"{num(row['best_effort_cpu_ms_median'], '.0f')} |")
         lines.append("")
     md = out / "report.md"
     md.write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -138,6 +138,46 @@ def _record_injections(prefix: str, method: str, rec: dict, steps: dict, res: Pl
     steps.setdefault(method, {}).update(out)
 
 
+def _record_best_effort(method: str, ctx, res: PlanResult, identity: dict, index: int, rec: dict, steps: dict) -> None:
+    """Best protection (`ft_ompl.methods.best_effort`) after a method found no plan tolerating
+    every failure-prone joint: smaller sets planned on the same setup, each within the method's
+    CPU budget. Recorded: `{method}_tolerated` (how many failure-prone joints its plan
+    tolerates: all when certified, 0 without a plan), `_tolerated_joints` (1-based), `_partial`,
+    `_best_effort_cpu_ms`, `_stated_coverage` (joint -> the plan's sampled coverage of each joint
+    left out) and, with injections, `_partial_survived` (the verdict of `injections` locks on
+    the tolerated joints) and `_injected_coverage` (joint -> the share of as many random locks
+    of it that a replan recovers)."""
+    from ft_ompl.methods.best_effort import best_effort
+    from ft_ompl.methods.run import run_method
+    from ft_ompl.verification.verify import verify_plan
+
+    budget = method_budget(identity, method)
+    cpu0 = time.process_time()
+    # The coverage of the joints left out is sampled with the injections' replanning budget, so
+    # that the stated and the injected coverage measure the same thing.
+    out_res = best_effort(res, lambda sub: run_method(sub, ctx, method, budget, clock="cpu"),
+                          coverage_time_limit=float(identity["injection_time_limit"]))
+    asked = [j + 1 for j in res.scenario.robot.failure_prone]
+    if out_res.status.value == "certified":
+        tolerated = asked
+    elif out_res.tolerance is not None:
+        tolerated = [j + 1 for j in out_res.tolerance.tolerated()]
+    else:
+        tolerated = []
+    out = {f"{method}_tolerated": len(tolerated), f"{method}_tolerated_joints": tolerated,
+           f"{method}_partial": out_res.tolerance is not None,
+           f"{method}_best_effort_cpu_ms": 1e3 * (time.process_time() - cpu0),
+           f"{method}_stated_coverage": ({str(u.joint + 1): u.coverage for u in out_res.tolerance.untolerated}
+                                         if out_res.tolerance is not None else {})}
+    if out_res.tolerance is not None and identity["injections"] > 0:
+        report = verify_plan(out_res, injections=int(identity["injections"]), seed=int(index),
+                             time_limit=float(identity["injection_time_limit"]), clock="cpu")
+        out[f"{method}_partial_survived"] = report.survived
+        out[f"{method}_injected_coverage"] = {str(j + 1): share for j, share in report.coverage().items()}
+    rec.update(out)
+    steps.setdefault(method, {}).update(out)
+
+
 def method_budget(identity: dict, method: str) -> float:
     """A method's CPU budget (s) in a study of this identity."""
     key = METHOD_BUDGETS.get(method)
@@ -150,6 +190,7 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
     results under "steps". Pure function of its inputs except for the timings."""
     import ft_ompl.ompl_bridge  # noqa: F401  (sets OMPL's log level)
     from ft_ompl.ompl_bridge.setup import scenario_setup
+    from ft_ompl.methods.best_effort import BEST_EFFORT_METHODS
     from ft_ompl.methods.registry import METHODS
     from ft_ompl.methods.run import run_method
 
@@ -179,6 +220,8 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
         meets = mg.reaches(ctx.starts, sc.robot.failure_prone)
         rec["nc_satisfied"], rec["nc_start_fraction"] = bool(meets.any()), float(meets.mean())
     rec["setup_cpu_ms"] = 1e3 * (time.process_time() - cpu_start)  # scene, manifolds, free arcs
+    rec["failure_prone"] = [j + 1 for j in sc.robot.failure_prone]
+    rec["free_start_and_goal"] = bool(ms.free_fraction > 0 and mg.free_fraction > 0)
     steps["manifolds"] = {k: rec[k] for k in ("start_manifolds", "goal_manifolds", "start_length_deg",
                                               "goal_length_deg", "trace_ms")}
     steps["free_arcs"] = {k: rec[k] for k in ("start_free_fraction", "goal_free_fraction", "free_ms")}
@@ -201,6 +244,8 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
             (record.study_recorder or _record_generic(method))(rec, steps, res, ctx, before, identity, index)
         if record.study_injection_prefix is not None:
             _record_injections(record.study_injection_prefix, method, rec, steps, res, identity, index)
+        if identity.get("best_effort") and method in BEST_EFFORT_METHODS:
+            _record_best_effort(method, ctx, res, identity, index, rec, steps)
     rec["total_ms"] = 1e3 * (time.perf_counter() - t_start)
     rec["cpu_ms"] = 1e3 * (time.process_time() - cpu_start)  # this process's CPU time: robust to a busy machine
     rec["scenario"] = sc.source

@@ -48,7 +48,10 @@ class StudySpec:
     section 10) or a spatial arm of section 16 ("pa10", "panda", "iiwa"; the grid method is
     planar only); task: for a spatial arm, the kind of task its scenes' poses are planned as
     ("pose", "axis", "position": the same scenes; methods that cannot plan the task's redundancy
-    are skipped, and their record says why).
+    are skipped, and their record says why); best_effort: where surface, pk or lazy plans no
+    path tolerating every failure-prone joint, the plan tolerating the largest set they can
+    (`ft_ompl.methods.best_effort`, each smaller set within the method's budget), its stated
+    coverage of the other joints and, with injections, that coverage measured by injection.
     """
 
     counts: tuple[int, ...]
@@ -64,6 +67,7 @@ class StudySpec:
     robot: str = PLANAR_ROBOT
     geometry: str | None = None  # a URDF arm's collision geometry ("urdf", "capsules"; None: its default)
     task: str = "pose"  # spatial scenes: the task kind their tool-down poses are planned as
+    best_effort: bool = False  # best protection where a method tolerates not every failure-prone joint
 
     def __post_init__(self) -> None:
         bad = [m for m in self.methods if m not in STUDY_METHODS]
@@ -105,6 +109,8 @@ class StudySpec:
             del d["geometry"]
         if self.task == "pose":  # likewise
             del d["task"]
+        if not self.best_effort:
+            del d["best_effort"]
         d["methods"] = list(self.methods)
         d["format"] = STUDY_FORMAT
         return d

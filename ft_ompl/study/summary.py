@@ -6,7 +6,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["summarize", "CERTIFYING", "CPU_KEYS", "STATUS_KEYS"]
+__all__ = ["summarize", "CERTIFYING", "CPU_KEYS", "STATUS_KEYS", "best_protection", "best_protection_row"]
 
 
 def _mean(xs) -> float | None:
@@ -73,6 +73,64 @@ def _per_method(rs: list[dict]) -> dict:
         row[f"{name}_cpu_ms_median"] = _quantile(xs, 0.5)
         row[f"{name}_cpu_ms_p90"] = _quantile(xs, 0.9)
     return row
+
+
+# Methods a study can run best effort with (`StudySpec.best_effort`; their record prefix is their name).
+BEST_EFFORT = ("surface", "pk", "lazy")
+
+
+def best_protection(r: dict) -> tuple[int, list[int]] | None:
+    """A scene's best plan over the methods that ran best effort: how many failure-prone joints
+    it tolerates and which (1-based; all of them when certified, none without a plan), or None
+    for a record without best effort."""
+    got = [(int(r[f"{m}_tolerated"]), list(r.get(f"{m}_tolerated_joints") or [])) for m in BEST_EFFORT
+           if f"{m}_tolerated" in r]
+    return max(got, key=lambda x: x[0]) if got else None
+
+
+def best_protection_row(rs: Sequence[dict]) -> dict:
+    """Best-protection columns over records (empty without best effort): the share of scenes
+    whose best plan is partial and its mean number of tolerated joints; among the scenes with a
+    free start and goal configuration, the share whose best plan tolerates every failure-prone
+    joint but at most one and each joint's tolerance rate (`joint_rates`, 1-based joint ->
+    share); the partial plans' stated and injected coverage of the joints they leave out (means
+    over (plan, joint) pairs with both) and how many partial plans survived their injections on
+    the tolerated joints; the median CPU (ms) of the best-effort searches of a scene."""
+    rows = [(r, best_protection(r)) for r in rs]
+    rows = [(r, b) for r, b in rows if b is not None]
+    if not rows:
+        return {}
+    n = len(rows)
+    asked = lambda r: len(r.get("failure_prone") or [])  # noqa: E731
+    partial = [b[0] for r, b in rows if 0 < b[0] < asked(r)]
+    free = [(r, b) for r, b in rows if r.get("free_start_and_goal")]
+    joints = sorted({j for r, _ in rows for j in (r.get("failure_prone") or [])})
+    stated, injected, survived, injected_plans = [], [], 0, 0
+    for r, _ in rows:
+        for m in BEST_EFFORT:
+            inj = r.get(f"{m}_injected_coverage")
+            if inj is None:
+                continue
+            injected_plans += 1
+            survived += bool(r.get(f"{m}_partial_survived"))
+            for j, share in (r.get(f"{m}_stated_coverage") or {}).items():
+                if j in inj:
+                    stated.append(share)
+                    injected.append(inj[j])
+    cpu = [sum(r.get(f"{m}_best_effort_cpu_ms") or 0.0 for m in BEST_EFFORT) for r, _ in rows]
+    return {
+        "partial_rate": len(partial) / n,
+        "partial_tolerated_mean": float(np.mean(partial)) if partial else None,
+        "free_scenes": len(free),
+        "all_but_one_rate_of_free": (sum(b[0] >= asked(r) - 1 for r, b in free) / len(free)) if free else None,
+        "joint_rates": {j: (sum(j in b[1] for _, b in free) / len(free)) if free else None for j in joints},
+        "stated_coverage_mean": _mean(stated),
+        "injected_coverage_mean": _mean(injected),
+        "coverage_pairs": len(stated),
+        "partial_injected": injected_plans,
+        "partial_survived": survived,
+        "best_effort_cpu_ms_median": _quantile(cpu, 0.5),
+    }
 
 
 def _rate(xs, n) -> float | None:
@@ -162,7 +220,7 @@ def summarize(records: Sequence[dict], counts: Iterable[int] | None = None) -> d
             "pk_cpu_ms_max": _max(g("pk_cpu_ms")),
             "rrtconnect_cpu_ms_mean": _mean(g("rrtconnect_cpu_ms")),
             "generation_ms_mean": _mean(g("generation_ms")),
-        } | _per_method(rs) | _budget_stops(rs)
+        } | _per_method(rs) | _budget_stops(rs) | best_protection_row(rs)
         out[str(c)] = row
     return {"per_count": out, "scenarios": len(records),
             "ompl_unseeded": sum(not r.get("ompl_seeded", True) for r in records)}

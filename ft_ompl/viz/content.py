@@ -34,6 +34,7 @@ from ft_ompl.angles import nearest_representative, torus_distance
 from ft_ompl.scenario.definition import Scenario, load_scenario
 from ft_ompl.selfmotion.manifolds import TaskManifolds
 from ft_ompl.checking.validation import point_at_fraction
+from ft_ompl.plans.tolerance import coverage_fractions
 from ft_ompl.viz.plan_alternates import AlternatePath, ViewError, read_alternates
 
 __all__ = ["AlternatePath", "FailureView", "ViewContent", "ViewError", "load_view", "view_content",
@@ -104,7 +105,7 @@ class ViewContent:
         for u in self.tolerance.untolerated:
             if u.checked < 1:
                 continue
-            grid = np.linspace(0.0, 1.0, u.checked)
+            grid = coverage_fractions(u.checked)
             nearest = grid[np.abs(s[:, None] - grid[None, :]).argmin(axis=1)]
             at = np.asarray(u.recovered_at, dtype=float)
             count += (np.abs(nearest[:, None] - at[None, :]) < 1e-9).any(axis=1) if at.size else 0
