@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from planar4r_closed_form import post_failure_set
+from planar4r_closed_form import two_link
 
 from ft_ompl.cli import main
 from ft_ompl.methods.run import plan
@@ -38,9 +38,12 @@ def test_lazy_certifies_a_planar_4r_and_every_recovery_is_exact(planar4r):
             assert np.all(path[:, joint] == value)  # the locked joint exactly constant
             assert validator.check_polyline(path)
             assert float(task_errors_batch(sc.robot, path[-1:], sc.goal)[0]) < 1e-9
-            exact = post_failure_set(sc.robot.link_lengths, sc.goal.position, joint, float(value), grid=2880)
+            # On the locked arm's closed-form curve: its two other free joints, solved from the
+            # locked one and the first free one as the recovery ends them, are the recovery's.
+            b, d = [j for j in range(4) if j != joint][1:]
+            exact = two_link(sc.robot.link_lengths, sc.goal.position, path[-1:], b, d)
             gap = np.abs(np.mod(exact - path[-1] + math.pi, 2 * math.pi) - math.pi).max(axis=1).min()
-            assert gap < math.radians(1.0), (joint, math.degrees(gap))  # on the locked arm's closed-form curve
+            assert gap < 1e-6, (joint, gap)
             checked += 1
     assert checked >= 3 * len(cert.waypoints)
 

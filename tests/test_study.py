@@ -307,7 +307,8 @@ def test_best_effort_in_a_study_records_the_tolerated_joints_and_both_coverages(
     assert sorted(int(j) for j in rec["surface_stated_coverage"]) == left
     assert sorted(int(j) for j in rec["surface_injected_coverage"]) == left
     assert all(0.0 <= x <= 1.0 for x in rec["surface_injected_coverage"].values())
-    assert rec["surface_partial_survived"] is True and rec["surface_best_effort_cpu_ms"] > 0
+    assert rec["surface_partial_verdict"] == "survived" and rec["surface_partial_survived"] is True
+    assert rec["surface_best_effort_cpu_ms"] > 0
     certified = run_scenario(identity, 4, 1)
     assert certified["surface_status"] == "certified" and certified["surface_tolerated_joints"] == [1, 2, 3]
     assert not certified["surface_partial"] and certified["surface_stated_coverage"] == {}
@@ -331,6 +332,6 @@ def test_best_protection_takes_each_scenes_best_plan_and_rates_joints_over_free_
     assert row["all_but_one_rate_of_free"] == pytest.approx(2 / 3)
     assert row["joint_rates"] == {1: pytest.approx(2 / 3), 2: pytest.approx(1 / 3), 3: 1.0}
     assert (row["stated_coverage_mean"], row["injected_coverage_mean"], row["coverage_pairs"]) == (0.5, 0.25, 1)
-    assert (row["partial_injected"], row["partial_survived"]) == (1, 1)
+    assert (row["partial_injected"], row["partial_survived"], row["partial_unconfirmed"], row["partial_failed"]) == (1, 1, 0, 0)
     assert row["best_effort_cpu_ms_median"] == 10.0  # per scene the sum of its methods' searches: 10, 20, 10, 10
     assert best_protection_row([{"count": 0, "surface_status": "certified"}]) == {}  # no best effort run

@@ -362,7 +362,7 @@ def test_a_best_effort_study_reports_partial_plans_per_joint_and_beside_the_othe
     text = Path(out["markdown"]).read_text()
     assert "## Best protection" in text
     assert "| iiwa | pose | 2 | 0.0 % / 100.0 % | 100.0 % | 6.0 | 1: 100, 2: 100, 3: 100, 4: 0, 5: 100" in text
-    assert "30.0 % / 20.0 % | 2 of 2 | 40 |" in text
+    assert "30.0 % / 20.0 % | 2 / 0 / 0 of 2 | 40 |" in text
     assert "| iiwa | axis | 2 | 100.0 % / 0.0 % | 100.0 % | – |" in text
     pose = Path(out["reports"]["iiwa"]).read_text()
     assert "## Best protection" in pose and "## Tolerance per joint" in pose

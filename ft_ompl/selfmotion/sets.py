@@ -45,6 +45,7 @@ SET_STEP = math.radians(8.0)  # the resolution planners sample a set at
 
 LINK = 2.5  # samples closer than LINK · h (max-norm) belong to one component
 KEEP = 0.5  # a corrected step is new when farther than KEEP · h from every kept sample
+PRE_KEEP = 0.5  # a step is not corrected when it lands within PRE_KEEP · h of a kept sample or an earlier step
 BOX = 1e4  # the "period" of a joint that does not wrap, for the periodic KD-tree
 
 
@@ -283,13 +284,20 @@ def sample_self_motion_set(robot: Robot, target: TaskPoint, *, step: float = mat
         dirs /= np.maximum(np.abs(dirs).max(axis=2, keepdims=True), 1e-300)
         start = np.repeat(frontier, dirs.shape[1], axis=0)
         guess = start + step * dirs.reshape(-1, robot.n)
+        tree = _tree(robot, kept)
+        # Steps that land near a kept sample (such as the step back to where a frontier sample
+        # came from) or near an earlier step are not corrected: the correction, O(h²), moves a step
+        # little, so most of them would be dropped after it; what they would have added lies within
+        # about KEEP · h of a sample kept or about to be.
+        near, _ = tree.query(_embed(robot, guess), k=1, p=np.inf, distance_upper_bound=PRE_KEEP * step)
+        guess = _thin(robot, guess[np.isinf(near)], PRE_KEEP * step)
         q, ok, _ = solve_ik_batch(robot, target, guess, max_iterations=20, step_norm="max", max_step=step)
         ok &= np.abs(q - guess).max(axis=1) < step
         ok &= ((q >= lo) | robot.wraps).all(axis=1) & ((q <= hi) | robot.wraps).all(axis=1)
         q = q[ok]
         if not len(q):
             break
-        near, _ = _tree(robot, kept).query(_embed(robot, q), k=1, p=np.inf, distance_upper_bound=KEEP * step)
+        near, _ = tree.query(_embed(robot, q), k=1, p=np.inf, distance_upper_bound=KEEP * step)
         q = _thin(robot, q[np.isinf(near)], KEEP * step)
         if len(kept) + len(q) > max_samples:
             q, truncated = q[: max_samples - len(kept)], True

@@ -87,7 +87,8 @@ SPATIAL_TABLES: list[tuple[str, list[tuple[str, str, str]]]] = [
         ("free start and goal", "free_scenes", "int"), ("all but at most one, of those", "all_but_one_rate_of_free", "pct"),
         ("stated coverage of the rest", "stated_coverage_mean", "pct"),
         ("injected coverage of the rest", "injected_coverage_mean", "pct"),
-        ("partial plans injected", "partial_injected", "int"), ("of those survived", "partial_survived", "int"),
+        ("partial plans injected", "partial_injected", "int"), ("survived", "partial_survived", "int"),
+        ("unconfirmed", "partial_unconfirmed", "int"), ("failed", "partial_failed", "int"),
         ("best-effort CPU median (ms)", "best_effort_cpu_ms_median", "ms")]),
 ]
 
@@ -293,7 +294,8 @@ def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
                   "Shares of the scenes with a free start and goal configuration unless marked; coverage: the partial plans' "
                   "stated (sampled) and injected shares of recovered locks of the joints they leave out.", "",
                   "| robot | task | free scenes | certified / partial (of all scenes) | all but at most one | partial: tolerated "
-                  "(mean) | per joint | stated / injected coverage | partial survived | best-effort CPU median (ms) |",
+                  "(mean) | per joint | stated / injected coverage | partial: survived / unconfirmed / failed of "
+                  "injected | best-effort CPU median (ms) |",
                   "|---|---|---:|---:|---:|---:|---|---:|---:|---:|"]
         num = lambda x, fmt: "–" if x is None else format(x, fmt)  # noqa: E731
         for (robot, task), row in best:
@@ -301,7 +303,8 @@ def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
             lines.append(f"| {robot} | {task} | {row['free_scenes']} | {pct(row['any'])} / {pct(row['partial_rate'])} | "
                          f"{pct(row['all_but_one_rate_of_free'])} | {num(row['partial_tolerated_mean'], '.1f')} | "
                          f"{joints} % | {pct(row['stated_coverage_mean'])} / {pct(row['injected_coverage_mean'])} | "
-                         f"{row['partial_survived']} of {row['partial_injected']} | "
+                         f"{row['partial_survived']} / {row['partial_unconfirmed']} / {row['partial_failed']} of "
+                         f"{row['partial_injected']} | "
                          f"{num(row['best_effort_cpu_ms_median'], '.0f')} |")
         lines.append("")
     md = out / "report.md"

@@ -144,8 +144,8 @@ def _record_best_effort(method: str, ctx, res: PlanResult, identity: dict, index
     CPU budget. Recorded: `{method}_tolerated` (how many failure-prone joints its plan
     tolerates: all when certified, 0 without a plan), `_tolerated_joints` (1-based), `_partial`,
     `_best_effort_cpu_ms`, `_stated_coverage` (joint -> the plan's sampled coverage of each joint
-    left out) and, with injections, `_partial_survived` (the verdict of `injections` locks on
-    the tolerated joints) and `_injected_coverage` (joint -> the share of as many random locks
+    left out) and, with injections, `_partial_verdict` and `_partial_survived` (`verify` of
+    `injections` locks on the tolerated joints) and `_injected_coverage` (joint -> the share of as many random locks
     of it that a replan recovers)."""
     from ft_ompl.methods.best_effort import best_effort
     from ft_ompl.methods.run import run_method
@@ -173,6 +173,7 @@ def _record_best_effort(method: str, ctx, res: PlanResult, identity: dict, index
         report = verify_plan(out_res, injections=int(identity["injections"]), seed=int(index),
                              time_limit=float(identity["injection_time_limit"]), clock="cpu")
         out[f"{method}_partial_survived"] = report.survived
+        out[f"{method}_partial_verdict"] = report.verdict
         out[f"{method}_injected_coverage"] = {str(j + 1): share for j, share in report.coverage().items()}
     rec.update(out)
     steps.setdefault(method, {}).update(out)

@@ -94,8 +94,9 @@ def best_protection_row(rs: Sequence[dict]) -> dict:
     free start and goal configuration, the share whose best plan tolerates every failure-prone
     joint but at most one and each joint's tolerance rate (`joint_rates`, 1-based joint ->
     share); the partial plans' stated and injected coverage of the joints they leave out (means
-    over (plan, joint) pairs with both) and how many partial plans survived their injections on
-    the tolerated joints; the median CPU (ms) of the best-effort searches of a scene."""
+    over (plan, joint) pairs with both) and the verdicts of the partial plans' injections on the
+    tolerated joints (survived, unconfirmed: a replan ran out of budget where the certificate's
+    own recovery held, failed); the median CPU (ms) of the best-effort searches of a scene."""
     rows = [(r, best_protection(r)) for r in rs]
     rows = [(r, b) for r, b in rows if b is not None]
     if not rows:
@@ -105,14 +106,16 @@ def best_protection_row(rs: Sequence[dict]) -> dict:
     partial = [b[0] for r, b in rows if 0 < b[0] < asked(r)]
     free = [(r, b) for r, b in rows if r.get("free_start_and_goal")]
     joints = sorted({j for r, _ in rows for j in (r.get("failure_prone") or [])})
-    stated, injected, survived, injected_plans = [], [], 0, 0
+    stated, injected, injected_plans = [], [], 0
+    verdicts = {"survived": 0, "unconfirmed": 0, "failed": 0}
     for r, _ in rows:
         for m in BEST_EFFORT:
             inj = r.get(f"{m}_injected_coverage")
             if inj is None:
                 continue
             injected_plans += 1
-            survived += bool(r.get(f"{m}_partial_survived"))
+            verdict = r.get(f"{m}_partial_verdict") or ("survived" if r.get(f"{m}_partial_survived") else "failed")
+            verdicts[verdict] = verdicts.get(verdict, 0) + 1
             for j, share in (r.get(f"{m}_stated_coverage") or {}).items():
                 if j in inj:
                     stated.append(share)
@@ -128,7 +131,9 @@ def best_protection_row(rs: Sequence[dict]) -> dict:
         "injected_coverage_mean": _mean(injected),
         "coverage_pairs": len(stated),
         "partial_injected": injected_plans,
-        "partial_survived": survived,
+        "partial_survived": verdicts["survived"],
+        "partial_unconfirmed": verdicts["unconfirmed"],
+        "partial_failed": verdicts["failed"],
         "best_effort_cpu_ms_median": _quantile(cpu, 0.5),
     }
 
