@@ -325,7 +325,8 @@ def test_best_protection_takes_each_scenes_best_plan_and_rates_joints_over_free_
 
     partial = rec(True, surface=[1, 3], lazy=[2]) | {"surface_stated_coverage": {"2": 0.5},
                                                      "surface_injected_coverage": {"2": 0.25},
-                                                     "surface_partial_survived": True}
+                                                     "surface_partial_survived": True,
+                                                     "surface_partial_verdict": "survived"}
     records = [rec(True, surface=[1, 2, 3]), partial, rec(True, surface=[3]), rec(False, surface=[])]
     row = best_protection_row(records)
     assert row["partial_rate"] == 0.5 and row["partial_tolerated_mean"] == 1.5 and row["free_scenes"] == 3
@@ -335,3 +336,14 @@ def test_best_protection_takes_each_scenes_best_plan_and_rates_joints_over_free_
     assert (row["partial_injected"], row["partial_survived"], row["partial_unconfirmed"], row["partial_failed"]) == (1, 1, 0, 0)
     assert row["best_effort_cpu_ms_median"] == 10.0  # per scene the sum of its methods' searches: 10, 20, 10, 10
     assert best_protection_row([{"count": 0, "surface_status": "certified"}]) == {}  # no best effort run
+
+
+def test_the_study_command_prints_the_best_protection_per_count(tmp_path, capsys):
+    db = tmp_path / "best.db"
+    assert main(["study", "--obstacles", "4", "--per", "3", "--seed", "11", "--methods", "surface", "--best-effort",
+                 "--injections", "6", "--db", str(db), "--workers", "0", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "best effort: obstacles  partial  free scenes  all but at most one (of free)" in out
+    row = out.split("all but at most one (of free)\n")[1].split()
+    assert row[0] == "4" and row[2] == "3" and row[3] == "100.0%"  # scene 2 is partial: joints 1 and 3
+    assert StudyStore(db).identity["best_effort"] is True

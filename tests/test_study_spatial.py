@@ -355,7 +355,7 @@ def test_a_best_effort_study_reports_partial_plans_per_joint_and_beside_the_othe
                 "lazy_tolerated": len(joints), "lazy_tolerated_joints": joints, "lazy_best_effort_cpu_ms": 40.0}
             if len(joints) < 7:
                 rec |= {"lazy_stated_coverage": {"4": 0.3}, "lazy_injected_coverage": {"4": 0.2},
-                        "lazy_partial_survived": True}
+                        "lazy_partial_survived": True, "lazy_partial_verdict": "survived"}
             store.add(rec)
         store.close()
     out = write_reports(dbs, tmp_path / "report")

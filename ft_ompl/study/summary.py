@@ -113,9 +113,10 @@ def best_protection_row(rs: Sequence[dict]) -> dict:
             inj = r.get(f"{m}_injected_coverage")
             if inj is None:
                 continue
-            injected_plans += 1
-            verdict = r.get(f"{m}_partial_verdict") or ("survived" if r.get(f"{m}_partial_survived") else "failed")
-            verdicts[verdict] = verdicts.get(verdict, 0) + 1
+            verdict = r.get(f"{m}_partial_verdict")
+            if verdict is not None:
+                injected_plans += 1
+                verdicts[verdict] = verdicts.get(verdict, 0) + 1
             for j, share in (r.get(f"{m}_stated_coverage") or {}).items():
                 if j in inj:
                     stated.append(share)
