@@ -141,3 +141,28 @@ def test_the_viewer_colours_the_nominal_path_by_the_joints_covered(half_turn):
     runs = {c["path"] for c in commands if c["type"] == "set_object" and "/traces/nominal/run" in c["path"]}
     assert len(runs) == 1 + int(np.count_nonzero(np.diff(covered)))
     assert any("2 of 3 failure-prone joints" in text for _, text in info.legend)
+
+
+def test_best_effort_goes_on_after_a_budget_stop_and_does_not_call_a_stopped_set_impossible(half_turn):
+    from ft_ompl.methods.best_effort import best_effort
+    from ft_ompl.methods.run import plan
+    from ft_ompl.plans.result import PlanResult
+
+    sc, _ = half_turn
+    full = plan(sc)
+    full.status, full.reason = PlanStatus.BUDGET_EXHAUSTED, "time limit reached"  # as if its budget stopped it
+
+    def plan_subset(sub):
+        if sub.robot.failure_prone == (1, 2):  # the largest set the necessary condition leaves: stopped too
+            return PlanResult(status=PlanStatus.BUDGET_EXHAUSTED, method=full.method, scenario=sub,
+                              reason="time limit reached")
+        return plan(sub)
+
+    out = best_effort(full, plan_subset, coverage_states=4)
+    assert out.status is PlanStatus.PARTIAL and len(out.tolerance.tolerated()) == 1
+    reasons = {u.joint: u.reason for u in out.tolerance.untolerated}
+    assert reasons[0].startswith("joint 1: its lock values on the free start set")  # a proof: unchanged
+    (other,) = set(reasons) - {0}
+    assert reasons[other] == (f"joint {other + 1}: no plan of the surface method was found with it and the tolerated "
+                              "joints; 2 of the 2 larger sets with it tried stopped at the budget, so it is not shown "
+                              "impossible")

@@ -3,7 +3,9 @@
 When no plan of a method tolerates every failure-prone joint F, the plan that tolerates the
 largest subset T of F is still worth having, if it says exactly what it covers:
 
-1. Plan for F. A certificate, a budget stop or an unreachable task is returned as it is.
+1. Plan for F. A certificate or an unreachable task is returned as it is; after a negative
+   answer or a budget stop (no plan found in the budget: smaller sets may still be found) the
+   search goes on.
 2. The necessary condition per joint, on the traced start and goal sets: joint j can be
    tolerated from some start only if a free start sample's value of q_j lies on a free goal arc
    (its hyperplane q_j = θ_j meets the arc). A joint for which no start sample passes cannot be
@@ -12,7 +14,9 @@ largest subset T of F is still worth having, if it says exactly what it covers:
 3. The other joints R are tried as subsets, the largest first, and within a size in decreasing
    order of their joints' shares of passing start samples; at most `max_attempts` plans. The
    first certified one wins (among the sets of its size it is the first in that order, not the
-   one with the best coverage of the joints left out).
+   one with the best coverage of the joints left out). A joint left out that the necessary
+   condition does not exclude says how the larger sets with it ended: no plan found, or how many
+   of them stopped at the budget (then it is not shown impossible).
 4. Each joint of F outside T gets its coverage: the share of `coverage_states` states of the
    nominal path (the midpoints of equal parts of its length, `plans.tolerance.coverage_fractions`)
    where a lock of it is still recovered by a reduced-space RRTConnect replan
@@ -46,9 +50,11 @@ __all__ = ["plan_best_effort", "best_effort", "joint_shares", "BEST_EFFORT_METHO
 
 # Methods whose plans can be asked for a subset of the failure-prone joints.
 BEST_EFFORT_METHODS = ("surface", "lazy", "pk")
-# Answers that say "no plan tolerates every failure-prone joint" (not a budget stop, not an
-# unreachable task): best effort then looks for a smaller set.
-RETRY_STATUSES = (PlanStatus.NO_FEASIBLE_START, PlanStatus.NO_SURFACE, PlanStatus.NO_TOLERANT_PATH)
+# Answers after which best effort looks for a smaller set: those that say "no plan tolerates
+# every failure-prone joint", and a budget stop (none found in the budget; a smaller set is less
+# work). Not a certificate, nor an unreachable task.
+RETRY_STATUSES = (PlanStatus.NO_FEASIBLE_START, PlanStatus.NO_SURFACE, PlanStatus.NO_TOLERANT_PATH,
+                  PlanStatus.BUDGET_EXHAUSTED)
 
 
 def joint_shares(scenario: Scenario, found: ScenarioManifolds | None = None) -> tuple[dict[int, float], dict[int, str]]:
@@ -109,6 +115,17 @@ def _coverage(result: PlanResult, joint: int, states: int, time_limit: float) ->
     return len(recovered) / max(states, 1), states, tuple(recovered)
 
 
+def _not_found_reason(joint: int, method: str, stopped: list[bool]) -> str:
+    """Why a joint the necessary condition does not exclude was left out: how the plans of the
+    larger sets with it ended (`stopped`: per set, whether its budget stopped it)."""
+    if not any(stopped):
+        return (f"joint {joint + 1}: no plan of the {method} method tolerates it together with the tolerated "
+                f"joints (a larger set was tried first)")
+    return (f"joint {joint + 1}: no plan of the {method} method was found with it and the tolerated joints; "
+            f"{sum(stopped)} of the {len(stopped)} larger sets with it tried stopped at the budget, so it is not "
+            f"shown impossible")
+
+
 def plan_best_effort(scenario: Scenario, method: str = "surface", *, time_limit: float | None = None,
                      helper=None, max_attempts: int = 16, coverage_states: int = 20,
                      coverage_time_limit: float = 0.2) -> PlanResult:
@@ -145,6 +162,7 @@ def best_effort(full: PlanResult, plan_subset: Callable[[Scenario], PlanResult],
     hopeless = [j for j in requested if shares[j] == 0.0]
     hopeful = [j for j in requested if shares[j] > 0.0]
     attempts = 0
+    tried = [(tuple(requested), full.status is PlanStatus.BUDGET_EXHAUSTED)]  # (set, stopped by the budget)
     for subset in _candidates(hopeful, shares):
         if attempts >= max_attempts:
             break
@@ -153,13 +171,13 @@ def best_effort(full: PlanResult, plan_subset: Callable[[Scenario], PlanResult],
         attempts += 1
         result = plan_subset(scenario.with_failure_prone(subset))
         if result.status is not PlanStatus.CERTIFIED:
+            tried.append((subset, result.status is PlanStatus.BUDGET_EXHAUSTED))
             continue
         left = [j for j in requested if j not in subset]
         rows = []
         for j in left:
             coverage, checked, at = _coverage(result, j, coverage_states, coverage_time_limit)
-            why = reasons.get(j) or (f"joint {j + 1}: no plan of the {method} method tolerates it together with "
-                                     f"the tolerated joints (a larger set was tried first)")
+            why = reasons.get(j) or _not_found_reason(j, method, [stopped for s, stopped in tried if j in s])
             rows.append(Untolerated(joint=j, reason=why, coverage=coverage, checked=checked, recovered_at=at))
         result.status = PlanStatus.PARTIAL
         result.reason = (f"tolerates joints {', '.join(str(j + 1) for j in subset)} of "
