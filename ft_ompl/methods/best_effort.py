@@ -39,7 +39,7 @@ import numpy as np
 from ft_ompl.checking.validation import point_at_fraction
 from ft_ompl.methods.run import plan
 from ft_ompl.plans.result import PlanResult, PlanStatus
-from ft_ompl.plans.tolerance import Tolerance, Untolerated, coverage_fractions
+from ft_ompl.plans.tolerance import BEST_EFFORT_METHODS, Tolerance, Untolerated, coverage_fractions
 from ft_ompl.plans.validator import make_validator
 from ft_ompl.scenario.definition import Scenario
 from ft_ompl.selfmotion.necessary import arc_ranges, nc_mask
@@ -48,8 +48,6 @@ from ft_ompl.verification.verify import lock_recovered, plan_goal_manifolds
 
 __all__ = ["plan_best_effort", "best_effort", "joint_shares", "BEST_EFFORT_METHODS", "RETRY_STATUSES"]
 
-# Methods whose plans can be asked for a subset of the failure-prone joints.
-BEST_EFFORT_METHODS = ("surface", "lazy", "pk")
 # Answers after which best effort looks for a smaller set: those that say "no plan tolerates
 # every failure-prone joint", and a budget stop (none found in the budget; a smaller set is less
 # work). Not a certificate, nor an unreachable task.

@@ -16,7 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Untolerated", "Tolerance", "coverage_fractions"]
+__all__ = ["Untolerated", "Tolerance", "coverage_fractions", "BEST_EFFORT_METHODS"]
+
+# Methods whose plans can be asked for a subset of the failure-prone joints (and so be partial).
+BEST_EFFORT_METHODS = ("surface", "lazy", "pk")
 
 
 def coverage_fractions(states: int) -> np.ndarray:

@@ -107,4 +107,3 @@ def recovery_goal(scenario: Scenario, stored: TaskSet | None,
     (`goal_set`, with `validator` marking a sampled set's free samples)."""
     found = stored if stored is not None else goal_set(scenario, validator)
     return found if isinstance(found, SelfMotionSet) else found.manifolds
-

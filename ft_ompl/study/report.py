@@ -276,8 +276,8 @@ def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
         lines += [f"| {c} | {row['n']} | " + " | ".join(_cell(row.get(k), f) for _, k, f in cols) + " |"
                   for c, row in rows.items()]
         lines += ["", f"![{name}: rates]({name}/rates.png)", ""]
+    pct = lambda x: "–" if x is None else f"{100 * x:.1f} %"  # noqa: E731
     if len({t for _, t in kinds}) > 1:  # task kinds side by side, per robot
-        pct = lambda x: "–" if x is None else f"{100 * x:.1f} %"  # noqa: E731
         ms = lambda x: "–" if x is None else f"{x:.0f}"  # noqa: E731
         lines += ["## Task kinds side by side (every scene of each study)", "",
                   "| robot | task | scenes | NC holds | surface | PK | lazy | any method | setup CPU median (ms) | "
@@ -289,7 +289,6 @@ def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
         lines.append("")
     best = [(kind, row) for kind, row in zip(kinds, overall) if row.get("free_scenes")]
     if best:
-        pct = lambda x: "–" if x is None else f"{100 * x:.1f} %"  # noqa: E731
         lines += ["## Best protection (every scene of each study run with --best-effort)", "",
                   "Shares of the scenes with a free start and goal configuration unless marked; coverage: the partial plans' "
                   "stated (sampled) and injected shares of recovered locks of the joints they leave out.", "",

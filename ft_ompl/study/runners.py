@@ -191,7 +191,7 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
     results under "steps". Pure function of its inputs except for the timings."""
     import ft_ompl.ompl_bridge  # noqa: F401  (sets OMPL's log level)
     from ft_ompl.ompl_bridge.setup import scenario_setup
-    from ft_ompl.methods.best_effort import BEST_EFFORT_METHODS
+    from ft_ompl.plans.tolerance import BEST_EFFORT_METHODS
     from ft_ompl.methods.registry import METHODS
     from ft_ompl.methods.run import run_method
 

@@ -6,6 +6,8 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from ft_ompl.plans.tolerance import BEST_EFFORT_METHODS  # their record prefix is their name
+
 __all__ = ["summarize", "CERTIFYING", "CPU_KEYS", "STATUS_KEYS", "best_protection", "best_protection_row"]
 
 
@@ -75,15 +77,11 @@ def _per_method(rs: list[dict]) -> dict:
     return row
 
 
-# Methods a study can run best effort with (`StudySpec.best_effort`; their record prefix is their name).
-BEST_EFFORT = ("surface", "pk", "lazy")
-
-
 def best_protection(r: dict) -> tuple[int, list[int]] | None:
     """A scene's best plan over the methods that ran best effort: how many failure-prone joints
     it tolerates and which (1-based; all of them when certified, none without a plan), or None
     for a record without best effort."""
-    got = [(int(r[f"{m}_tolerated"]), list(r.get(f"{m}_tolerated_joints") or [])) for m in BEST_EFFORT
+    got = [(int(r[f"{m}_tolerated"]), list(r.get(f"{m}_tolerated_joints") or [])) for m in BEST_EFFORT_METHODS
            if f"{m}_tolerated" in r]
     return max(got, key=lambda x: x[0]) if got else None
 
@@ -109,7 +107,7 @@ def best_protection_row(rs: Sequence[dict]) -> dict:
     stated, injected, injected_plans = [], [], 0
     verdicts = {"survived": 0, "unconfirmed": 0, "failed": 0}
     for r, _ in rows:
-        for m in BEST_EFFORT:
+        for m in BEST_EFFORT_METHODS:
             inj = r.get(f"{m}_injected_coverage")
             if inj is None:
                 continue
@@ -121,7 +119,7 @@ def best_protection_row(rs: Sequence[dict]) -> dict:
                 if j in inj:
                     stated.append(share)
                     injected.append(inj[j])
-    cpu = [sum(r.get(f"{m}_best_effort_cpu_ms") or 0.0 for m in BEST_EFFORT) for r, _ in rows]
+    cpu = [sum(r.get(f"{m}_best_effort_cpu_ms") or 0.0 for m in BEST_EFFORT_METHODS) for r, _ in rows]
     return {
         "partial_rate": len(partial) / n,
         "partial_tolerated_mean": float(np.mean(partial)) if partial else None,
