@@ -173,13 +173,15 @@ def test_tracer_kernels_compile_one_specialisation(tmp_path):
 
 
 def _on_empty_cache(code: str, tmp_path) -> str:
-    """The standard output of `code` run in a fresh interpreter on an empty kernel cache."""
+    """The standard output of `code` run in a fresh interpreter on an empty kernel cache, every
+    kernel compiled on first use (no ahead-of-time module: what these tests are about)."""
     import os
     import subprocess
     import sys
 
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "FT_OMPL_CACHE_DIR")}
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
+    env["FT_OMPL_AOT"] = "0"
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     return out.stdout

@@ -76,8 +76,9 @@ def test_read_only_install_plans_and_writes_nothing_into_it(tmp_path):
     for p in [site, *site.rglob("*")]:
         p.chmod(p.stat().st_mode & ~(stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
     cache_home = tmp_path / "cache"
+    # The kernels compiled on first use (without the ahead-of-time module: see test_ahead_of_time.py).
     env = _clean_env(PYTHONPATH=str(site), XDG_CACHE_HOME=str(cache_home), HOME=str(tmp_path / "home"),
-                     PYTHONDONTWRITEBYTECODE="1")
+                     PYTHONDONTWRITEBYTECODE="1", FT_OMPL_AOT="0")
     code = ("import json, sys, ft_ompl; from ft_ompl.scenario.definition import load_scenario; from ft_ompl.methods.run import plan; "
             f"assert ft_ompl.__file__.startswith({str(site)!r}), ft_ompl.__file__; "
             "from ft_ompl.kernels.cache import CompileClock; clock = CompileClock().__enter__(); "

@@ -1,6 +1,7 @@
 """The warm-up's helper process: on a cold kernel cache it compiles part of the kernels
 into the shared cache while the planning process compiles the rest; the plan does not depend on
-it, and a warm cache starts none."""
+it, and a warm cache starts none. It serves installs without the ahead-of-time kernels
+(`ft_ompl.kernels.ahead_of_time`), which these tests switch off."""
 
 import json
 import os
@@ -21,6 +22,7 @@ def _env(cache: Path, **extra: str) -> dict:
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "FT_OMPL_CACHE_DIR",
                                                              kernel_helper.ENV_SWITCH)}
     env.update(NUMBA_CACHE_DIR=str(cache), **{kernel_helper.ENV_SWITCH: "1"})  # whatever the load
+    env["FT_OMPL_AOT"] = "0"  # the kernels compiled on first use, as by an install without a C compiler
     env.update(extra)
     return env
 
@@ -88,8 +90,12 @@ def test_cli_plan_on_a_cold_cache_is_the_same_plan_with_or_without_the_helper(tm
     assert helped == alone == warm
 
 
-def test_no_helper_when_switched_off_busy_or_no_file(monkeypatch, tmp_path):
+def test_no_helper_when_compiled_ahead_of_time_switched_off_busy_or_no_file(monkeypatch, tmp_path):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv(kernel_helper.ENV_SWITCH, "1")
+    monkeypatch.setattr(kernel_helper, "_ahead_of_time", lambda: True)
+    assert kernel_helper.start_helper(CORRIDOR) is None  # nothing for it to compile
+    monkeypatch.setattr(kernel_helper, "_ahead_of_time", lambda: False)
     monkeypatch.setenv(kernel_helper.ENV_SWITCH, "0")
     assert kernel_helper.start_helper(CORRIDOR) is None
     monkeypatch.setenv(kernel_helper.ENV_SWITCH, "1")

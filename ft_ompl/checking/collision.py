@@ -25,6 +25,7 @@ import fcl
 import numpy as np
 
 from ft_ompl.kernels import collision as collision_kernels
+from ft_ompl.kernels import entries as kernels
 from ft_ompl.robot.geometry import segment_point_distance, segment_segment_distance
 from ft_ompl.robot.kinematics import capsule_segments_batch
 from ft_ompl.robot.model import Robot
@@ -248,8 +249,10 @@ class CollisionChecker:
 
     def compile_state_check(self) -> None:
         """Compile (or load) the kernels' shared per-state check alone
-        (`collision_kernels.compile_state_check`); nothing with the numpy backend."""
-        if self.backend == "kernel":
+        (`collision_kernels.compile_state_check`); nothing with the numpy backend or when the
+        batch kernels run ahead-of-time code for this scene (`ft_ompl.kernels.ahead_of_time`)."""
+        q = np.zeros((1, self.robot.n))
+        if self.backend == "kernel" and not kernels.states_clearance.resolves_compiled(q, True, *self._kernel):
             collision_kernels.compile_state_check(self.robot.n, *self._kernel)
 
     # --- batches -----------------------------------------------------------------------------
@@ -259,14 +262,14 @@ class CollisionChecker:
         if self.backend == "numpy":
             return self.clearance_batch(q) > 0.0
         self.checks += q.shape[0]
-        return collision_kernels.states_clearance(q, True, *self._kernel) > 0.0
+        return kernels.states_clearance(q, True, *self._kernel) > 0.0
 
     def clearance_batch(self, q: np.ndarray) -> np.ndarray:
         """(N,) smallest signed distance for configurations (N, n), in the robot's length unit."""
         q = _kernel_states(q)
         self.checks += q.shape[0]
         if self.backend == "kernel":
-            return collision_kernels.states_clearance(q, False, *self._kernel)
+            return kernels.states_clearance(q, False, *self._kernel)
         out = np.empty(q.shape[0])
         for start in range(0, q.shape[0], _CHUNK):
             seg = capsule_segments_batch(self.robot, q[start : start + _CHUNK])
@@ -281,7 +284,7 @@ class CollisionChecker:
         obstacle kind)."""
         q = _kernel_states(q)
         self.checks += q.shape[0]
-        return collision_kernels.states_link_clearance(q, *self._kernel)
+        return kernels.states_link_clearance(q, *self._kernel)
 
     def paths_free(self, states: np.ndarray, order: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """(P,) bool for paths of states (P, U, n), visiting states in `order` (default: every
@@ -294,7 +297,7 @@ class CollisionChecker:
         if self.backend == "numpy":
             free = (self.clearance_batch(states.reshape(-1, n)) > 0).reshape(count, length).all(axis=1)
             return free, count * length
-        free, checked = collision_kernels.paths_free(states, np.ascontiguousarray(order), *self._kernel)
+        free, checked = kernels.paths_free(states, np.ascontiguousarray(order), *self._kernel)
         self.checks += checked
         return free, checked
 
@@ -311,7 +314,7 @@ class CollisionChecker:
             inside = ((states >= lo) & (states <= hi)).all(axis=(1, 2))
             free, checked = self.paths_free(states)
             return free & inside, checked
-        free, checked = collision_kernels.monotone_paths_free(
+        free, checked = kernels.monotone_paths_free(
             c(theta, dtype=float), c(goals, dtype=float), c(shape_joint, dtype=np.int64), c(s0, dtype=float),
             c(s1, dtype=float), int(count), c(_coarse_first(count)), c(lo, dtype=float), c(hi, dtype=float),
             *self._kernel)

@@ -8,7 +8,8 @@ instead of compiling them. Which warm-up steps the helper takes is `kernel_warmu
 
 - `start_helper(scenario file, ...)` starts it (`python -m ft_ompl.kernels.warmup`), early in a
   command so that its start-up overlaps this process's imports; it returns None, and nothing is
-  started, when a helper cannot pay: fewer than two CPUs or no idle one (the load average;
+  started, when a helper cannot pay: the install compiled the kernels ahead of time
+  (`ft_ompl.kernels.ahead_of_time`), fewer than two CPUs or no idle one (the load average;
   `FT_OMPL_WARMUP_HELPER=1` starts one anyway), `FT_OMPL_WARMUP_HELPER=0`, numba's JIT
   disabled, or this scenario file's kernels already warmed up once on this cache (a marker file
   in the cache folder, keyed by the scenario file, the method and every ft_ompl source file's
@@ -19,7 +20,9 @@ instead of compiling them. Which warm-up steps the helper takes is `kernel_warmu
   the outcome does not depend on the helper, only the time does). If this process compiled
   nothing (the cache was warm after all), the helper is stopped instead of waited for.
 
-This module imports nothing heavy: `start_helper` runs before numpy, numba or OMPL are imported.
+This module imports nothing heavy: `start_helper` runs before numba or OMPL are imported (asking
+whether the ahead-of-time module is there imports it, and with it numpy, which the command
+imports next anyway).
 """
 
 from __future__ import annotations
@@ -60,6 +63,14 @@ def _idle_cpu() -> bool:
     except (AttributeError, OSError):  # Windows
         load = 0.0
     return cpus >= 2 and load <= cpus - 0.5
+
+
+def _ahead_of_time() -> bool:
+    """The helper's steps run ahead-of-time code (`ft_ompl.kernels.ahead_of_time`): nothing for it
+    to compile."""
+    from ft_ompl.kernels.ahead_of_time import compiled_module
+
+    return compiled_module() is not None
 
 
 def _marker(scenario: Path, method: str, conservative: bool | None) -> Path:
@@ -153,7 +164,7 @@ def start_helper(scenario: str | os.PathLike, *, method: str = "surface",
         marker = _marker(path, method, conservative)
     except (OSError, metadata.PackageNotFoundError):
         return None
-    if marker.exists():
+    if marker.exists() or _ahead_of_time():
         return None
     # The child runs `ft_ompl.kernels.warmup` (named, not imported: that module imports this one).
     argv = [sys.executable, "-m", "ft_ompl.kernels.warmup", str(path)]

@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ft_ompl.kernels.fk import chain_frames_batch, robot_points_batch
+from ft_ompl.kernels.entries import chain_frames_batch, robot_points_batch
 from ft_ompl.robot.model import Robot, TaskKind
 
 __all__ = [

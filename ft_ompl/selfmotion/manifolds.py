@@ -26,6 +26,7 @@ import numpy as np
 
 from ft_ompl.angles import TWO_PI, nearest_representative, wrap_to_pi
 from ft_ompl.kernels import chain as chain_kernels
+from ft_ompl.kernels import entries as kernels
 from ft_ompl.robot import planar3r
 from ft_ompl.robot.kinematics import TaskPoint, solve_ik_batch
 from ft_ompl.robot.model import Robot
@@ -139,11 +140,11 @@ class _Tracer:
         self._buffer = np.empty((max_samples, robot.n))
 
     def tangent(self, q: np.ndarray) -> np.ndarray | None:
-        t, ok = chain_kernels.initial_tangent(np.ascontiguousarray(q, dtype=float), *self.args)
+        t, ok = kernels.initial_tangent(np.ascontiguousarray(q, dtype=float), *self.args)
         return t if ok else None
 
     def run(self, q0: np.ndarray, t0: np.ndarray) -> tuple[np.ndarray, str]:
-        count, reason = chain_kernels.trace_run(
+        count, reason = kernels.trace_run(
             np.ascontiguousarray(q0, dtype=float), t0, self.step, self.max_samples, self.wraps, self.lo, self.hi,
             *self.args, self._buffer)
         if reason == chain_kernels.REASON_MAX:
@@ -151,7 +152,7 @@ class _Tracer:
         return self._buffer[:count].copy(), _REASONS[reason]
 
     def limit_crossing(self, q_in: np.ndarray, q_out: np.ndarray) -> np.ndarray:
-        return chain_kernels.limit_crossing(np.ascontiguousarray(q_in, dtype=float),
+        return kernels.limit_crossing(np.ascontiguousarray(q_in, dtype=float),
                                             np.ascontiguousarray(q_out, dtype=float), self.lo, self.hi, *self.args)
 
 
@@ -230,7 +231,7 @@ def _on_manifold(manifold: SelfMotionManifold, q: np.ndarray, wraps: np.ndarray)
     """(K,) bool: which configurations q (K, n) lie on the traced curve, i.e. within half a step
     of its polyline on the torus."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
-    return chain_kernels.near_polyline(q, np.ascontiguousarray(manifold.closed_samples()),
+    return kernels.near_polyline(q, np.ascontiguousarray(manifold.closed_samples()),
                                        np.ascontiguousarray(wraps), 0.5 * manifold.step)
 
 
