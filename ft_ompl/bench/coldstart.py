@@ -15,7 +15,8 @@ them from that folder:
   process on the warm cache;
 - every bundled scenario (`scenarios/*.toml`), `ft-ompl plan` cold then warm, each on a cache
   folder of its own: wall-clock seconds and their ratio, and the largest ratio of the planar and
-  of the spatial scenarios (the target is at most 3 for both);
+  of the spatial scenarios (the target is at most 3 for both); and cold without the
+  ahead-of-time kernels (`FT_OMPL_AOT=0`: every kernel compiled on first use), what they save;
 - with `install=True` (slow): `pip install .` into a fresh virtual environment that sees this
   environment's packages (so the time is building and installing ft_ompl, not downloading its
   dependencies).
@@ -146,6 +147,9 @@ def bench_coldstart(*, seed: int = 0, install: bool = False) -> dict:
         if install:
             out["pip_install_s"], python = _install(tmp)
         cli = [python, "-m", "ft_ompl.cli"]
+        _, stdout = _run([python, "-c", "from ft_ompl.kernels.ahead_of_time import status; print(status())"],
+                         _env(tmp / "numba_status"), tmp)
+        out["ahead_of_time"] = stdout.strip()
         scenario = str(ROOT / CORRIDOR)
         plan_json = str(tmp / "plan.json")
         # 1. `ft-ompl plan` alone, cold then warm (its own cache folder), as a user runs it: on
@@ -188,7 +192,9 @@ def bench_coldstart(*, seed: int = 0, install: bool = False) -> dict:
 
 
 def _every_scenario(cli: list[str], tmp: Path) -> dict:
-    """`ft-ompl plan` of every bundled scenario, cold then warm on its own cache folder."""
+    """`ft-ompl plan` of every bundled scenario, cold then warm on its own cache folder, as
+    installed (with the ahead-of-time kernels if the install built them) and, for comparison,
+    with every kernel compiled on first use (`FT_OMPL_AOT=0`, a cache folder of its own)."""
     from tqdm import tqdm
 
     out: dict = {}
@@ -203,5 +209,8 @@ def _every_scenario(cli: list[str], tmp: Path) -> dict:
         out[f"{path.stem}_cold_s"], out[f"{path.stem}_warm_s"] = cold, warm
         out[f"{path.stem}_cold_over_warm"] = cold / warm
         worst[kind] = max(worst[kind], cold / warm)
+        jit = dict(_env(tmp / f"numba_jit_{path.stem}"), FT_OMPL_AOT="0")
+        out[f"{path.stem}_cold_without_aot_s"], _ = _run([*cli, "plan", str(path), "--json"], jit, tmp)
+        out[f"{path.stem}_cold_without_aot_over_warm"] = out[f"{path.stem}_cold_without_aot_s"] / warm
     out["planar_worst_cold_over_warm"], out["spatial_worst_cold_over_warm"] = worst["planar"], worst["spatial"]
     return out
