@@ -209,6 +209,11 @@ class Entry:
         self.__doc__ = self.jit.__doc__
         self._by_fingerprint: dict[tuple, Callable] = {}
         self._compiled: dict[tuple, Callable] | None = None
+        try:  # numba's own (C) argument fingerprint, what its dispatcher looks compiled code up by
+            from numba._dispatcher import compute_fingerprint
+        except ImportError:  # a numba without it: every call goes to the dispatcher
+            compute_fingerprint = None
+        self._fingerprint = compute_fingerprint
 
     def _resolve(self, args: tuple) -> Callable:
         import numba
@@ -219,17 +224,21 @@ class Entry:
                 sig: getattr(mod, _export_name(self.kernel, i)) for i, sig in enumerate(_signatures()[self.kernel])}
         if not self._compiled:
             return self.jit
-        return self._compiled.get(tuple(numba.typeof(a) for a in args), self.jit)
+        try:
+            types = tuple(numba.typeof(a) for a in args)
+        except ValueError:  # an argument numba has no type for: the dispatcher says what is wrong
+            return self.jit
+        return self._compiled.get(types, self.jit)
 
     def resolves_compiled(self, *args) -> bool:
         """Whether a call with these arguments runs ahead-of-time code (nothing to compile)."""
         return self._resolve(args) is not self.jit
 
     def __call__(self, *args):
-        from numba._dispatcher import compute_fingerprint
-
+        if self._fingerprint is None:
+            return self.jit(*args)
         try:
-            key = tuple(map(compute_fingerprint, args))
+            key = tuple(map(self._fingerprint, args))
         except (ValueError, TypeError, NotImplementedError):  # a type numba cannot fingerprint
             return self.jit(*args)
         fn = self._by_fingerprint.get(key)
