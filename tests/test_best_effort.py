@@ -15,7 +15,7 @@ from ft_ompl.plans.validator import make_validator
 from ft_ompl.robot.kinematics import task_errors_batch
 from ft_ompl.runtime.recovery import recover_from
 from ft_ompl.scenario.definition import scenario_from_dict
-from ft_ompl.selfmotion.necessary import arc_ranges
+from ft_ompl.selfmotion.necessary import arc_ranges, joint_nc, tolerance_ceiling
 from ft_ompl.selfmotion.scenario_manifolds import scenario_manifolds
 from ft_ompl.verification.verify import verify_plan
 
@@ -48,6 +48,20 @@ def test_a_joint_whose_lock_never_meets_the_goal_is_left_out(half_turn):
         assert (rel > hi - lo).all()
     shares, reasons = joint_shares(sc)
     assert shares[0] == 0.0 and shares[1] > 0 and shares[2] > 0 and set(reasons) == {0}
+    # The ceiling: joints 2 and 3 at most, from some start; and per start, joint_nc against the
+    # hyperplane test done sample by sample on the goal arcs' own samples (each arc's range is
+    # the span of its samples, so a value inside it lies between two samples of one arc).
+    assert tolerance_ceiling(found.starts, found.goal.arcs, [0, 1, 2], sc.robot.wraps) == 2
+    mask = joint_nc(found.starts, found.goal.arcs, [0, 1, 2], sc.robot.wraps)
+    for j in (1, 2):
+        brute = np.zeros(len(found.starts), dtype=bool)
+        for arc in found.goal.arcs:
+            values = np.unwrap(arc.samples[:, j])
+            lo, hi = values.min(), values.max()
+            rel = np.mod(found.starts[:, j] - lo, 2 * np.pi)
+            brute |= rel <= hi - lo
+        assert np.array_equal(mask[:, j], brute)
+    assert not mask[:, 0].any()
 
 
 def test_the_tolerated_joints_are_certified(half_turn):

@@ -309,8 +309,10 @@ def test_best_effort_in_a_study_records_the_tolerated_joints_and_both_coverages(
     assert all(0.0 <= x <= 1.0 for x in rec["surface_injected_coverage"].values())
     assert rec["surface_partial_verdict"] == "survived" and rec["surface_partial_survived"] is True
     assert rec["surface_best_effort_cpu_ms"] > 0
+    assert len(tolerated) <= rec["nc_ceiling"] <= 3  # no plan tolerates more than the ceiling
     certified = run_scenario(identity, 4, 1)
     assert certified["surface_status"] == "certified" and certified["surface_tolerated_joints"] == [1, 2, 3]
+    assert certified["nc_ceiling"] == 3
     assert not certified["surface_partial"] and certified["surface_stated_coverage"] == {}
 
 
@@ -328,9 +330,13 @@ def test_best_protection_takes_each_scenes_best_plan_and_rates_joints_over_free_
                                                      "surface_partial_survived": True,
                                                      "surface_partial_verdict": "survived"}
     records = [rec(True, surface=[1, 2, 3]), partial, rec(True, surface=[3]), rec(False, surface=[])]
+    assert best_protection_row(records)["all_but_one_possible_of_free"] is None  # no ceiling recorded
+    for r, ceiling in zip(records, (3, 2, 1, 0)):
+        r["nc_ceiling"] = ceiling
     row = best_protection_row(records)
     assert row["partial_rate"] == 0.5 and row["partial_tolerated_mean"] == 1.5 and row["free_scenes"] == 3
     assert row["all_but_one_rate_of_free"] == pytest.approx(2 / 3)
+    assert row["all_but_one_possible_of_free"] == pytest.approx(2 / 3)  # ceilings 3 and 2 of the free 3, 2, 1
     assert row["joint_rates"] == {1: pytest.approx(2 / 3), 2: pytest.approx(1 / 3), 3: 1.0}
     assert (row["stated_coverage_mean"], row["injected_coverage_mean"], row["coverage_pairs"]) == (0.5, 0.25, 1)
     assert (row["partial_injected"], row["partial_survived"], row["partial_unconfirmed"], row["partial_failed"]) == (1, 1, 0, 0)
@@ -343,7 +349,8 @@ def test_the_study_command_prints_the_best_protection_per_count(tmp_path, capsys
     assert main(["study", "--obstacles", "4", "--per", "3", "--seed", "11", "--methods", "surface", "--best-effort",
                  "--injections", "6", "--db", str(db), "--workers", "0", "--no-progress"]) == 0
     out = capsys.readouterr().out
-    assert "best effort: obstacles  partial  free scenes  all but at most one (of free)" in out
-    row = out.split("all but at most one (of free)\n")[1].split()
+    assert "best effort: obstacles  partial  free scenes  all but at most one (of free)  possible (NC)" in out
+    row = out.split("possible (NC)\n")[1].split()
     assert row[0] == "4" and row[2] == "3" and row[3] == "100.0%"  # scene 2 is partial: joints 1 and 3
+    assert row[4] == "100.0%"  # and possible on all three
     assert StudyStore(db).identity["best_effort"] is True

@@ -353,6 +353,8 @@ def test_a_best_effort_study_reports_partial_plans_per_joint_and_beside_the_othe
             rec = _record(0, k, {"lazy": len(joints) == 7}, {"cpu_ms": 100.0}) | {
                 "robot": "iiwa", "task": task, "failure_prone": list(range(1, 8)), "free_start_and_goal": True,
                 "lazy_tolerated": len(joints), "lazy_tolerated_joints": joints, "lazy_best_effort_cpu_ms": 40.0}
+            if task == "pose":  # the pose records have the ceiling: joint 4 never tolerable
+                rec["nc_ceiling"] = 6
             if len(joints) < 7:
                 rec |= {"lazy_stated_coverage": {"4": 0.3}, "lazy_injected_coverage": {"4": 0.2},
                         "lazy_partial_survived": True, "lazy_partial_verdict": "survived"}
@@ -361,9 +363,9 @@ def test_a_best_effort_study_reports_partial_plans_per_joint_and_beside_the_othe
     out = write_reports(dbs, tmp_path / "report")
     text = Path(out["markdown"]).read_text()
     assert "## Best protection" in text
-    assert "| iiwa | pose | 2 | 0.0 % / 100.0 % | 100.0 % | 6.0 | 1: 100, 2: 100, 3: 100, 4: 0, 5: 100" in text
+    assert "| iiwa | pose | 2 | 0.0 % / 100.0 % | 100.0 % (100.0 %) | 6.0 | 1: 100, 2: 100, 3: 100, 4: 0, 5: 100" in text
     assert "30.0 % / 20.0 % | 2 / 0 / 0 of 2 | 40 |" in text
-    assert "| iiwa | axis | 2 | 100.0 % / 0.0 % | 100.0 % | – |" in text
+    assert "| iiwa | axis | 2 | 100.0 % / 0.0 % | 100.0 % (–) | – |" in text
     pose = Path(out["reports"]["iiwa"]).read_text()
     assert "## Best protection" in pose and "## Tolerance per joint" in pose
     assert "| tolerated | 100.0% | 100.0% | 100.0% | 0.0% | 100.0% | 100.0% | 100.0% |" in pose

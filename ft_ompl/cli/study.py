@@ -39,10 +39,11 @@ def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
                      f"{pct(row['grid_rate'])} {pct(row['grid_infeasible_rate'])} "
                      f"{pct(row['rrtconnect_ft_rate'])}     {num(row['surface_ms_mean'])} {num(row['pk_ms_mean'])}")
     if any(row.get("partial_rate") is not None for row in summary["per_count"].values()):
-        lines.append("best effort: obstacles  partial  free scenes  all but at most one (of free)")
+        lines.append("best effort: obstacles  partial  free scenes  all but at most one (of free)  possible (NC)")
         for c, row in summary["per_count"].items():
             lines.append(f"{c:>22}  {pct(row.get('partial_rate'))}  {row.get('free_scenes', 0):>11}  "
-                         f"{pct(row.get('all_but_one_rate_of_free'))}")
+                         f"{pct(row.get('all_but_one_rate_of_free'))}                         "
+                         f"{pct(row.get('all_but_one_possible_of_free'))}")
     return summary, "\n".join(lines)
 
 

@@ -42,7 +42,7 @@ from ft_ompl.plans.result import PlanResult, PlanStatus
 from ft_ompl.plans.tolerance import BEST_EFFORT_METHODS, Tolerance, Untolerated, coverage_fractions
 from ft_ompl.plans.validator import make_validator
 from ft_ompl.scenario.definition import Scenario
-from ft_ompl.selfmotion.necessary import arc_ranges, nc_mask
+from ft_ompl.selfmotion.necessary import arc_ranges, joint_nc
 from ft_ompl.selfmotion.scenario_manifolds import ScenarioManifolds, scenario_manifolds
 from ft_ompl.verification.verify import lock_recovered, plan_goal_manifolds
 
@@ -64,12 +64,13 @@ def joint_shares(scenario: Scenario, found: ScenarioManifolds | None = None) -> 
     starts, arcs = found.starts, found.goal.arcs
     shares: dict[int, float] = {}
     reasons: dict[int, str] = {}
-    for j in robot.failure_prone:
+    meets = joint_nc(starts, arcs, robot.failure_prone, robot.wraps)
+    for col, j in enumerate(robot.failure_prone):
         if len(starts) == 0 or not arcs:
             shares[j] = 0.0
             reasons[j] = "the start or the goal set has no free configuration"
             continue
-        shares[j] = float(nc_mask(starts, arcs, [j], robot.wraps).any(axis=1).mean())
+        shares[j] = float(meets[:, col].mean())
         if shares[j] == 0.0:
             reasons[j] = (f"joint {j + 1}: its lock values on the free start set, {_ranges(found.start.arcs, j)} deg, "
                           f"never meet the free goal arcs', {_ranges(arcs, j)} deg")

@@ -32,6 +32,8 @@ __all__ = [
     "minimal_windows_brute_force",
     "arc_ranges",
     "nc_mask",
+    "joint_nc",
+    "tolerance_ceiling",
     "arc_margins",
     "Window",
     "window_between",
@@ -207,6 +209,24 @@ def arc_margins(theta: np.ndarray, ranges: np.ndarray, joints: Sequence[int], wr
 def nc_mask(theta: np.ndarray, arcs: Sequence[FreeArc], joints: Sequence[int], wraps: np.ndarray) -> np.ndarray:
     """(S, A) bool: whether every failure-prone hyperplane through θ (S, n) meets arc a."""
     return np.column_stack([arc_margins(theta, arc_ranges(a), joints, wraps) >= 0 for a in arcs]).reshape(len(theta), len(arcs))
+
+
+def joint_nc(theta: np.ndarray, arcs: Sequence[FreeArc], joints: Sequence[int], wraps: np.ndarray) -> np.ndarray:
+    """(S, J) bool: for each start θ (S, n) and each joint of `joints`, whether the hyperplane
+    q_j = θ_j meets some free goal arc (or component) — the necessary condition for tolerating
+    that joint's lock from θ alone: locked at the very start, the arm must still reach the goal."""
+    theta = np.atleast_2d(theta)
+    if not arcs or not len(theta):
+        return np.zeros((len(theta), len(joints)), dtype=bool)
+    return np.column_stack([nc_mask(theta, arcs, [j], wraps).any(axis=1) for j in joints]).reshape(len(theta), len(joints))
+
+
+def tolerance_ceiling(theta: np.ndarray, arcs: Sequence[FreeArc], joints: Sequence[int], wraps: np.ndarray) -> int:
+    """The most joints of `joints` whose lock one start of θ (S, n) can tolerate by `joint_nc`:
+    no plan from these starts tolerates more (at the resolution the starts and arcs are sampled
+    at), whatever the method; 0 without a free start or goal."""
+    mask = joint_nc(theta, arcs, joints, wraps)
+    return int(mask.sum(axis=1).max()) if mask.size else 0
 
 
 # --- windows ------------------------------------------------------------------------------------

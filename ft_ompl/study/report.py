@@ -85,6 +85,7 @@ SPATIAL_TABLES: list[tuple[str, list[tuple[str, str, str]]]] = [
     ("Best protection (with --best-effort: the best plan of the methods run, per scene)", [
         ("partial", "partial_rate", "pct"), ("tolerated joints, partial (mean)", "partial_tolerated_mean", "num"),
         ("free start and goal", "free_scenes", "int"), ("all but at most one, of those", "all_but_one_rate_of_free", "pct"),
+        ("… possible by the necessary condition", "all_but_one_possible_of_free", "pct"),
         ("stated coverage of the rest", "stated_coverage_mean", "pct"),
         ("injected coverage of the rest", "injected_coverage_mean", "pct"),
         ("partial plans injected", "partial_injected", "int"), ("survived", "partial_survived", "int"),
@@ -290,9 +291,11 @@ def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
     best = [(kind, row) for kind, row in zip(kinds, overall) if row.get("free_scenes")]
     if best:
         lines += ["## Best protection (every scene of each study run with --best-effort)", "",
-                  "Shares of the scenes with a free start and goal configuration unless marked; coverage: the partial plans' "
+                  "Shares of the scenes with a free start and goal configuration unless marked; possible: the share where "
+                  "the necessary condition per joint leaves all but at most one tolerable from some start, the ceiling "
+                  "for any method; coverage: the partial plans' "
                   "stated (sampled) and injected shares of recovered locks of the joints they leave out.", "",
-                  "| robot | task | free scenes | certified / partial (of all scenes) | all but at most one | partial: tolerated "
+                  "| robot | task | free scenes | certified / partial (of all scenes) | all but at most one (possible) | partial: tolerated "
                   "(mean) | per joint | stated / injected coverage | partial: survived / unconfirmed / failed of "
                   "injected | best-effort CPU median (ms) |",
                   "|---|---|---:|---:|---:|---:|---|---:|---:|---:|"]
@@ -300,7 +303,8 @@ def write_reports(dbs: list[str | Path], out_dir: str | Path) -> dict:
         for (robot, task), row in best:
             joints = ", ".join(f"{j}: {100 * x:.0f}" for j, x in row["joint_rates"].items() if x is not None)
             lines.append(f"| {robot} | {task} | {row['free_scenes']} | {pct(row['any'])} / {pct(row['partial_rate'])} | "
-                         f"{pct(row['all_but_one_rate_of_free'])} | {num(row['partial_tolerated_mean'], '.1f')} | "
+                         f"{pct(row['all_but_one_rate_of_free'])} ({pct(row.get('all_but_one_possible_of_free'))}) | "
+                         f"{num(row['partial_tolerated_mean'], '.1f')} | "
                          f"{joints} % | {pct(row['stated_coverage_mean'])} / {pct(row['injected_coverage_mean'])} | "
                          f"{row['partial_survived']} / {row['partial_unconfirmed']} / {row['partial_failed']} of "
                          f"{row['partial_injected']} | "

@@ -194,6 +194,8 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
     from ft_ompl.plans.tolerance import BEST_EFFORT_METHODS
     from ft_ompl.methods.registry import METHODS
     from ft_ompl.methods.run import run_method
+    from ft_ompl.selfmotion.necessary import tolerance_ceiling
+    from ft_ompl.selfmotion.scenario_manifolds import free_samples
 
     robot = identity.get("robot", PLANAR_ROBOT)
     if "grid" in identity["methods"] and robot != PLANAR_ROBOT:
@@ -223,6 +225,10 @@ def run_scenario(identity: dict, count: int, index: int) -> dict:
     rec["setup_cpu_ms"] = 1e3 * (time.process_time() - cpu_start)  # scene, manifolds, free arcs
     rec["failure_prone"] = [j + 1 for j in sc.robot.failure_prone]
     rec["free_start_and_goal"] = bool(ms.free_fraction > 0 and mg.free_fraction > 0)
+    # The most failure-prone joints any plan can tolerate here (the per-joint necessary condition
+    # over every free start sample): the ceiling of the best-protection rates.
+    rec["nc_ceiling"] = tolerance_ceiling(free_samples(ms, sc.robot.n), mg.arcs, sc.robot.failure_prone,
+                                          sc.robot.wraps)
     steps["manifolds"] = {k: rec[k] for k in ("start_manifolds", "goal_manifolds", "start_length_deg",
                                               "goal_length_deg", "trace_ms")}
     steps["free_arcs"] = {k: rec[k] for k in ("start_free_fraction", "goal_free_fraction", "free_ms")}

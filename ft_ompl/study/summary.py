@@ -90,8 +90,9 @@ def best_protection_row(rs: Sequence[dict]) -> dict:
     """Best-protection columns over records (empty without best effort): the share of scenes
     whose best plan is partial and its mean number of tolerated joints; among the scenes with a
     free start and goal configuration, the share whose best plan tolerates every failure-prone
-    joint but at most one and each joint's tolerance rate (`joint_rates`, 1-based joint ->
-    share); the partial plans' stated and injected coverage of the joints they leave out (means
+    joint but at most one, the share where the necessary condition leaves that possible at all
+    (`all_but_one_possible_of_free`, from `nc_ceiling`: the rate's ceiling for any method), and
+    each joint's tolerance rate (`joint_rates`, 1-based joint -> share); the partial plans' stated and injected coverage of the joints they leave out (means
     over (plan, joint) pairs with both) and the verdicts of the partial plans' injections on the
     tolerated joints (survived, unconfirmed: a replan ran out of budget where the certificate's
     own recovery held, failed); the median CPU (ms) of the best-effort searches of a scene."""
@@ -120,11 +121,13 @@ def best_protection_row(rs: Sequence[dict]) -> dict:
                     stated.append(share)
                     injected.append(inj[j])
     cpu = [sum(r.get(f"{m}_best_effort_cpu_ms") or 0.0 for m in BEST_EFFORT_METHODS) for r, _ in rows]
+    ceilings = [(r["nc_ceiling"], asked(r)) for r, _ in free if r.get("nc_ceiling") is not None]
     return {
         "partial_rate": len(partial) / n,
         "partial_tolerated_mean": float(np.mean(partial)) if partial else None,
         "free_scenes": len(free),
         "all_but_one_rate_of_free": (sum(b[0] >= asked(r) - 1 for r, b in free) / len(free)) if free else None,
+        "all_but_one_possible_of_free": (sum(c >= a - 1 for c, a in ceilings) / len(ceilings)) if ceilings else None,
         "joint_rates": {j: (sum(j in b[1] for _, b in free) / len(free)) if free else None for j in joints},
         "stated_coverage_mean": _mean(stated),
         "injected_coverage_mean": _mean(injected),
