@@ -7,10 +7,12 @@ timings and time limit. `warm_up` calls every kernel behind the scenario's
 validator and its self-motion tracer once on throw-away inputs of the types the planning will
 use, so the timings of the planning that follows (and its time limit) are the same on a first
 and a later run. What is left to compile afterwards shows up as `timings_ms["compile"]` of the
-plan (`ft_ompl.methods.run.plan`).
+plan (`ft_ompl.methods.run.plan`). Where the install compiled the entry kernels ahead of time
+(`ft_ompl.kernels.ahead_of_time`), the validator's and the tracer's calls run that code and only
+a method's own kernels are left to compile here.
 
-With a helper process (`ft_ompl.kernels.helper`, started by the command line on a cold cache)
-the warm-up is split into steps (`STEPS`): the helper compiles `HELPER_STEPS` of the robot's
+Without that module, with a helper process (`ft_ompl.kernels.helper`, started by the command
+line on a cold cache) the warm-up is split into steps (`STEPS`): the helper compiles `HELPER_STEPS` of the robot's
 kind into the shared cache while this process compiles the others, then this process warms up
 everything as without a helper, which then mostly loads. The split follows what the kernels
 share: every batch collision kernel calls one per-state check (`_state_clearance`, a third of
