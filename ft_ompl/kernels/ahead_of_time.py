@@ -23,13 +23,14 @@ docs/design.md §17 ("Compiled kernels, and what a first run costs").
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import os
 from pathlib import Path
 from typing import Any, Callable
 
-__all__ = ["Entry", "SIGNATURES", "SCENES", "SOURCES", "source_digest", "compiled_module", "extension", "build_in_place", "status"]
+__all__ = ["Entry", "SIGNATURES", "SCENES", "SOURCES", "source_digest", "compiled_module", "extension", "status"]
 
 _KERNELS = Path(__file__).resolve().parent
 # The files whose numba functions the module contains (and this one, its signatures): a change to
@@ -115,12 +116,14 @@ def _signature_specs() -> dict[str, list[str]]:
     return specs
 
 
-def _signatures() -> dict[str, list[tuple]]:
-    t = _types()
-    return {name: [tuple(t[w] for w in spec.split()) for spec in specs] for name, specs in _signature_specs().items()}
-
-
 SIGNATURES = _signature_specs()
+
+
+@functools.cache
+def _signatures() -> dict[str, list[tuple]]:
+    """`SIGNATURES` as numba types (built once: every Entry and the build read them)."""
+    t = _types()
+    return {name: [tuple(t[w] for w in spec.split()) for spec in specs] for name, specs in SIGNATURES.items()}
 
 
 def _export_name(kernel: str, index: int) -> str:
@@ -160,14 +163,6 @@ def extension():
     ext = _cc().distutils_extension()
     ext.name = MODULE
     return ext
-
-
-def build_in_place(folder: str | Path) -> Path:
-    """Compile `MODULE`'s file into `folder` (tests and benchmarks; an install uses `extension`)."""
-    cc = _cc()
-    cc.output_dir = str(folder)
-    cc.compile()
-    return Path(folder) / cc.output_file
 
 
 # --- run time --------------------------------------------------------------------------------------
