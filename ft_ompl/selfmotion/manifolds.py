@@ -153,7 +153,7 @@ class _Tracer:
 
     def limit_crossing(self, q_in: np.ndarray, q_out: np.ndarray) -> np.ndarray:
         return kernels.limit_crossing(np.ascontiguousarray(q_in, dtype=float),
-                                            np.ascontiguousarray(q_out, dtype=float), self.lo, self.hi, *self.args)
+                                      np.ascontiguousarray(q_out, dtype=float), self.lo, self.hi, *self.args)
 
 
 _REASONS = {chain_kernels.REASON_CLOSED: "closed", chain_kernels.REASON_LIMIT: "limit",
@@ -232,7 +232,7 @@ def _on_manifold(manifold: SelfMotionManifold, q: np.ndarray, wraps: np.ndarray)
     of its polyline on the torus."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
     return kernels.near_polyline(q, np.ascontiguousarray(manifold.closed_samples()),
-                                       np.ascontiguousarray(wraps), 0.5 * manifold.step)
+                                 np.ascontiguousarray(wraps), 0.5 * manifold.step)
 
 
 def trace_manifolds(

@@ -92,8 +92,9 @@ def best_protection_row(rs: Sequence[dict]) -> dict:
     free start and goal configuration, the share whose best plan tolerates every failure-prone
     joint but at most one, the share where the necessary condition leaves that possible at all
     (`all_but_one_possible_of_free`, from `nc_ceiling`: the rate's ceiling for any method), and
-    each joint's tolerance rate (`joint_rates`, 1-based joint -> share); the partial plans' stated and injected coverage of the joints they leave out (means
-    over (plan, joint) pairs with both) and the verdicts of the partial plans' injections on the
+    each joint's tolerance rate (`joint_rates`, 1-based joint -> share); the partial plans'
+    stated and injected coverage of the joints they leave out (means over (plan, joint) pairs
+    with both) and the verdicts of the partial plans' injections on the
     tolerated joints (survived, unconfirmed: a replan ran out of budget where the certificate's
     own recovery held, failed); the median CPU (ms) of the best-effort searches of a scene."""
     rows = [(r, best_protection(r)) for r in rs]
