@@ -96,11 +96,12 @@ def test_the_study_counts_budget_stops_per_method_and_count_and_its_report_shows
 
 # --- budgets that hold: budget + 10 % + 50 ms of CPU time ---------------------------------------
 
-# (method, bundled scenario, budget far below what the method needs there)
-HOLDING = [("pk", "pa10_forward", 0.05), ("grid", "planar3r_no_surface", 0.05),
-           ("rrtconnect", "planar3r_corridor", 0.002), ("surface", "pa10_down", 0.05),
-           ("surface", "panda_pick_place", 0.05), ("lazy", "iiwa_pick_place", 0.05),
-           ("lazy", "panda_pick_place", 0.05)]
+# (method, bundled scenario, budget at least 10x below the CPU the method needs there to answer
+# on its own: a method that answers inside the budget on a fast machine says nothing about it)
+HOLDING = [("pk", "iiwa_pick_place", 0.05), ("grid", "planar3r_no_surface", 0.05),
+           ("rrtconnect", "planar3r_corridor", 0.001), ("surface", "pa10_down", 0.05),
+           ("surface", "panda_pick_place", 0.05), ("lazy", "iiwa_pick_place", 0.01),
+           ("lazy", "panda_pick_place", 0.01)]
 
 
 def _cpu_of_a_budget_stop(method: str, name: str, budget: float) -> tuple[PlanStatus, float]:
@@ -131,6 +132,6 @@ def test_a_method_returns_within_its_budget(method, name, budget):
     run's CPU time also holds page faults that another process's memory pressure causes (the
     grid allocates its 46-million-box map), which no budget check can prevent."""
     runs = [_cpu_of_a_budget_stop(method, name, budget) for _ in range(3)]
-    assert all(status is PlanStatus.BUDGET_EXHAUSTED for status, _ in runs)
+    assert all(status is PlanStatus.BUDGET_EXHAUSTED for status, _ in runs), runs
     cpu = min(c for _, c in runs)
     assert cpu <= budget * 1.1 + 0.05, f"{method}: {cpu:.3f} s of CPU for a {budget} s budget"
