@@ -49,6 +49,9 @@ def test_every_bundled_scenario_checks_and_traces_with_compiled_code(path):
         assert entries.initial_tangent.resolves_compiled(q[0], *tracer.args)
         assert entries.trace_run.resolves_compiled(q[0], q[0], tracer.step, tracer.max_samples, tracer.wraps,
                                                    tracer.lo, tracer.hi, *tracer.args, np.empty((3, sc.robot.n)))
+    if sc.robot.r >= 2:  # the set sampler's thinning
+        pairs = np.zeros(3, dtype=np.int64)
+        assert entries.greedy_keep.resolves_compiled(pairs, pairs, 3)
 
 
 _PLAN_AND_REPORT = """
@@ -67,17 +70,19 @@ print(json.dumps({"statuses": statuses, "jit": jit, "compiled": sorted(k for k i
 
 @built
 def test_a_first_run_on_an_empty_cache_compiles_none_of_the_entry_kernels(tmp_path):
-    """Planning a planar and two spatial scenarios (one with a tool's capsules) in a fresh
-    interpreter on an empty numba cache: every entry call ran ahead-of-time code, and nothing of
-    the tracer, forward kinematics or collision kernels was compiled."""
-    files = [str(ROOT / "scenarios" / f) for f in ("planar3r_corridor.toml", "iiwa_pick_place.toml", "ur5_angled_tool.toml")]
+    """Planning two planar scenarios (one of r = 2, whose sets are sampled) and two spatial ones
+    (one with a tool's capsules) in a fresh interpreter on an empty numba cache: every entry call
+    ran ahead-of-time code, and nothing of the tracer, forward kinematics, thinning or collision
+    kernels was compiled."""
+    names = ("planar3r_corridor", "planar4r_reach", "iiwa_pick_place", "ur5_angled_tool")
+    files = [str(ROOT / "scenarios" / f"{name}.toml") for name in names]
     env = {k: v for k, v in os.environ.items() if k not in ("FT_OMPL_CACHE_DIR", ahead_of_time.SWITCH)}
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
     out = subprocess.run([sys.executable, "-c", _PLAN_AND_REPORT, *files], cwd=ROOT, env=env, capture_output=True,
                          text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    assert got["statuses"] == ["certified"] * 3, got
+    assert got["statuses"] == ["certified"] * 4, got
     assert got["jit"] == [], got
     assert got["compiled"] == [], got
 

@@ -152,3 +152,22 @@ def test_cli_manifold_and_measure_sample_the_set(tmp_path, capsys):
     assert main(["manifold", str(path), "--step-deg", "0"]) == 2
     assert main(["plan", str(path), "--method", "surface"]) == 2
     assert "r = 2: use --method lazy" in capsys.readouterr().err
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(0, 40), data=st.data())
+def test_greedy_keep_is_the_greedy_thinning_in_index_order(n, data):
+    """The compiled thinning against its definition: in index order, a point still kept drops
+    every later point it is close to; the pairs may come in any order."""
+    from ft_ompl.kernels.entries import greedy_keep
+
+    pairs = sorted({tuple(sorted(p)) for p in data.draw(st.lists(
+        st.tuples(st.integers(0, max(n - 1, 0)), st.integers(0, max(n - 1, 0))), max_size=120)) if p[0] != p[1]})
+    shuffled = data.draw(st.permutations(pairs)) if pairs else []
+    first = np.array([i for i, _ in shuffled], dtype=np.int64)
+    second = np.array([j for _, j in shuffled], dtype=np.int64)
+    expected = np.ones(n, dtype=bool)
+    for i, j in pairs:  # sorted by the first index
+        if expected[i]:
+            expected[j] = False
+    assert np.array_equal(greedy_keep(first, second, n), expected)

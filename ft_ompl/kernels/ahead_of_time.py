@@ -35,7 +35,7 @@ __all__ = ["Entry", "SIGNATURES", "SCENES", "SOURCES", "source_digest", "compile
 _KERNELS = Path(__file__).resolve().parent
 # The files whose numba functions the module contains (and this one, its signatures): a change to
 # any of them makes the built module stale.
-SOURCES = ("ahead_of_time.py", "chain.py", "collision.py", "fk.py", "small_linalg.py", "../angles.py")
+SOURCES = ("ahead_of_time.py", "chain.py", "collision.py", "fk.py", "neighbours.py", "small_linalg.py", "../angles.py")
 MODULE = "ft_ompl.kernels._compiled"
 SWITCH = "FT_OMPL_AOT"  # "0": build without the module (setup.py), or run without it
 
@@ -109,6 +109,7 @@ def _signature_specs() -> dict[str, list[str]]:
         "chain.near_polyline": ["F2 RF2 B1 f8", "F2 F2 B1 f8"],
         "fk.chain_frames_batch": [f"F2 {_CHAIN_FRAMES}"],
         "fk.robot_points_batch": ["F2 RF3 RF2 RF2 RF1 RI1 RF2"],
+        "neighbours.greedy_keep": ["I1 I1 i8"],
     }
     for kernel, own in _OWN.items():
         specs[f"collision.{kernel}"] = [f"{own} {_points(planar, extra)} {_scene(pairs, caps, boxes)}"

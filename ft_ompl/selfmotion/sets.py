@@ -35,6 +35,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ft_ompl.angles import TWO_PI, circle_union_length, nearest_representative, union_length
+from ft_ompl.kernels.entries import greedy_keep
 from ft_ompl.robot.kinematics import TaskPoint, jacobians_batch, solve_ik_batch, task_errors_batch
 from ft_ompl.robot.model import Robot, TaskKind
 from ft_ompl.selfmotion.manifolds import discover_seeds
@@ -253,12 +254,8 @@ def _thin(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
     """q without the samples closer than `distance` to an earlier one (greedy, in order)."""
     if len(q) < 2:
         return q
-    pairs = _tree(robot, q).query_pairs(distance, p=np.inf, output_type="ndarray")
-    drop = np.zeros(len(q), dtype=bool)
-    for i, j in pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]:
-        if not drop[i]:
-            drop[j] = True
-    return q[~drop]
+    pairs = _tree(robot, q).query_pairs(distance, p=np.inf, output_type="ndarray").astype(np.int64)
+    return q[greedy_keep(np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]), len(q))]
 
 
 def sample_self_motion_set(robot: Robot, target: TaskPoint, *, step: float = math.radians(5.0), seeds: int = 64,
