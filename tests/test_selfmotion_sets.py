@@ -14,7 +14,7 @@ from ft_ompl.robot.model import planar_robot
 import tomllib
 
 from ft_ompl.scenario.definition import scenario_from_dict
-from ft_ompl.selfmotion.sets import LINK, _embed, _tree, circular_range, sample_self_motion_set
+from ft_ompl.selfmotion.sets import LINK, SampleTree, circular_range, sample_self_motion_set
 
 LINKS = [1.0, 0.8, 0.6, 0.4]
 H = math.radians(5.0)
@@ -46,7 +46,7 @@ def _point(radius: float, angle: float) -> TaskPoint:
 
 def _nearest(samples: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Max-norm distance on the torus from each q to the nearest sample."""
-    return _tree(ROBOT, samples).query(_embed(ROBOT, q), p=np.inf)[0]
+    return SampleTree(ROBOT, samples).nearest(q)
 
 
 @settings(max_examples=4, deadline=None)
@@ -171,3 +171,38 @@ def test_greedy_keep_is_the_greedy_thinning_in_index_order(n, data):
         if expected[i]:
             expected[j] = False
     assert np.array_equal(greedy_keep(first, second, n), expected)
+
+
+def _torus_distances(robot, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(A, B) max-norm distances, on the circle for the wrapping joints (brute force)."""
+    d = np.abs(a[:, None, :] - b[None, :, :])
+    d = np.where(robot.wraps, np.minimum(np.mod(d, 2 * math.pi), 2 * math.pi - np.mod(d, 2 * math.pi)), d)
+    return d.max(axis=2)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), gap_deg=st.floats(4.0, 60.0), widths=st.lists(st.floats(0.3, 2.5), min_size=4,
+                                                                                    max_size=4))
+def test_sample_tree_cut_open_at_gaps_is_exact_below_the_gap(seed, gap_deg, widths):
+    """Pairs of samples closer than the gap, and points within gap / 2 of a sample, are the
+    brute-force ones on the torus, whether a joint's samples leave gaps wider than the tree's
+    (cut open) or narrower ones (the widths, in units of the gap, straddle it)."""
+    from ft_ompl.robot.model import planar_robot as arm
+    from ft_ompl.selfmotion.sets import SampleTree
+
+    rng = np.random.default_rng(seed)
+    robot = arm([1.0, 1.0, 1.0], limits=np.array([(-np.inf, np.inf), (-np.inf, np.inf), (-1.0, 2.0)]))
+    assert robot.wraps.tolist() == [True, True, False]
+    gap = math.radians(gap_deg)
+    q = np.empty((300, 3))
+    for i, (w1, w2) in enumerate((widths[:2], widths[2:])):  # two arcs per wrapping joint, two gaps between them
+        arc = rng.uniform(0.0, 2 * math.pi - (w1 + w2) * gap)
+        a = rng.uniform(0.0, arc, 300)
+        values = np.where(rng.random(300) < 0.5, a, arc + w1 * gap + rng.uniform(0.0, 2 * math.pi - arc - (w1 + w2) * gap, 300))
+        q[:, i] = values + rng.uniform(-10, 10) + 2 * math.pi * rng.integers(-2, 3, 300)  # any representative
+    q[:, 2] = rng.uniform(-1.0, 2.0, 300)
+    tree = SampleTree(robot, q, gap)
+    want = {(i, j) for i, j in zip(*np.nonzero(np.triu(_torus_distances(robot, q, q) <= gap, 1)))}
+    assert {tuple(p) for p in tree.pairs(gap).tolist()} == want
+    x = q[rng.integers(0, 300, 300)] + rng.uniform(-gap, gap, (300, 3))
+    assert np.array_equal(tree.near(x, gap / 2), (_torus_distances(robot, x, q) <= gap / 2).any(axis=1))

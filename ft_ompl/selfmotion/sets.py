@@ -40,25 +40,75 @@ from ft_ompl.robot.kinematics import TaskPoint, jacobians_batch, solve_ik_batch,
 from ft_ompl.robot.model import Robot, TaskKind
 from ft_ompl.selfmotion.manifolds import discover_seeds
 
-__all__ = ["SelfMotionSet", "SetComponent", "sample_self_motion_set", "circular_range", "LINK", "SET_STEP"]
+__all__ = ["SelfMotionSet", "SetComponent", "SampleTree", "sample_self_motion_set", "circular_range", "LINK", "SET_STEP"]
 
 SET_STEP = math.radians(8.0)  # the resolution planners sample a set at
 
 LINK = 2.5  # samples closer than LINK · h (max-norm) belong to one component
 KEEP = 0.5  # a corrected step is new when farther than KEEP · h from every kept sample
 PRE_KEEP = 0.5  # a step is not corrected when it lands within PRE_KEEP · h of a kept sample or an earlier step
-BOX = 1e4  # the "period" of a joint that does not wrap, for the periodic KD-tree
+BOX = 1e4  # the "period" of a coordinate that does not wrap, for the KD-tree
 
 
-def _embed(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """Coordinates for a periodic KD-tree: wrapping joints modulo 2π, the others shifted into
-    [0, BOX) (far from any wrap-around)."""
-    out = np.where(robot.wraps, np.mod(q, TWO_PI), q + 0.5 * BOX)
-    return np.minimum(out, np.where(robot.wraps, np.nextafter(TWO_PI, 0), BOX))
+class SampleTree:
+    """A KD-tree of joint-space samples under the max-norm on the torus of the wrapping joints.
+
+    scipy's periodic KD-tree costs about twice its plain one, and the sets of an arm without
+    joint limits are large (30,000 samples for the PA-10). So a wrapping joint is cut open where
+    its samples leave a gap wider than `gap` (rad), in the gap's middle. Two values whose short
+    arc crosses the cut are then farther apart than `gap` if both are samples, and farther than
+    `gap` / 2 if one is; every shorter distance is the same on the line as on the circle. So the
+    tree is exact for distances between samples below `gap`, and from any point below `gap` / 2.
+    Joints without such a gap stay periodic; joints that do not wrap are shifted into [0, BOX)."""
+
+    def __init__(self, robot: Robot, q: np.ndarray, gap: float = math.inf) -> None:
+        q = np.asarray(q, dtype=float).reshape(-1, robot.n)
+        self.circle = robot.wraps
+        self.periodic = robot.wraps.copy()
+        self.cut = np.where(robot.wraps, 0.0, -0.5 * BOX)
+        if len(q) and 0.0 < gap and 5.0 * gap < TWO_PI:
+            # Bins of about gap / 4 (a histogram, not a sort: the sampler rebuilds its tree every
+            # expansion round): a run of 5 empty bins is wider than gap, and its middle is farther
+            # than gap / 2 from every sample.
+            bins = math.floor(TWO_PI / (0.25 * gap))
+            width = TWO_PI / bins
+            for i in np.flatnonzero(robot.wraps):
+                at = np.minimum((np.mod(q[:, i], TWO_PI) / width).astype(np.int64), bins - 1)
+                run = _longest_empty_run(np.bincount(at, minlength=bins) > 0)
+                if run is not None and run[1] >= 5:
+                    self.periodic[i], self.cut[i] = False, (run[0] + 0.5 * run[1]) * width
+        self.tree = cKDTree(self.embed(q), boxsize=np.where(self.periodic, TWO_PI, BOX))
+
+    def embed(self, q: np.ndarray) -> np.ndarray:
+        """The tree's coordinates of q (N, n): a wrapping joint modulo 2π from its cut (0 where it
+        stays periodic), a joint that does not wrap shifted into [0, BOX)."""
+        out = np.where(self.circle, np.mod(q - self.cut, TWO_PI), q - self.cut)
+        return np.minimum(out, np.where(self.circle, np.nextafter(TWO_PI, 0), BOX))
+
+    def pairs(self, distance: float) -> np.ndarray:
+        """(P, 2) int64 index pairs i < j of samples within `distance` (<= gap) of each other."""
+        return self.tree.query_pairs(distance, p=np.inf, output_type="ndarray").astype(np.int64)
+
+    def near(self, q: np.ndarray, distance: float) -> np.ndarray:
+        """(N,) bool: which of q lie within `distance` (<= gap / 2) of a sample."""
+        d, _ = self.tree.query(self.embed(q), k=1, p=np.inf, distance_upper_bound=distance)
+        return np.isfinite(d)
+
+    def nearest(self, q: np.ndarray) -> np.ndarray:
+        """(N,) the distance from each q to its nearest sample (exact below gap / 2)."""
+        return self.tree.query(self.embed(q), k=1, p=np.inf)[0]
 
 
-def _tree(robot: Robot, q: np.ndarray) -> cKDTree:
-    return cKDTree(_embed(robot, q), boxsize=np.where(robot.wraps, TWO_PI, BOX))
+def _longest_empty_run(filled: np.ndarray) -> tuple[int, int] | None:
+    """(first bin, length) of the longest circular run of False in `filled`, None if all False."""
+    if not filled.any():
+        return None
+    k = int(np.argmax(filled))
+    ring = np.concatenate([filled[k:], filled[:k], [True]])  # starts and ends on a filled bin
+    edges = np.flatnonzero(ring)
+    lengths = np.diff(edges) - 1
+    j = int(np.argmax(lengths))
+    return (k + int(edges[j]) + 1) % len(filled), int(lengths[j])
 
 
 def task_jacobians(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -245,7 +295,7 @@ def _components(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
     """(N,) component labels of samples joined when closer than `distance` (max-norm, torus)."""
     if len(q) == 0:
         return np.zeros(0, dtype=int)
-    pairs = _tree(robot, q).query_pairs(distance, p=np.inf, output_type="ndarray")
+    pairs = SampleTree(robot, q, distance).pairs(distance)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(q), len(q)))
     return connected_components(graph, directed=False)[1]
 
@@ -254,7 +304,7 @@ def _thin(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
     """q without the samples closer than `distance` to an earlier one (greedy, in order)."""
     if len(q) < 2:
         return q
-    pairs = _tree(robot, q).query_pairs(distance, p=np.inf, output_type="ndarray").astype(np.int64)
+    pairs = SampleTree(robot, q, distance).pairs(distance)
     return q[greedy_keep(np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]), len(q))]
 
 
@@ -281,21 +331,19 @@ def sample_self_motion_set(robot: Robot, target: TaskPoint, *, step: float = mat
         dirs /= np.maximum(np.abs(dirs).max(axis=2, keepdims=True), 1e-300)
         start = np.repeat(frontier, dirs.shape[1], axis=0)
         guess = start + step * dirs.reshape(-1, robot.n)
-        tree = _tree(robot, kept)
+        tree = SampleTree(robot, kept, 2.0 * max(PRE_KEEP, KEEP) * step)
         # Steps that land near a kept sample (such as the step back to where a frontier sample
         # came from) or near an earlier step are not corrected: the correction, O(h²), moves a step
         # little, so most of them would be dropped after it; what they would have added lies within
         # about KEEP · h of a sample kept or about to be.
-        near, _ = tree.query(_embed(robot, guess), k=1, p=np.inf, distance_upper_bound=PRE_KEEP * step)
-        guess = _thin(robot, guess[np.isinf(near)], PRE_KEEP * step)
+        guess = _thin(robot, guess[~tree.near(guess, PRE_KEEP * step)], PRE_KEEP * step)
         q, ok, _ = solve_ik_batch(robot, target, guess, max_iterations=20, step_norm="max", max_step=step)
         ok &= np.abs(q - guess).max(axis=1) < step
         ok &= ((q >= lo) | robot.wraps).all(axis=1) & ((q <= hi) | robot.wraps).all(axis=1)
         q = q[ok]
         if not len(q):
             break
-        near, _ = tree.query(_embed(robot, q), k=1, p=np.inf, distance_upper_bound=KEEP * step)
-        q = _thin(robot, q[np.isinf(near)], KEEP * step)
+        q = _thin(robot, q[~tree.near(q, KEEP * step)], KEEP * step)
         if len(kept) + len(q) > max_samples:
             q, truncated = q[: max_samples - len(kept)], True
         kept = np.vstack([kept, q])
