@@ -28,9 +28,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -171,6 +172,7 @@ class SelfMotionSet:
     step: float
     truncated: bool = False
     timings: dict = field(default_factory=dict)
+    links: Any = field(default=None, repr=False)  # (N, N) sparse graph of the samples within LINK · h
 
     @property
     def components(self) -> int:
@@ -201,13 +203,13 @@ class SelfMotionSet:
     def arcs(self) -> list[SetComponent]:
         """The free components with their lock ranges (what the necessary condition reads)."""
         return [SetComponent(samples=self.samples[idx], range=r)
-                for idx, r in zip(self._free_parts(), self.ranges(free_only=True))]
+                for idx, r in zip(self._free_parts, self.ranges(free_only=True))]
 
     def ranges(self, *, free_only: bool = False) -> list[np.ndarray]:
         """Per component, (n, 2) [lo, hi] of each joint (rad; a wrapping joint's on the circle,
         hi − lo = 2π for the whole circle); `free_only`: over the free samples, each free
         component (joined at the linking distance) on its own."""
-        parts = self._free_parts() if free_only else [np.flatnonzero(self.component == c)
+        parts = self._free_parts if free_only else [np.flatnonzero(self.component == c)
                                                        for c in range(self.components)]
         out = []
         for idx in parts:
@@ -221,11 +223,15 @@ class SelfMotionSet:
             out.append(r)
         return out
 
+    @cached_property
     def _free_parts(self) -> list[np.ndarray]:
         idx = np.flatnonzero(self.free)
         if not len(idx):
             return []
-        labels = _components(self.robot, self.samples[idx], LINK * self.step)
+        if self.links is None:
+            labels = _components(self.robot, self.samples[idx], LINK * self.step)
+        else:  # the free samples' links are the set's links between free samples
+            labels = connected_components(self.links[idx][:, idx], directed=False)[1]
         return [idx[labels == c] for c in range(int(labels.max()) + 1)]
 
     def kappa(self) -> np.ndarray:
@@ -291,13 +297,17 @@ class SelfMotionSet:
         return q
 
 
+def _links(robot: Robot, q: np.ndarray, distance: float) -> csr_matrix:
+    """(N, N) sparse graph joining the samples within `distance` of each other (max-norm, torus)."""
+    pairs = SampleTree(robot, q, distance).pairs(distance) if len(q) else np.zeros((0, 2), dtype=np.int64)
+    return coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(q), len(q))).tocsr()
+
+
 def _components(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
-    """(N,) component labels of samples joined when closer than `distance` (max-norm, torus)."""
+    """(N,) component labels of samples joined when within `distance` (max-norm, torus)."""
     if len(q) == 0:
         return np.zeros(0, dtype=int)
-    pairs = SampleTree(robot, q, distance).pairs(distance)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(q), len(q)))
-    return connected_components(graph, directed=False)[1]
+    return connected_components(_links(robot, q, distance), directed=False)[1]
 
 
 def _thin(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
@@ -350,9 +360,10 @@ def sample_self_motion_set(robot: Robot, target: TaskPoint, *, step: float = mat
         frontier = q
     samples = np.asarray(kept, dtype=float).reshape(-1, robot.n)
     t1 = time.perf_counter()
-    component = _components(robot, samples, LINK * step)
+    links = _links(robot, samples, LINK * step)
+    component = connected_components(links, directed=False)[1] if len(samples) else np.zeros(0, dtype=int)
     free = np.ones(len(samples), dtype=bool) if valid is None or not len(samples) else \
         np.asarray(valid(samples), dtype=bool)
     t2 = time.perf_counter()
     return SelfMotionSet(robot=robot, target=target, samples=samples, component=component, free=free, step=step,
-                         truncated=truncated, timings={"sample": t1 - t0, "check": t2 - t1})
+                         truncated=truncated, timings={"sample": t1 - t0, "check": t2 - t1}, links=links)
