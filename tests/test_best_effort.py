@@ -64,6 +64,18 @@ def test_a_joint_whose_lock_never_meets_the_goal_is_left_out(half_turn):
     assert not mask[:, 0].any()
 
 
+def test_without_a_free_start_or_goal_every_joint_gets_that_reason(half_turn):
+    from types import SimpleNamespace
+
+    sc, _ = half_turn
+    found = scenario_manifolds(sc, make_validator(sc))
+    for empty in (SimpleNamespace(starts=found.starts[:0], goal=found.goal),
+                  SimpleNamespace(starts=found.starts, goal=SimpleNamespace(arcs=[]))):
+        shares, reasons = joint_shares(sc, empty)
+        assert shares == {0: 0.0, 1: 0.0, 2: 0.0}
+        assert set(reasons) == {0, 1, 2} and all("no free configuration" in r for r in reasons.values())
+
+
 def test_the_tolerated_joints_are_certified(half_turn):
     _, result = half_turn
     robot = result.scenario.robot

@@ -62,14 +62,13 @@ def joint_shares(scenario: Scenario, found: ScenarioManifolds | None = None) -> 
     robot = scenario.robot
     found = found or scenario_manifolds(scenario, make_validator(scenario))
     starts, arcs = found.starts, found.goal.arcs
+    if len(starts) == 0 or not arcs:
+        why = "the start or the goal set has no free configuration"
+        return {j: 0.0 for j in robot.failure_prone}, {j: why for j in robot.failure_prone}
     shares: dict[int, float] = {}
     reasons: dict[int, str] = {}
     meets = joint_nc(starts, arcs, robot.failure_prone, robot.wraps)
     for col, j in enumerate(robot.failure_prone):
-        if len(starts) == 0 or not arcs:
-            shares[j] = 0.0
-            reasons[j] = "the start or the goal set has no free configuration"
-            continue
         shares[j] = float(meets[:, col].mean())
         if shares[j] == 0.0:
             reasons[j] = (f"joint {j + 1}: its lock values on the free start set, {_ranges(found.start.arcs, j)} deg, "
