@@ -13,6 +13,9 @@ so within 1e-9 of the task point) and inside the limits:
    round keeps nothing, or at `max_samples` (then `truncated`).
 3. components: samples closer than `LINK` · h are joined (on the torus).
 
+Every neighbour query goes through `SampleTree`, which cuts a wrapping joint open where the
+samples leave it a wide enough gap (a plain KD-tree is half the cost of a periodic one).
+
 Per component and joint the range of the joint's values is an interval — on the circle for a
 wrapping joint, the whole circle when no gap wider than the linking distance is left — the
 values a lock of that joint can take and still be on the component. Everything here is to the
@@ -162,7 +165,8 @@ class SetComponent:
 class SelfMotionSet:
     """The sampled self-motion set of one task point (module docstring). samples (N, n) rad;
     component (N,) its component index; free (N,) collision free and within the limits (all
-    True when no check was given); step h (rad)."""
+    True when no check was given); step h (rad); links, if kept, the (N, N) sparse graph of the
+    samples within LINK · h that the components were found on (the free components reuse it)."""
 
     robot: Robot
     target: TaskPoint
@@ -172,7 +176,7 @@ class SelfMotionSet:
     step: float
     truncated: bool = False
     timings: dict = field(default_factory=dict)
-    links: Any = field(default=None, repr=False)  # (N, N) sparse graph of the samples within LINK · h
+    links: Any = field(default=None, repr=False)
 
     @property
     def components(self) -> int:
@@ -210,7 +214,7 @@ class SelfMotionSet:
         hi − lo = 2π for the whole circle); `free_only`: over the free samples, each free
         component (joined at the linking distance) on its own."""
         parts = self._free_parts if free_only else [np.flatnonzero(self.component == c)
-                                                       for c in range(self.components)]
+                                                     for c in range(self.components)]
         out = []
         for idx in parts:
             pts = self.samples[idx]
