@@ -94,6 +94,26 @@ def test_the_study_counts_budget_stops_per_method_and_count_and_its_report_shows
     assert "surface 1.5 s" in md and "Paredis-Khosla 7 s" in md and "RRTConnect 1.5 s" in md
 
 
+def test_the_study_command_shows_the_methods_run_with_their_budget_stops():
+    from ft_ompl.cli.study import per_count_table
+    from ft_ompl.study import summarize
+
+    records = [_record(0, 0, False), _record(0, 1, False), _record(4, 0, True), _record(4, 1, True)]
+    head, zero, four = per_count_table(summarize(records)["per_count"])
+    assert head.split()[:3] == ["obstacles", "n", "NC"]
+    assert "surface stops" in head and "PK stops" in head and "lazy" not in head and "grid" not in head
+    assert zero.split()[:2] == ["0", "2"] and four.split()[:2] == ["4", "2"]
+    columns = [c.strip() for c in head.split("  ") if c.strip()]
+    cells = dict(zip(columns, four.split()))
+    assert cells["surface"] == "0.0%" and cells["surface stops"] == "2" and cells["PK stops"] == "1"
+    lazy_only = [dict(r, lazy_status="budget_exhausted", lazy_found=False) for r in records]
+    for r in lazy_only:
+        for key in ("surface_status", "surface_found", "pk_status", "pk_found", "rrt_status", "rrt_found"):
+            r.pop(key)
+    head, *_ = per_count_table(summarize(lazy_only)["per_count"])
+    assert "lazy stops" in head and "surface" not in head and "lazy CPU ms" in head
+
+
 # --- budgets that hold: budget + 10 % + 50 ms of CPU time ---------------------------------------
 
 # (method, bundled scenario, budget at least 10x below the CPU the method needs there to answer
