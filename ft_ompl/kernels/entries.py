@@ -7,7 +7,8 @@ from __future__ import annotations
 from ft_ompl.kernels.ahead_of_time import Entry
 
 __all__ = ["trace_run", "initial_tangent", "limit_crossing", "near_polyline", "chain_frames_batch",
-           "robot_points_batch", "greedy_keep", "states_clearance", "states_link_clearance", "paths_free", "monotone_paths_free"]
+           "robot_points_batch", "greedy_keep", "states_clearance", "states_link_clearance", "paths_free",
+           "monotone_paths_free"]
 
 trace_run = Entry("chain.trace_run")
 initial_tangent = Entry("chain.initial_tangent")

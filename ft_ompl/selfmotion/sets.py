@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
 
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
@@ -44,7 +43,8 @@ from ft_ompl.robot.kinematics import TaskPoint, jacobians_batch, solve_ik_batch,
 from ft_ompl.robot.model import Robot, TaskKind
 from ft_ompl.selfmotion.manifolds import discover_seeds
 
-__all__ = ["SelfMotionSet", "SetComponent", "SampleTree", "sample_self_motion_set", "circular_range", "LINK", "SET_STEP"]
+__all__ = ["SelfMotionSet", "SetComponent", "SampleTree", "sample_self_motion_set", "circular_range", "LINK",
+           "SET_STEP"]
 
 SET_STEP = math.radians(8.0)  # the resolution planners sample a set at
 
@@ -165,8 +165,8 @@ class SetComponent:
 class SelfMotionSet:
     """The sampled self-motion set of one task point (module docstring). samples (N, n) rad;
     component (N,) its component index; free (N,) collision free and within the limits (all
-    True when no check was given); step h (rad); links, if kept, the (N, N) sparse graph of the
-    samples within LINK · h that the components were found on (the free components reuse it)."""
+    True when no check was given); step h (rad); links the (N, N) sparse graph of the samples
+    within LINK · h that the components were found on (the free components reuse it)."""
 
     robot: Robot
     target: TaskPoint
@@ -176,7 +176,7 @@ class SelfMotionSet:
     step: float
     truncated: bool = False
     timings: dict = field(default_factory=dict)
-    links: Any = field(default=None, repr=False)
+    links: csr_matrix = field(repr=False)
 
     @property
     def components(self) -> int:
@@ -232,10 +232,8 @@ class SelfMotionSet:
         idx = np.flatnonzero(self.free)
         if not len(idx):
             return []
-        if self.links is None:
-            labels = _components(self.robot, self.samples[idx], LINK * self.step)
-        else:  # the free samples' links are the set's links between free samples
-            labels = connected_components(self.links[idx][:, idx], directed=False)[1]
+        # the free samples' links are the set's links between free samples
+        labels = connected_components(self.links[idx][:, idx], directed=False)[1]
         return [idx[labels == c] for c in range(int(labels.max()) + 1)]
 
     def kappa(self) -> np.ndarray:
@@ -307,13 +305,6 @@ def _links(robot: Robot, q: np.ndarray, distance: float) -> csr_matrix:
     return coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(q), len(q))).tocsr()
 
 
-def _components(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
-    """(N,) component labels of samples joined when within `distance` (max-norm, torus)."""
-    if len(q) == 0:
-        return np.zeros(0, dtype=int)
-    return connected_components(_links(robot, q, distance), directed=False)[1]
-
-
 def _thin(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
     """q without the samples closer than `distance` to an earlier one (greedy, in order)."""
     if len(q) < 2:
@@ -365,7 +356,7 @@ def sample_self_motion_set(robot: Robot, target: TaskPoint, *, step: float = mat
     samples = np.asarray(kept, dtype=float).reshape(-1, robot.n)
     t1 = time.perf_counter()
     links = _links(robot, samples, LINK * step)
-    component = connected_components(links, directed=False)[1] if len(samples) else np.zeros(0, dtype=int)
+    component = connected_components(links, directed=False)[1]
     free = np.ones(len(samples), dtype=bool) if valid is None or not len(samples) else \
         np.asarray(valid(samples), dtype=bool)
     t2 = time.perf_counter()
