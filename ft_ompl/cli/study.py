@@ -29,7 +29,8 @@ def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
     except (StudyMismatch, RuntimeError) as exc:
         raise InputError(str(exc)) from None
     lines = [f"study {args.db}: {summary['scenarios']} scenarios ({summary['ran']} run now in {summary['wall_s']:.1f} s"
-             + (f", {summary['errors']} failed" if summary["errors"] else "") + ")", *per_count_table(summary["per_count"])]
+             + (f", {summary['errors']} failed" if summary["errors"] else "") + ")",
+             *per_count_table(summary["per_count"])]
     pct = lambda x: "   –  " if x is None else f"{100 * x:5.1f}%"  # noqa: E731
     if any(row.get("partial_rate") is not None for row in summary["per_count"].values()):
         lines.append("best effort: obstacles  partial  free scenes  all but at most one (of free)  possible (NC)")
@@ -40,8 +41,10 @@ def cmd_study(args: argparse.Namespace) -> tuple[dict, str]:
     return summary, "\n".join(lines)
 
 
-# (method, column label), in the order the table shows the methods that ran
-_METHOD_COLUMNS = (("surface", "surface"), ("pk", "PK"), ("grid", "grid"), ("lazy", "lazy"), ("rrtconnect", "RRTC-FT"))
+# (method, its rate's key, column label, short label), in the order the table shows the methods that ran
+_METHOD_COLUMNS = (("surface", "surface_rate", "surface", "surface"), ("pk", "pk_rate", "PK", "PK"),
+                   ("grid", "grid_rate", "grid", "grid"), ("lazy", "lazy_rate", "lazy", "lazy"),
+                   ("rrtconnect", "rrtconnect_ft_rate", "RRTC-FT", "RRTC"))
 
 
 def per_count_table(per_count: dict) -> list[str]:
@@ -49,25 +52,23 @@ def per_count_table(per_count: dict) -> list[str]:
     certified share (RRTConnect: the share of its plans that survived every injection), the grid's
     proofs of infeasibility, the budget stops (not negative answers: the rate is then a lower
     bound), and the CPU medians of the setup and of each method (ms)."""
-    rows = list(per_count.values())
-    ran = [(m, label) for m, label in _METHOD_COLUMNS
-           if any(r.get("rrtconnect_ft_rate" if m == "rrtconnect" else f"{m}_rate") is not None for r in rows)]
+    ran = [col for col in _METHOD_COLUMNS if any(r.get(col[1]) is not None for r in per_count.values())]
     pct = lambda x: "–" if x is None else f"{100 * x:.1f}%"  # noqa: E731
     ms = lambda x: "–" if x is None else f"{x:.0f}"  # noqa: E731
     head = ["obstacles", "n", "NC"]
-    for m, label in ran:
-        head += [label] + (["infeas."] if m == "grid" else []) + [f"{label.split('-')[0]} stops"]
-    head += ["setup CPU ms"] + [f"{label.split('-')[0]} CPU ms" for _, label in ran]
+    for m, _, label, short in ran:
+        head += [label] + (["infeas."] if m == "grid" else []) + [f"{short} stops"]
+    head += ["setup CPU ms"] + [f"{short} CPU ms" for *_, short in ran]
     table = [head]
     for count, r in per_count.items():
         cells = [str(count), str(r["n"]), pct(r.get("nc_rate"))]
-        for m, _ in ran:
-            cells.append(pct(r.get("rrtconnect_ft_rate" if m == "rrtconnect" else f"{m}_rate")))
+        for m, rate, _, _ in ran:
+            cells.append(pct(r.get(rate)))
             if m == "grid":
                 cells.append(pct(r.get("grid_infeasible_rate")))
             stops = r.get(f"{m}_budget_stops")
             cells.append("–" if stops is None else str(stops))
-        cells += [ms(r.get("setup_cpu_ms_median"))] + [ms(r.get(f"{m}_cpu_ms_median")) for m, _ in ran]
+        cells += [ms(r.get("setup_cpu_ms_median"))] + [ms(r.get(f"{m}_cpu_ms_median")) for m, *_ in ran]
         table.append(cells)
     widths = [max(len(row[i]) for row in table) for i in range(len(head))]
     return ["  ".join(cell.rjust(w) for cell, w in zip(row, widths)) for row in table]
