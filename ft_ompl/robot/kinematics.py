@@ -105,6 +105,15 @@ def axis_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return b1, np.cross(a, b1)
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis of 3-vectors, broadcast: the products and differences np.cross
+    computes, in its order (so the same bits), without its per-call overhead, which the batched
+    IK's inner loop paid thousands of times."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def axis_error(tool: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """(..., 2) error of tool-axis directions (..., 3) against a target axis: -(b1·t, b2·t),
     zero where t is along the axis, and also where it points the opposite way (not a solution:
@@ -410,7 +419,7 @@ def jacobians_batch(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray
         jac = np.stack([-lever[..., 1], lever[..., 0]], axis=1)
         return pts[:, -1], None, jac
     origins, tip_p, tip_r, axes = _chain(robot, q, with_axes=True)
-    jv = np.cross(axes, tip_p[:, None, :] - origins).transpose(0, 2, 1)
+    jv = cross3(axes, tip_p[:, None, :] - origins).transpose(0, 2, 1)
     if robot.task.oriented:  # axis tasks: the angular rows too (their two rows depend on the target)
         return tip_p, tip_r, np.concatenate([jv, axes.transpose(0, 2, 1)], axis=1)
     return tip_p, None, jv
@@ -446,6 +455,9 @@ def solve_ik_batch(
     active = np.ones(len(q), dtype=bool)
     converged = np.zeros(len(q), dtype=bool)
     err_norm = np.full(len(q), np.inf)
+    if robot.task is TaskKind.AXIS:
+        tool_axis = np.asarray(robot.tool_axis)
+        basis = np.stack(axis_basis(target.axis))  # (2, 3)
     for _ in range(max_iterations + 1):
         idx = np.nonzero(active)[0]
         if idx.size == 0:
@@ -457,10 +469,9 @@ def solve_ik_batch(
         if robot.task is TaskKind.POSE:
             err = np.concatenate([err, orientation_error(rot, target.rotation)], axis=1)
         elif robot.task is TaskKind.AXIS:
-            tool = rot @ np.asarray(robot.tool_axis)
-            basis = np.stack(axis_basis(target.axis))  # (2, 3)
-            tilt = np.cross(tool[:, None, :], basis[None, :, :])  # (N, 2, 3): (t × b_k)
-            err = np.concatenate([err, axis_error(tool, target.axis)], axis=1)
+            tool = rot @ tool_axis
+            tilt = cross3(tool[:, None, :], basis[None, :, :])  # (N, 2, 3): (t × b_k)
+            err = np.concatenate([err, -np.stack([tool @ basis[0], tool @ basis[1]], axis=-1)], axis=1)  # axis_error
             jac = np.concatenate([jac[:, :3], tilt @ jac[:, 3:]], axis=1)
         if rows is not None:
             jac[np.arange(idx.size), :, rows[idx]] = 0.0
@@ -470,7 +481,7 @@ def solve_ik_batch(
         if robot.task is TaskKind.POSE:
             done &= facing(rot, target.rotation)  # (δo is 0 at a half turn too: iterate on)
         elif robot.task is TaskKind.AXIS:
-            done &= axis_facing(rot @ np.asarray(robot.tool_axis), target.axis)
+            done &= axis_facing(tool, target.axis)
         active[idx[done]] = False
         converged[idx[done]] = True
         idx, jac, err, norm = idx[~done], jac[~done], err[~done], norm[~done]
