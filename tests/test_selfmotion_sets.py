@@ -14,7 +14,7 @@ from ft_ompl.robot.model import planar_robot
 import tomllib
 
 from ft_ompl.scenario.definition import scenario_from_dict
-from ft_ompl.selfmotion.sets import LINK, SampleTree, circular_range, sample_self_motion_set
+from ft_ompl.selfmotion.sets import LINK, SampleGrid, circular_range, close_pairs_of, sample_self_motion_set
 
 LINKS = [1.0, 0.8, 0.6, 0.4]
 H = math.radians(5.0)
@@ -45,8 +45,17 @@ def _point(radius: float, angle: float) -> TaskPoint:
 
 
 def _nearest(samples: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Max-norm distance on the torus from each q to the nearest sample."""
-    return SampleTree(ROBOT, samples).nearest(q)
+    """Max-norm distance on the torus from each q to the nearest sample (scipy's periodic
+    KD-tree, independent of the sampler's own neighbour kernels)."""
+    from scipy.spatial import cKDTree
+
+    box = np.where(ROBOT.wraps, 2 * math.pi, 1e4)
+    shift = np.where(ROBOT.wraps, 0.0, 5e3)
+
+    def embed(x):
+        return np.minimum(np.mod(x + shift, box), np.nextafter(box, 0))
+
+    return cKDTree(embed(samples), boxsize=box).query(embed(q), k=1, p=np.inf)[0]
 
 
 @settings(max_examples=4, deadline=None)
@@ -180,29 +189,32 @@ def _torus_distances(robot, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return d.max(axis=2)
 
 
-@settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 10_000), gap_deg=st.floats(4.0, 60.0), widths=st.lists(st.floats(0.3, 2.5), min_size=4,
-                                                                                    max_size=4))
-def test_sample_tree_cut_open_at_gaps_is_exact_below_the_gap(seed, gap_deg, widths):
-    """Pairs of samples closer than the gap, and points within gap / 2 of a sample, are the
-    brute-force ones on the torus, whether a joint's samples leave gaps wider than the tree's
-    (cut open) or narrower ones (the widths, in units of the gap, straddle it)."""
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 7), count=st.integers(0, 300), distance_deg=st.floats(0.5, 200.0),
+       spread=st.floats(0.05, 3.0), data=st.data())
+def test_neighbour_kernels_are_the_brute_force_on_the_torus(seed, n, count, distance_deg, spread, data):
+    """Close pairs and points near samples, from the compiled grid, are exactly the brute-force
+    ones under the max-norm on the torus: any mix of wrapping and limited joints, samples given
+    as any representative (±2πk), clustered or spread, distances from below a cell to beyond the
+    circle, and queries on both sides of the distance."""
     from ft_ompl.robot.model import planar_robot as arm
-    from ft_ompl.selfmotion.sets import SampleTree
 
     rng = np.random.default_rng(seed)
-    robot = arm([1.0, 1.0, 1.0], limits=np.array([(-np.inf, np.inf), (-np.inf, np.inf), (-1.0, 2.0)]))
-    assert robot.wraps.tolist() == [True, True, False]
-    gap = math.radians(gap_deg)
-    q = np.empty((300, 3))
-    for i, (w1, w2) in enumerate((widths[:2], widths[2:])):  # two arcs per wrapping joint, two gaps between them
-        arc = rng.uniform(0.0, 2 * math.pi - (w1 + w2) * gap)
-        a = rng.uniform(0.0, arc, 300)
-        values = np.where(rng.random(300) < 0.5, a, arc + w1 * gap + rng.uniform(0.0, 2 * math.pi - arc - (w1 + w2) * gap, 300))
-        q[:, i] = values + rng.uniform(-10, 10) + 2 * math.pi * rng.integers(-2, 3, 300)  # any representative
-    q[:, 2] = rng.uniform(-1.0, 2.0, 300)
-    tree = SampleTree(robot, q, gap)
-    want = {(i, j) for i, j in zip(*np.nonzero(np.triu(_torus_distances(robot, q, q) <= gap, 1)))}
-    assert {tuple(p) for p in tree.pairs(gap).tolist()} == want
-    x = q[rng.integers(0, 300, 300)] + rng.uniform(-gap, gap, (300, 3))
-    assert np.array_equal(tree.near(x, gap / 2), (_torus_distances(robot, x, q) <= gap / 2).any(axis=1))
+    wraps = np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n)))
+    limits = np.array([(-np.inf, np.inf) if w else (-3.0, 3.0) for w in wraps])
+    robot = arm([1.0] * n, limits=limits)
+    assert robot.wraps.tolist() == wraps.tolist()
+    centre = rng.uniform(-3, 3, n)
+    q = centre + spread * rng.normal(size=(count, n))
+    q = np.where(wraps, q + 2 * math.pi * rng.integers(-2, 3, (count, n)), np.clip(q, -3, 3))
+    distance = math.radians(distance_deg)
+    want = np.argwhere(np.triu(_torus_distances(robot, q, q) <= distance, 1)) if count else np.zeros((0, 2))
+    got = close_pairs_of(robot, q, distance)
+    assert got.shape[1] == 2 and (got[:, 0] < got[:, 1]).all()
+    assert np.array_equal(got[np.lexsort((got[:, 1], got[:, 0]))], want.reshape(-1, 2))
+    x = (q[rng.integers(0, count, 200)] if count else np.zeros((200, n))) + rng.uniform(-2, 2, (200, n)) * distance
+    for within in (distance, 0.5 * distance):
+        expected = (_torus_distances(robot, x, q) <= within).any(axis=1) if count else np.zeros(200, dtype=bool)
+        assert np.array_equal(SampleGrid(robot, q, distance).near(x, within), expected)
+    with pytest.raises(ValueError):
+        SampleGrid(robot, q, distance).near(x, 2 * distance)

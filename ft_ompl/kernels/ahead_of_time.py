@@ -110,6 +110,9 @@ def _signature_specs() -> dict[str, list[str]]:
         "fk.chain_frames_batch": [f"F2 {_CHAIN_FRAMES}"],
         "fk.robot_points_batch": ["F2 RF3 RF2 RF2 RF1 RI1 RF2"],
         "neighbours.greedy_keep": ["I1 I1 i8"],
+        "neighbours.close_pairs": ["F2 B1 f8"],
+        "neighbours.sample_grid": ["F2 B1 f8"],
+        "neighbours.near_grid": ["F2 I1 I1 F1 F1 I1 I1 I1 I1 F2 B1 f8"],
     }
     for kernel, own in _OWN.items():
         specs[f"collision.{kernel}"] = [f"{own} {_points(planar, extra)} {_scene(pairs, caps, boxes)}"

@@ -13,8 +13,9 @@ so within 1e-9 of the task point) and inside the limits:
    round keeps nothing, or at `max_samples` (then `truncated`).
 3. components: samples closer than `LINK` · h are joined (on the torus).
 
-Every neighbour query goes through `SampleTree`, which cuts a wrapping joint open where the
-samples leave it a wide enough gap (a plain KD-tree is half the cost of a periodic one).
+Every neighbour query (near a kept sample, close pairs of a batch, the components' links) is a
+compiled kernel that bins the samples on a grid of cells as wide as the query distance
+(`ft_ompl.kernels.neighbours`).
 
 Per component and joint the range of the joint's values is an interval — on the circle for a
 wrapping joint, the whole circle when no gap wider than the linking distance is left — the
@@ -35,84 +36,48 @@ from functools import cached_property
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from ft_ompl.angles import TWO_PI, circle_union_length, nearest_representative, union_length
-from ft_ompl.kernels.entries import greedy_keep
+from ft_ompl.kernels.entries import close_pairs, greedy_keep, near_grid, sample_grid
 from ft_ompl.robot.kinematics import TaskPoint, jacobians_batch, solve_ik_batch, task_errors_batch
 from ft_ompl.robot.model import Robot, TaskKind
 from ft_ompl.selfmotion.manifolds import discover_seeds
 
-__all__ = ["SelfMotionSet", "SetComponent", "SampleTree", "sample_self_motion_set", "circular_range", "LINK",
-           "SET_STEP"]
+__all__ = ["SelfMotionSet", "SetComponent", "sample_self_motion_set", "circular_range", "close_pairs_of",
+           "SampleGrid", "LINK", "SET_STEP"]
 
 SET_STEP = math.radians(8.0)  # the resolution planners sample a set at
 
 LINK = 2.5  # samples closer than LINK · h (max-norm) belong to one component
 KEEP = 0.5  # a corrected step is new when farther than KEEP · h from every kept sample
 PRE_KEEP = 0.5  # a step is not corrected when it lands within PRE_KEEP · h of a kept sample or an earlier step
-BOX = 1e4  # the "period" of a coordinate that does not wrap, for the KD-tree
 
 
-class SampleTree:
-    """A KD-tree of joint-space samples under the max-norm on the torus of the wrapping joints.
+def close_pairs_of(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
+    """(P, 2) int64, the index pairs i < j (in no particular order) of configurations q (N, n)
+    within `distance` (rad, max-norm, on the circle for the wrapping joints)."""
+    return close_pairs(np.ascontiguousarray(q, dtype=float), robot.wraps, float(distance))
 
-    scipy's periodic KD-tree costs about twice its plain one, and the sets of an arm without
-    joint limits are large (30,000 samples for the PA-10). So a wrapping joint is cut open where
-    its samples leave a gap wider than `gap` (rad), in the gap's middle. Two values whose short
-    arc crosses the cut are then farther apart than `gap` if both are samples, and farther than
-    `gap` / 2 if one is; every shorter distance is the same on the line as on the circle. So the
-    tree is exact for distances between samples below `gap`, and from any point below `gap` / 2.
-    Joints without such a gap stay periodic; joints that do not wrap are shifted into [0, BOX)."""
 
-    def __init__(self, robot: Robot, q: np.ndarray, gap: float = math.inf) -> None:
-        q = np.asarray(q, dtype=float).reshape(-1, robot.n)
-        self.circle = robot.wraps
-        self.periodic = robot.wraps.copy()
-        self.cut = np.where(robot.wraps, 0.0, -0.5 * BOX)
-        if len(q) and 0.0 < gap and 5.0 * gap < TWO_PI:
-            # Bins of about gap / 4 (a histogram, not a sort: the sampler rebuilds its tree every
-            # expansion round): a run of 5 empty bins is wider than gap, and its middle is farther
-            # than gap / 2 from every sample.
-            bins = math.floor(TWO_PI / (0.25 * gap))
-            width = TWO_PI / bins
-            for i in np.flatnonzero(robot.wraps):
-                at = np.minimum((np.mod(q[:, i], TWO_PI) / width).astype(np.int64), bins - 1)
-                run = _longest_empty_run(np.bincount(at, minlength=bins) > 0)
-                if run is not None and run[1] >= 5:
-                    self.periodic[i], self.cut[i] = False, (run[0] + 0.5 * run[1]) * width
-        self.tree = cKDTree(self.embed(q), boxsize=np.where(self.periodic, TWO_PI, BOX))
+class SampleGrid:
+    """Samples (N, n) binned on a grid of cells `distance` (rad) wide, for the queries of
+    `near` within that distance (max-norm, on the circle for the wrapping joints): the expansion
+    builds one per round, over every sample kept so far."""
 
-    def embed(self, q: np.ndarray) -> np.ndarray:
-        """The tree's coordinates of q (N, n): a wrapping joint modulo 2π from its cut (0 where it
-        stays periodic), a joint that does not wrap shifted into [0, BOX)."""
-        out = np.where(self.circle, np.mod(q - self.cut, TWO_PI), q - self.cut)
-        return np.minimum(out, np.where(self.circle, np.nextafter(TWO_PI, 0), BOX))
-
-    def pairs(self, distance: float) -> np.ndarray:
-        """(P, 2) int64 index pairs i < j of samples within `distance` (<= gap) of each other."""
-        return self.tree.query_pairs(distance, p=np.inf, output_type="ndarray").astype(np.int64)
+    def __init__(self, robot: Robot, samples: np.ndarray, distance: float) -> None:
+        self.wraps = robot.wraps
+        self.samples = np.ascontiguousarray(samples, dtype=float).reshape(-1, robot.n)
+        self.distance = float(distance)
+        self._grid = sample_grid(self.samples, self.wraps, self.distance)
 
     def near(self, q: np.ndarray, distance: float) -> np.ndarray:
-        """(N,) bool: which of q lie within `distance` (<= gap / 2) of a sample."""
-        d, _ = self.tree.query(self.embed(q), k=1, p=np.inf, distance_upper_bound=distance)
-        return np.isfinite(d)
+        """(M,) bool: which configurations q (M, n) lie within `distance` (<= the grid's) of a
+        sample."""
+        if distance > self.distance:
+            raise ValueError(f"a grid of {self.distance} rad cells answers queries within that distance, "
+                             f"not {distance}")
+        return near_grid(self.samples, *self._grid, np.ascontiguousarray(q, dtype=float), self.wraps, float(distance))
 
-    def nearest(self, q: np.ndarray) -> np.ndarray:
-        """(N,) the distance from each q to its nearest sample (exact below gap / 2)."""
-        return self.tree.query(self.embed(q), k=1, p=np.inf)[0]
-
-
-def _longest_empty_run(filled: np.ndarray) -> tuple[int, int] | None:
-    """(first bin, length) of the longest circular run of False in `filled`, None if all False."""
-    if not filled.any():
-        return None
-    k = int(np.argmax(filled))
-    ring = np.concatenate([filled[k:], filled[:k], [True]])  # starts and ends on a filled bin
-    edges = np.flatnonzero(ring)
-    lengths = np.diff(edges) - 1
-    j = int(np.argmax(lengths))
-    return (k + int(edges[j]) + 1) % len(filled), int(lengths[j])
 
 
 def task_jacobians(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -301,7 +266,7 @@ class SelfMotionSet:
 
 def _links(robot: Robot, q: np.ndarray, distance: float) -> csr_matrix:
     """(N, N) sparse graph joining the samples within `distance` of each other (max-norm, torus)."""
-    pairs = SampleTree(robot, q, distance).pairs(distance) if len(q) else np.zeros((0, 2), dtype=np.int64)
+    pairs = close_pairs_of(robot, q, distance)
     return coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(q), len(q))).tocsr()
 
 
@@ -309,7 +274,7 @@ def _thin(robot: Robot, q: np.ndarray, distance: float) -> np.ndarray:
     """q without the samples closer than `distance` to an earlier one (greedy, in order)."""
     if len(q) < 2:
         return q
-    pairs = SampleTree(robot, q, distance).pairs(distance)
+    pairs = close_pairs_of(robot, q, distance)
     return q[greedy_keep(np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]), len(q))]
 
 
@@ -336,19 +301,19 @@ def sample_self_motion_set(robot: Robot, target: TaskPoint, *, step: float = mat
         dirs /= np.maximum(np.abs(dirs).max(axis=2, keepdims=True), 1e-300)
         start = np.repeat(frontier, dirs.shape[1], axis=0)
         guess = start + step * dirs.reshape(-1, robot.n)
-        tree = SampleTree(robot, kept, 2.0 * max(PRE_KEEP, KEEP) * step)
+        grid = SampleGrid(robot, kept, max(PRE_KEEP, KEEP) * step)
         # Steps that land near a kept sample (such as the step back to where a frontier sample
         # came from) or near an earlier step are not corrected: the correction, O(h²), moves a step
         # little, so most of them would be dropped after it; what they would have added lies within
         # about KEEP · h of a sample kept or about to be.
-        guess = _thin(robot, guess[~tree.near(guess, PRE_KEEP * step)], PRE_KEEP * step)
+        guess = _thin(robot, guess[~grid.near(guess, PRE_KEEP * step)], PRE_KEEP * step)
         q, ok, _ = solve_ik_batch(robot, target, guess, max_iterations=20, step_norm="max", max_step=step)
         ok &= np.abs(q - guess).max(axis=1) < step
         ok &= ((q >= lo) | robot.wraps).all(axis=1) & ((q <= hi) | robot.wraps).all(axis=1)
         q = q[ok]
         if not len(q):
             break
-        q = _thin(robot, q[~tree.near(q, KEEP * step)], KEEP * step)
+        q = _thin(robot, q[~grid.near(q, KEEP * step)], KEEP * step)
         if len(kept) + len(q) > max_samples:
             q, truncated = q[: max_samples - len(kept)], True
         kept = np.vstack([kept, q])
