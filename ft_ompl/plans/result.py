@@ -9,24 +9,19 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Union
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ft_ompl.plans.certificate import Certificate
+
 if TYPE_CHECKING:  # annotations only: a result does not need its producers at run time
-    from ft_ompl.methods.pk.planner import PKPlan
-    from ft_ompl.methods.lazy.certificate import LazyPlan
-    from ft_ompl.methods.surface.certificate import FailurePlan
-    from ft_ompl.methods.grid.planner import GridPlan
     from ft_ompl.scenario.definition import Scenario
     from ft_ompl.selfmotion.manifolds import TaskManifolds
     from ft_ompl.runtime.trajectory import Trajectory
     from ft_ompl.plans.tolerance import Tolerance
 
-__all__ = ["PlanStatus", "PlanResult", "Certificate", "budget_note"]
-
-# What a certified plan carries: it can `recover(t, joint)`.
-Certificate = Union["FailurePlan", "PKPlan", "GridPlan", "LazyPlan"]
+__all__ = ["PlanStatus", "PlanResult", "budget_note"]
 
 
 class PlanStatus(str, enum.Enum):
@@ -70,7 +65,7 @@ class PlanStatus(str, enum.Enum):
 class PlanResult:
     """A plan of any method. `path` is the nominal (pre-failure) path, at the resolution;
     `certificate` is the `FailurePlan` (surface), `PKPlan` (pk), `GridPlan` (grid) or `LazyPlan`
-    (lazy) of a certified plan."""
+    (lazy) of a certified plan: each implements the `Certificate` protocol."""
 
     status: PlanStatus
     method: str
