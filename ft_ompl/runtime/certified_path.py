@@ -4,7 +4,8 @@ polyline nearest a measured configuration (`lock_point`), and the path from the 
 configuration through that lock point into the certificate's recovery (`from_measured`).
 
 A hook (a method record's `runtime_hook`) is called as hook(context, q, joint, tolerance):
-`context` is the plan's `RecoveryContext` (its validator, kinematics, scenario, certificate), q
+`context` is a `HookContext`, the plan's `RecoveryContext` (its validator, kinematics, scenario,
+certificate, and a memo for what the hook prepares once per plan), q
 the measured configuration (rad), joint 0-based, tolerance rad (max-norm). It returns None when
 q is not within the tolerance of the certificate, else a `CertifiedPath` (valid or not, with
 the reason).
@@ -13,16 +14,37 @@ the reason).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Protocol
 
 import numpy as np
 
 from ft_ompl.angles import nearest_representative, torus_difference
 
-if TYPE_CHECKING:
-    from ft_ompl.runtime.recovery import RecoveryContext
+if TYPE_CHECKING:  # annotations only
+    from ft_ompl.checking.validation import PathValidator
+    from ft_ompl.plans.certificate import Certificate
+    from ft_ompl.robot.kinematics import Kinematics
+    from ft_ompl.robot.model import Robot
+    from ft_ompl.scenario.definition import Scenario
 
-__all__ = ["CertifiedPath", "CertificateHook", "lock_point", "from_measured"]
+__all__ = ["CertifiedPath", "CertificateHook", "HookContext", "lock_point", "from_measured"]
+
+
+class HookContext(Protocol):
+    """What a run-time hook reads of the plan it recovers (`ft_ompl.runtime.recovery.RecoveryContext`
+    is one; the hooks name this protocol, so that the methods need not import the recovery that
+    dispatches to them)."""
+
+    scenario: Scenario
+    robot: Robot
+    certificate: Certificate | None
+    memo: dict  # what a hook prepares once per plan
+
+    @property
+    def validator(self) -> PathValidator: ...
+
+    @property
+    def kinematics(self) -> Kinematics: ...
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -39,7 +61,7 @@ class CertifiedPath:
 
 
 # hook(context, q, joint, tolerance) -> CertifiedPath (valid or not) or None (not on the certificate)
-CertificateHook = Callable[["RecoveryContext", np.ndarray, int, float], "CertifiedPath | None"]
+CertificateHook = Callable[[HookContext, np.ndarray, int, float], "CertifiedPath | None"]
 
 
 # --- lock points on polylines ----------------------------------------------------------------------
@@ -81,7 +103,7 @@ def lock_point(path: np.ndarray, joint: int, value: float, q: np.ndarray,
     return float(np.clip(frac, 0.0, 1.0)), pts[best], float(dist[best])
 
 
-def from_measured(ctx: RecoveryContext, q: np.ndarray, joint: int, point: np.ndarray, rec_path: np.ndarray,
+def from_measured(ctx: HookContext, q: np.ndarray, joint: int, point: np.ndarray, rec_path: np.ndarray,
                    rec_valid: bool, rec_reason: str, source: str, distance: float) -> CertifiedPath:
     """The certified path from the measured q: q -> lock point -> the certificate's recovery,
     shifted to q's representative in wrapping joints, the locked joint exactly q[joint]."""

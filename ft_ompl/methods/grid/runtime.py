@@ -2,21 +2,16 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from ft_ompl.checking.validation import densify
 from ft_ompl.methods.grid.planner import GridPlan, recovery_path
-from ft_ompl.runtime.certified_path import CertifiedPath
-
-if TYPE_CHECKING:
-    from ft_ompl.runtime.recovery import RecoveryContext
+from ft_ompl.runtime.certified_path import CertifiedPath, HookContext
 
 __all__ = ["hook"]
 
 
-def hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
+def hook(ctx: HookContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
     """Recoverability grid: the certificate covers every configuration of its conservative FT
     boxes, not only the nominal path, so a measured q in such a box is on the certificate
     whatever its distance to the path (the tolerance is not needed); its recovery is the search

@@ -2,21 +2,16 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from ft_ompl.angles import torus_difference
 from ft_ompl.methods.lazy.certificate import LazyPlan
-from ft_ompl.runtime.certified_path import CertifiedPath, from_measured
-
-if TYPE_CHECKING:
-    from ft_ompl.runtime.recovery import RecoveryContext
+from ft_ompl.runtime.certified_path import CertifiedPath, HookContext, from_measured
 
 __all__ = ["hook"]
 
 
-def hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
+def hook(ctx: HookContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
     """Lazy recoverability: certified at its checked states only, so a measured q is on the
     certificate only when q[joint] is exactly the locked value of a checked state (modulo 2π
     for a wrapping joint) within `tolerance` of it; its stored recovery then applies (the

@@ -2,20 +2,15 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from ft_ompl.methods.pk.certificate import PKPlan
-from ft_ompl.runtime.certified_path import CertifiedPath, from_measured, lock_point
-
-if TYPE_CHECKING:
-    from ft_ompl.runtime.recovery import RecoveryContext
+from ft_ompl.runtime.certified_path import CertifiedPath, HookContext, from_measured, lock_point
 
 __all__ = ["hook"]
 
 
-def hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
+def hook(ctx: HookContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
     """Fixed-path baseline: the nearest lock point on its nominal path, then its alternate
     trajectory (the locked arm tracking the rest of the Cartesian path)."""
     plan: PKPlan = ctx.certificate

@@ -3,21 +3,16 @@ nominal path or a window sample's path, then the level-set recovery from it."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from ft_ompl.methods.surface.certificate import FailurePlan
 from ft_ompl.methods.surface.level_walk import LevelWalker
-from ft_ompl.runtime.certified_path import CertifiedPath, from_measured, lock_point
-
-if TYPE_CHECKING:
-    from ft_ompl.runtime.recovery import RecoveryContext
+from ft_ompl.runtime.certified_path import CertifiedPath, HookContext, from_measured, lock_point
 
 __all__ = ["hook", "surface_paths", "level_walker", "warm_up"]
 
 
-def hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
+def hook(ctx: HookContext, q: np.ndarray, joint: int, tolerance: float) -> CertifiedPath | None:
     """Failure surface: the nearest lock point on S(·, v) over the nominal v and the window
     samples (each path is monotone in every joint: one crossing per path), then the level-set
     recovery from it (`ft_ompl.methods.surface.failure_surface.recover` with that v as the path followed, through the
@@ -38,7 +33,7 @@ def hook(ctx: RecoveryContext, q: np.ndarray, joint: int, tolerance: float) -> C
     return from_measured(ctx, q, joint, point, rec.configurations, rec.valid, rec.reason, source, dist)
 
 
-def surface_paths(ctx: RecoveryContext) -> list[tuple[float, np.ndarray]]:
+def surface_paths(ctx: HookContext) -> list[tuple[float, np.ndarray]]:
     """(v, S(·, v) at the resolution): the nominal path first, then every window sample's (once per plan)."""
     if "surface_paths" not in ctx.memo:
         plan: FailurePlan = ctx.certificate
@@ -47,7 +42,7 @@ def surface_paths(ctx: RecoveryContext) -> list[tuple[float, np.ndarray]]:
     return ctx.memo["surface_paths"]
 
 
-def level_walker(ctx: RecoveryContext) -> LevelWalker:
+def level_walker(ctx: HookContext) -> LevelWalker:
     """The failure surface's run-time level-set recovery, with the sampled paths above (once per plan)."""
     if "level_walker" not in ctx.memo:
         res = ctx.validator.resolution
@@ -56,6 +51,6 @@ def level_walker(ctx: RecoveryContext) -> LevelWalker:
     return ctx.memo["level_walker"]
 
 
-def warm_up(ctx: RecoveryContext) -> None:
+def warm_up(ctx: HookContext) -> None:
     """Compile or load the level walker's kernels before the first lock."""
     level_walker(ctx).warm_up()
