@@ -10,15 +10,13 @@ with the per-link bounds of `ft_ompl.checking.continuum`, subdividing cells as n
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 import numpy as np
 
 from ft_ompl.checking.monotonic import HERMITE_BASIS_MAX, Shapes
 from ft_ompl.checking.validation import PathValidator
-
-if TYPE_CHECKING:
-    from ft_ompl.methods.surface.failure_surface import FailureSurface
+from ft_ompl.methods.surface.failure_surface import FailureSurface
 
 __all__ = ["between_paths_ok", "cells_certified", "check_paths_in_batches", "STOPPED", "CHUNK", "TIME_LIMIT"]
 

@@ -27,7 +27,8 @@ from ft_ompl.scenario.definition import Scenario
 from ft_ompl.selfmotion.manifolds import TaskManifolds
 from ft_ompl.methods.surface.certificate import FailurePlan
 from ft_ompl.methods.surface.continuity import TIME_LIMIT
-from ft_ompl.methods.surface.failure_surface import FailureSurface, SurfaceCache, build_surface
+from ft_ompl.methods.surface.construction import SurfaceCache, build_surface
+from ft_ompl.methods.surface.failure_surface import FailureSurface
 from ft_ompl.plans.validator import make_validator
 from ft_ompl.selfmotion.scenario_manifolds import ScenarioManifolds, free_samples, trace_target
 from ft_ompl.checking.validation import PathValidator
