@@ -1,21 +1,34 @@
 """The page around a meshcat scene: a recording window (`RecordingWindow`) that keeps the
-commands a server would send, and the self-contained offline page's template and viewer
-JavaScript. `ft_ompl.viz.meshcat_scene` builds the scene and writes or serves it.
+commands a server would send, what the page says about the scene (`SceneInfo`), and the
+self-contained offline page's template and viewer JavaScript. `ft_ompl.viz.meshcat_scene`
+builds the scene and writes or serves it.
 """
 
 from __future__ import annotations
 
 import base64
 import html
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from ft_ompl.viz.meshcat_base import hex_color
 
-if TYPE_CHECKING:
-    from ft_ompl.viz.meshcat_scene import SceneInfo
+__all__ = ["RecordingWindow", "SceneInfo", "page_html"]
 
-__all__ = ["RecordingWindow", "page_html"]
+
+@dataclass
+class SceneInfo:
+    """What `ft_ompl.viz.meshcat_scene.build_scene` drew, for the page around it: legend
+    entries (colour, label), text lines, sizes."""
+
+    title: str
+    legend: list = field(default_factory=list)
+    lines: list = field(default_factory=list)
+    frames: int = 0
+    fps: int = 30
+    workspace_scale: float = 1.0
+    meshes: str | None = None
+    camera: tuple | None = None  # (eye, target, (box lo, box hi)), world frame, scene units
 
 # --- the recording window (serverless HTML) ---------------------------------------------------------
 

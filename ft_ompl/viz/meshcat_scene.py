@@ -32,7 +32,6 @@ from __future__ import annotations
 import contextlib
 import math
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -46,26 +45,13 @@ from ft_ompl.viz.meshcat_robot import (RobotGeometry, capsule, choose_meshes, dr
                                        mesh_objects, pose_robot)
 from ft_ompl.viz.meshcat_camera import fit_distance, set_camera, view_direction, workspace_box
 from ft_ompl.viz.meshcat_joint_space import JointSpace, draw_joint_space
-from ft_ompl.viz.meshcat_page import _PAGE, RecordingWindow, _viewer_js, page_html  # noqa: F401  (the page's parts)
+from ft_ompl.viz.meshcat_page import (_PAGE, RecordingWindow, SceneInfo, _viewer_js,  # noqa: F401  (the page's parts)
+                                      page_html)
 from ft_ompl.viz.meshcat_base import ViewerUnavailable  # noqa: F401
 
 __all__ = ["ViewerUnavailable", "RecordingWindow", "SceneInfo", "build_scene", "scene_html", "write_html", "serve"]
 
 # --- the scene ----------------------------------------------------------------------------------------
-
-
-@dataclass
-class SceneInfo:
-    """What `build_scene` drew: legend entries (colour, label), text lines, sizes."""
-
-    title: str
-    legend: list = field(default_factory=list)
-    lines: list = field(default_factory=list)
-    frames: int = 0
-    fps: int = 30
-    workspace_scale: float = 1.0
-    meshes: str | None = None
-    camera: tuple | None = None  # (eye, target, (box lo, box hi)), world frame, scene units
 
 
 def _workspace_scale(reach: float) -> float:
