@@ -1,13 +1,43 @@
-"""Closest-distance primitives between points and segments, batched over leading axes.
+"""A link's collision capsule (`LinkCapsule`), and the closest-distance primitives between
+points and segments, batched over leading axes.
 
 All functions broadcast: inputs are (..., d) arrays for any d (2 for planar arms, 3 in space).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["segment_point_distance", "segment_segment_distance"]
+__all__ = ["LinkCapsule", "segment_point_distance", "segment_segment_distance"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinkCapsule:
+    """Collision capsule of one link, rigid in the frame of joint `a` (1-based; 0 means the fixed
+    base), so it moves with joints 1..a.
+
+    A chain capsule (p0 and p1 None, the capsule model) is the segment between chain points `a`
+    and `a + 1` (chain points as in `Robot.chain_points_at`: 0 the base origin, k = 1..n the
+    origin of joint k, n + 1 the tip). An enclosing capsule of a URDF link (`link`) is the
+    segment p0–p1 given in that frame's coordinates (metres)."""
+
+    a: int
+    radius: float
+    p0: tuple[float, float, float] | None = None
+    p1: tuple[float, float, float] | None = None
+    link: str = ""
+
+    @property
+    def b(self) -> int:
+        """The chain point a chain capsule ends at."""
+        return self.a + 1
+
+    @property
+    def on_chain(self) -> bool:
+        return self.p0 is None
+
 
 _EPS = 1e-300
 

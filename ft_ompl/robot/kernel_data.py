@@ -1,9 +1,10 @@
 """The constants of a `Robot` packed once for the compiled kernels (`KernelData`).
 
 Every compiled kernel (forward kinematics, task error and Jacobian, tracing, locked-arm
-tracking, collision) takes the chain as plain contiguous arrays. `Robot.kernel_data` builds
-this record once per robot (a cached property of the immutable robot), so no caller packs
-tuples of its own and nothing is rebuilt per call.
+tracking, collision) takes the chain as plain contiguous arrays. `Robot.kernel_data`
+(`ft_ompl.robot.model`) builds this record once per robot (a cached property of the immutable
+robot), so no caller packs tuples of its own and nothing is rebuilt per call; this module knows
+no robot.
 
 Units: radians, and the robot's length unit (metres for spatial arms).
 """
@@ -11,14 +12,11 @@ Units: radians, and the robot's length unit (metres for spatial arms).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
-if TYPE_CHECKING:  # robot.py builds the record; no import cycle at run time
-    from ft_ompl.robot.model import Robot
-
-__all__ = ["KernelData", "ChainArgs", "PointArgs", "TASK_PLANAR", "TASK_POSITION", "TASK_POSE", "TASK_AXIS", "kernel_data"]
+__all__ = ["KernelData", "ChainArgs", "PointArgs", "TASK_PLANAR", "TASK_POSITION", "TASK_POSE", "TASK_AXIS"]
 
 # Task kinds as the kernels see them (numba takes ints, not enums).
 TASK_PLANAR, TASK_POSITION, TASK_POSE, TASK_AXIS = 0, 1, 2, 3
@@ -129,47 +127,3 @@ class KernelData:
 
 _NO_PAIRS = np.zeros(0, dtype=np.int64)
 _NO_PAIRS.setflags(write=False)  # read-only like the record's arrays: one kernel specialisation
-
-
-def _array(x, dtype=np.float64) -> np.ndarray:
-    return np.ascontiguousarray(np.array(x, dtype=dtype))
-
-
-def kernel_data(robot: Robot) -> KernelData:
-    """The record of `robot` (use the cached `Robot.kernel_data` instead of calling this)."""
-    planar = bool(robot.is_planar and robot.link_lengths is not None)
-    pairs = robot.self_collision_pairs
-    # Chain capsules span chain points; the others get two extra robot points each.
-    ends, ex_frame, ex_p = [], [], []
-    for c in robot.capsules:
-        if c.on_chain:
-            ends.append((c.a, c.b))
-        else:
-            first = robot.n + 2 + len(ex_frame)
-            ends.append((first, first + 1))
-            ex_frame += [c.a, c.a]
-            ex_p += [c.p0, c.p1]
-    ends = np.array(ends, dtype=np.int64).reshape(-1, 2)
-    return KernelData(
-        planar=planar,
-        links=_array(robot.link_lengths if robot.link_lengths is not None else [0.0]),
-        rot=_array(robot.placement_rotations),
-        trans=_array(robot.placement_translations),
-        axes=_array(robot.axes),
-        tip_rot=_array(robot.tip_rotation),
-        tip_trans=_array(robot.tip_translation),
-        task={"planar": TASK_PLANAR, "position": TASK_POSITION, "pose": TASK_POSE, "axis": TASK_AXIS}[robot.task.value],
-        scale=float(robot.scale),
-        dim=int(robot.workspace_dim),
-        link_a=_array(ends[:, 0], np.int64),
-        link_b=_array(ends[:, 1], np.int64),
-        link_f=_array([c.a for c in robot.capsules], np.int64),
-        link_r=_array([c.radius for c in robot.capsules]),
-        ex_frame=_array(ex_frame, np.int64) if ex_frame else None,
-        ex_p=_array(ex_p).reshape(-1, 3) if ex_frame else None,
-        pair_i=_array([p[0] for p in pairs], np.int64),
-        pair_j=_array([p[1] for p in pairs], np.int64),
-        lo=_array(robot.limits[:, 0]),
-        hi=_array(robot.limits[:, 1]),
-        wraps=_array(robot.wraps, bool),
-    )

@@ -21,8 +21,8 @@ import numpy as np
 import pinocchio as pin
 
 from ft_ompl.robot import urdf_geometry
-from ft_ompl.robot.geometry import segment_segment_distance
-from ft_ompl.robot.kernel_data import KernelData, kernel_data
+from ft_ompl.robot.geometry import LinkCapsule, segment_segment_distance
+from ft_ompl.robot.kernel_data import TASK_AXIS, TASK_PLANAR, TASK_POSE, TASK_POSITION, KernelData
 
 __all__ = [
     "TaskKind",
@@ -60,32 +60,6 @@ class TaskKind(enum.Enum):
     def oriented(self) -> bool:
         """Whether the task constrains the tip's orientation (pose, axis): its targets carry one."""
         return self in (TaskKind.POSE, TaskKind.AXIS)
-
-
-@dataclass(frozen=True, kw_only=True)
-class LinkCapsule:
-    """Collision capsule of one link, rigid in the frame of joint `a` (1-based; 0 means the fixed
-    base), so it moves with joints 1..a.
-
-    A chain capsule (p0 and p1 None, the capsule model) is the segment between chain points `a`
-    and `a + 1` (chain points as in `Robot.chain_points_at`: 0 the base origin, k = 1..n the
-    origin of joint k, n + 1 the tip). An enclosing capsule of a URDF link (`link`) is the
-    segment p0–p1 given in that frame's coordinates (metres)."""
-
-    a: int
-    radius: float
-    p0: tuple[float, float, float] | None = None
-    p1: tuple[float, float, float] | None = None
-    link: str = ""
-
-    @property
-    def b(self) -> int:
-        """The chain point a chain capsule ends at."""
-        return self.a + 1
-
-    @property
-    def on_chain(self) -> bool:
-        return self.p0 is None
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -168,7 +142,7 @@ class Robot:
     def kernel_data(self) -> KernelData:
         """The chain, capsules and limits as contiguous read-only arrays for the compiled
         kernels, built once per robot (see `ft_ompl.robot.kernel_data`)."""
-        return kernel_data(self)
+        return _kernel_data(self)
 
     @property
     def scale(self) -> float:
@@ -254,6 +228,50 @@ class Robot:
         elif geometry is not None:
             raise RobotError(f"unknown geometry {geometry!r}: choose capsules or urdf")
         return robot
+
+
+def _contiguous(x, dtype=np.float64) -> np.ndarray:
+    return np.ascontiguousarray(np.array(x, dtype=dtype))
+
+
+def _kernel_data(robot: Robot) -> KernelData:
+    """The record of `robot` (`Robot.kernel_data` caches it)."""
+    planar = bool(robot.is_planar and robot.link_lengths is not None)
+    pairs = robot.self_collision_pairs
+    # Chain capsules span chain points; the others get two extra robot points each.
+    ends, ex_frame, ex_p = [], [], []
+    for c in robot.capsules:
+        if c.on_chain:
+            ends.append((c.a, c.b))
+        else:
+            first = robot.n + 2 + len(ex_frame)
+            ends.append((first, first + 1))
+            ex_frame += [c.a, c.a]
+            ex_p += [c.p0, c.p1]
+    ends = np.array(ends, dtype=np.int64).reshape(-1, 2)
+    return KernelData(
+        planar=planar,
+        links=_contiguous(robot.link_lengths if robot.link_lengths is not None else [0.0]),
+        rot=_contiguous(robot.placement_rotations),
+        trans=_contiguous(robot.placement_translations),
+        axes=_contiguous(robot.axes),
+        tip_rot=_contiguous(robot.tip_rotation),
+        tip_trans=_contiguous(robot.tip_translation),
+        task={"planar": TASK_PLANAR, "position": TASK_POSITION, "pose": TASK_POSE, "axis": TASK_AXIS}[robot.task.value],
+        scale=float(robot.scale),
+        dim=int(robot.workspace_dim),
+        link_a=_contiguous(ends[:, 0], np.int64),
+        link_b=_contiguous(ends[:, 1], np.int64),
+        link_f=_contiguous([c.a for c in robot.capsules], np.int64),
+        link_r=_contiguous([c.radius for c in robot.capsules]),
+        ex_frame=_contiguous(ex_frame, np.int64) if ex_frame else None,
+        ex_p=_contiguous(ex_p).reshape(-1, 3) if ex_frame else None,
+        pair_i=_contiguous([p[0] for p in pairs], np.int64),
+        pair_j=_contiguous([p[1] for p in pairs], np.int64),
+        lo=_contiguous(robot.limits[:, 0]),
+        hi=_contiguous(robot.limits[:, 1]),
+        wraps=_contiguous(robot.wraps, bool),
+    )
 
 
 # --- construction ----------------------------------------------------------------------------

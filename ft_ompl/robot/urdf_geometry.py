@@ -32,17 +32,30 @@ import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
-from ft_ompl.robot.geometry import segment_point_distance, segment_segment_distance
+from ft_ompl.robot.geometry import LinkCapsule, segment_point_distance, segment_segment_distance
 
-if TYPE_CHECKING:  # annotations only: the robot model builds its capsules from what is fitted here
-    from ft_ompl.robot.model import LinkCapsule, Robot
-
-__all__ = ["LinkGeometry", "CapsuleFit", "collision_model", "link_geometry", "link_geometry_objects", "fit_capsule", "fit_capsules", "enclosing_capsules",
+__all__ = ["UrdfArm", "LinkGeometry", "CapsuleFit", "collision_model", "link_geometry", "link_geometry_objects", "fit_capsule", "fit_capsules", "enclosing_capsules",
            "urdf_adjacent_pairs", "srdf_disabled_pairs", "self_collision_pairs"]
+
+
+class UrdfArm(Protocol):
+    """What the fitting reads of an arm: `ft_ompl.robot.model.Robot` is one (the robot model
+    builds its capsules from what is fitted here, so this module does not import it)."""
+
+    name: str
+    model: Any  # pinocchio.Model
+    joint_names: tuple[str, ...]
+    geometry: str
+    urdf_path: str | None
+    package_dirs: tuple[str, ...]
+
+    def reference_configuration(self) -> np.ndarray: ...
+
+    def capsule_segments_at(self, q: np.ndarray) -> np.ndarray: ...
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -72,7 +85,7 @@ class CapsuleFit:
     radius: float
 
 
-def collision_model(robot: Robot):
+def collision_model(robot: UrdfArm):
     """The URDF's collision `pinocchio.GeometryModel` on the robot's own (reduced) model, or None
     for a robot without a URDF. Meshes are read from the robot's package directories."""
     import pinocchio as pin
@@ -110,7 +123,7 @@ def _shape_balls(shape) -> tuple[np.ndarray, np.ndarray]:
     raise ValueError(f"collision geometry of type {type(shape).__name__} is not supported")
 
 
-def link_geometry_objects(robot: Robot, geom) -> list[tuple[np.ndarray, float]]:
+def link_geometry_objects(robot: UrdfArm, geom) -> list[tuple[np.ndarray, float]]:
     """Per geometry object, a ball (centre (3,), radius) in the object's own frame that holds it."""
     out = []
     for obj in geom.geometryObjects:
@@ -120,7 +133,7 @@ def link_geometry_objects(robot: Robot, geom) -> list[tuple[np.ndarray, float]]:
     return out
 
 
-def link_geometry(robot: Robot, geom) -> list[LinkGeometry]:
+def link_geometry(robot: UrdfArm, geom) -> list[LinkGeometry]:
     """Per URDF link, its collision geometry as balls in the frame of the joint carrying it, with
     the convex pieces (triangles, primitives) it is made of."""
     import pinocchio as pin
@@ -257,7 +270,7 @@ def fit_capsules(centres: np.ndarray, radii: np.ndarray, padding: float = 0.0,
 _FITTED: dict[tuple, list[CapsuleFit]] = {}  # per URDF file (and its time stamp), chain and padding
 
 
-def enclosing_capsules(robot: Robot, padding: float, geom=None) -> list[CapsuleFit]:
+def enclosing_capsules(robot: UrdfArm, padding: float, geom=None) -> list[CapsuleFit]:
     """One capsule per link with collision geometry, enclosing it with `padding` (m) to spare
     (checked here, point by point: a fit that does not hold raises ValueError). Fitted once per
     process for a URDF file, chain and padding (a study builds the same arm for every scene)."""
@@ -316,7 +329,7 @@ def pieces_enclosed(g: LinkGeometry, fits: list[tuple], padding: float = 0.0) ->
     return bool(inside.any(axis=0).all()) and all(inside[:, rows].all(axis=2).any(axis=0).all() for rows in g.pieces)
 
 
-def _fit_all(robot: Robot, padding: float, geom=None) -> list[CapsuleFit]:
+def _fit_all(robot: UrdfArm, padding: float, geom=None) -> list[CapsuleFit]:
     geom = collision_model(robot) if geom is None else geom
     if geom is None or not len(geom.geometryObjects):
         raise ValueError(f"{robot.name}: the URDF has no collision geometry to enclose")
@@ -350,7 +363,7 @@ def srdf_disabled_pairs(srdf: str | Path | None) -> set[frozenset[str]]:
             if e.get("link1") and e.get("link2")}
 
 
-def self_collision_pairs(robot: Robot, capsules: tuple[LinkCapsule, ...], disabled: set[frozenset[str]],
+def self_collision_pairs(robot: UrdfArm, capsules: tuple[LinkCapsule, ...], disabled: set[frozenset[str]],
                          adjacent: set[frozenset[str]]) -> tuple[tuple[int, int], ...]:
     """Capsule pairs to check for self-collision: on different frames, not adjacent links, not
     disabled, and apart at the reference configuration (a pair that overlaps there is a
