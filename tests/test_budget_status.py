@@ -128,7 +128,7 @@ def _cpu_of_a_budget_stop(method: str, name: str, budget: float) -> tuple[PlanSt
     import gc
     import time
 
-    from ft_ompl.kernels.warmup import warm_up
+    from ft_ompl.methods.warmup import warm_up
 
     sc = load_scenario(SCENARIOS / f"{name}.toml")
     warm_up(sc, method_record(method).warm_up)

@@ -160,7 +160,7 @@ def test_tracer_kernels_compile_one_specialisation(tmp_path):
     """On an empty cache (a fresh interpreter), the kernel warm-up of a spatial scenario compiles
     every kernel of the tracer, the kinematics and small_linalg exactly once (a second
     specialisation, e.g. from a literal flag or another array layout, is seconds of compiling)."""
-    code = ("from ft_ompl.kernels.cache import CompileClock; from ft_ompl.kernels.warmup import warm_up; "
+    code = ("from ft_ompl.kernels.cache import CompileClock; from ft_ompl.methods.warmup import warm_up; "
             "from ft_ompl.scenario.definition import load_scenario; "
             f"sc = load_scenario({str(ROOT / 'scenarios' / 'pa10_down.toml')!r}); "
             "clock = CompileClock().__enter__(); warm_up(sc); clock.__exit__(); "

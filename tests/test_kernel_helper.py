@@ -37,7 +37,7 @@ _SPLIT = f"""
 import json
 from ft_ompl.kernels.cache import CompileClock
 from ft_ompl.kernels.helper import start_helper
-from ft_ompl.kernels.warmup import warm_up
+from ft_ompl.methods.warmup import warm_up
 from ft_ompl.scenario.definition import load_scenario
 helper = start_helper({str(CORRIDOR)!r})
 assert helper is not None

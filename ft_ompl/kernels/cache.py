@@ -20,7 +20,7 @@ file-system calls: it imports nothing heavy.
 
 `CompileClock` measures what numba spends compiling (not loading from this cache) while it is
 active, per kernel: `plan` uses it to report the compile time that was left inside the planning
-(none once the warm-up, `ft_ompl.kernels.warmup`, covered the method), and `ft-ompl bench
+(none once the warm-up, `ft_ompl.methods.warmup`, covered the method), and `ft-ompl bench
 coldstart` to name what a first run compiles.
 """
 

@@ -6,7 +6,7 @@ disk (`ft_ompl.kernels.cache`), so a second process can compile some of them int
 while this one compiles the others; this process then loads the helper's kernels from the cache
 instead of compiling them. Which warm-up steps the helper takes is `kernel_warmup.HELPER_STEPS`.
 
-- `start_helper(scenario file, ...)` starts it (`python -m ft_ompl.kernels.warmup`), early in a
+- `start_helper(scenario file, ...)` starts it (`python -m ft_ompl.methods.warmup`), early in a
   command so that its start-up overlaps this process's imports; it returns None, and nothing is
   started, when a helper cannot pay: the install compiled the kernels ahead of time
   (`ft_ompl.kernels.ahead_of_time`), fewer than two CPUs or no idle one (the load average;
@@ -166,8 +166,8 @@ def start_helper(scenario: str | os.PathLike, *, method: str = "surface",
         return None
     if marker.exists() or _ahead_of_time():
         return None
-    # The child runs `ft_ompl.kernels.warmup` (named, not imported: that module imports this one).
-    argv = [sys.executable, "-m", "ft_ompl.kernels.warmup", str(path)]
+    # The child runs `ft_ompl.methods.warmup` (named, not imported: that module imports this one).
+    argv = [sys.executable, "-m", "ft_ompl.methods.warmup", str(path)]
     if conservative is not None:
         argv.append("--continuum" if conservative else "--no-continuum")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir()))  # the cache this process uses

@@ -26,7 +26,7 @@ import time
 
 from ft_ompl.kernels.cache import CompileClock
 from ft_ompl.kernels.helper import WarmUpHelper
-from ft_ompl.kernels.warmup import warm_up
+from ft_ompl.methods.warmup import warm_up
 from ft_ompl.methods.registry import METHODS, method_record
 from ft_ompl.ompl_bridge.planners import seed_ompl
 from ft_ompl.ompl_bridge.setup import ScenarioSetup, scenario_setup
@@ -72,7 +72,7 @@ def plan(scenario: Scenario, method: str | None = None, *, time_limit: float | N
     """Plan a scenario with one of `METHODS` (default: `default_method`); `time_limit` (s)
     defaults to the scenario's.
 
-    The kernels are warmed up first (`ft_ompl.kernels.warmup`: loaded, or compiled on a cold
+    The kernels are warmed up first (`ft_ompl.methods.warmup`: loaded, or compiled on a cold
     cache, with a `helper` process compiling part of them meanwhile if one was started for this
     scenario: `ft_ompl.kernels.helper.start_helper`), before the setup and the planner's clock:
     timings_ms["warm_up"] is that step ("warm_up_compile" the part of it numba spent compiling

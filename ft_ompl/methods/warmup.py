@@ -158,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     after each one and "done all" at the end."""
     import argparse
 
-    parser = argparse.ArgumentParser(prog="python -m ft_ompl.kernels.warmup")
+    parser = argparse.ArgumentParser(prog="python -m ft_ompl.methods.warmup")
     parser.add_argument("scenario")
     parser.add_argument("--continuum", action=argparse.BooleanOptionalAction, default=None)
     args = parser.parse_args(argv)
