@@ -15,7 +15,7 @@ Two layouts (key `layout`; a file without it is a full one, as every file before
   `surface.paths` (one per window sample), `surface.v`, `box`; pk:
   `pk.alternate_trajectories` — for tools that read paths without this library.
 
-Reading validates the file (`ft_ompl.planfile.reader`): a file that cannot be a plan raises
+Reading validates the file (`ft_ompl.plans.reader`): a file that cannot be a plan raises
 `PlanFileError` naming the file and the key; stored dense paths that disagree with what the
 certificate regenerates are read but listed as inconsistencies (`PlanFile.inconsistencies`),
 which `verify` reports as a failed, inconsistent plan.
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ft_ompl.planfile.reader import CommonPart, Inconsistency, PlanFileError, PlanMethod, Reader
+from ft_ompl.plans.reader import CommonPart, Inconsistency, PlanFileError, PlanMethod, Reader
 from ft_ompl.methods.registry import METHODS
 from ft_ompl.plans.tolerance import Tolerance
 from ft_ompl.plans.result import PlanResult, PlanStatus

@@ -19,10 +19,10 @@ import numpy as np
 
 if TYPE_CHECKING:  # annotations only
     from ft_ompl.checking.validation import PathValidator
-    from ft_ompl.planfile.reader import PlanMethod
+    from ft_ompl.plans.reader import PlanMethod
     from ft_ompl.plans.certificate import Certificate
     from ft_ompl.plans.result import PlanResult
-    from ft_ompl.runtime.certified_path import CertificateHook
+    from ft_ompl.plans.certified_path import CertificateHook
     from ft_ompl.scenario.definition import Scenario
 
 __all__ = ["MethodRecord", "StudyFields", "resolve"]
@@ -54,11 +54,11 @@ class MethodRecord:
     - `name`, `summary`: the `--method` value and one line on what it does;
     - `planner`: "module:function" of plan(scenario, setup, time_limit, clock) -> PlanResult, run
       on an `ft_ompl.ompl_bridge.setup.ScenarioSetup` (seconds; clock "wall" or "cpu");
-    - `codec`: its plan-file keys, writer and reader (`ft_ompl.planfile.reader.PlanMethod`);
+    - `codec`: its plan-file keys, writer and reader (`ft_ompl.plans.reader.PlanMethod`);
     - `warm_up`: warm_up(scenario) calls the method's own compiled kernels once (beyond the
       validator and tracer every method shares), before any planner's clock starts;
     - `runtime_hook`: the certified recovery from a measured configuration
-      (`ft_ompl.runtime.certified_path.CertificateHook`), `runtime_warm_up(context)` what it
+      (`ft_ompl.plans.certified_path.CertificateHook`), `runtime_warm_up(context)` what it
       prepares once per plan;
     - `recheck`: recheck(certificate, validator) -> (ok, why), the regenerated certificate's own
       paths re-checked by `verify`; `continuum_paths(certificate, validator)` the (label, path)

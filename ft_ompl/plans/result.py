@@ -18,7 +18,7 @@ from ft_ompl.plans.certificate import Certificate
 if TYPE_CHECKING:  # annotations only: a result does not need its producers at run time
     from ft_ompl.scenario.definition import Scenario
     from ft_ompl.selfmotion.manifolds import TaskManifolds
-    from ft_ompl.runtime.trajectory import Trajectory
+    from ft_ompl.plans.trajectory import Trajectory
     from ft_ompl.plans.tolerance import Tolerance
 
 __all__ = ["PlanStatus", "PlanResult", "budget_note"]
@@ -50,7 +50,7 @@ class PlanStatus(str, enum.Enum):
     INFEASIBLE = "infeasible"  # grid: a proof that no failure-tolerant path joins the start and goal manifolds
     UNDECIDED = "undecided"  # grid: neither a certificate nor a proof at this box size (refine it)
     BUDGET_EXHAUSTED = "budget_exhausted"  # any method: the time limit ran out before an answer (not a negative one)
-    # best effort (`ft_ompl.methods.best_effort`): certified for the tolerated joints only (the
+    # best effort (`ft_ompl.protection.best_effort`): certified for the tolerated joints only (the
     # scenario's failure-prone set); `PlanResult.tolerance` names the others, why, and their coverage
     PARTIAL = "partial"
 

@@ -15,7 +15,7 @@ __all__ = ["make_validator"]
 def make_validator(scenario: Scenario, *, conservative: bool | None = None, warm_up: bool = True) -> PathValidator:
     """The core path validator of a scenario (collision checker + limits + resolution), its
     compiled kernels warmed up (so no planner's time limit pays for compiling them; warm_up=False
-    leaves that to the caller, as `ft_ompl.kernels.warmup` does step by step). `conservative`
+    leaves that to the caller, as `ft_ompl.methods.warmup` does step by step). `conservative`
     (default: the scenario's) certifies the continuum instead of the samples."""
     checker = CollisionChecker(scenario.robot, scenario.obstacles)
     validator = PathValidator(robot=scenario.robot, checker=checker, resolution=scenario.planner.collision_resolution,

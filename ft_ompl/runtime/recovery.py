@@ -10,7 +10,7 @@ somewhere near its path, possibly moving) — a trajectory to the goal that neve
    to the measured configuration straight when that segment is free (checked), else along the
    braking motion.
 1. **On the certificate**: each method's record has a run-time hook (`MethodRecord.runtime_hook`,
-   speaking `ft_ompl.runtime.certified_path`) that finds the lock point of the certificate nearest the measured configuration — a point with
+   speaking `ft_ompl.plans.certified_path`) that finds the lock point of the certificate nearest the measured configuration — a point with
    q_J equal to the measured value exactly — and, when it is within `tolerance` (default: the
    plan's collision resolution, max-norm), returns the certified recovery from there: for a
    failure surface the level-set walk from S(·, v) (the nominal path and every window sample's
@@ -45,7 +45,7 @@ from functools import cached_property
 import numpy as np
 
 from ft_ompl.methods.registry import METHODS
-from ft_ompl.runtime.certified_path import CertifiedPath
+from ft_ompl.plans.certified_path import CertifiedPath
 from ft_ompl.robot.kinematics import Kinematics, task_errors_batch
 from ft_ompl.plans.validator import make_validator
 from ft_ompl.plans.result import PlanResult

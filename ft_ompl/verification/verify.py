@@ -64,7 +64,7 @@ from ft_ompl.verification.meshes import MeshChecker, MeshContact
 from ft_ompl.verification.verdicts import ESCALATION, VERDICTS
 from ft_ompl.selfmotion.post_failure import post_failure_configurations
 from ft_ompl.planfile.format import PlanFile, read_plan_file
-from ft_ompl.planfile.reader import Inconsistency, compare_paths
+from ft_ompl.plans.reader import Inconsistency, compare_paths
 from ft_ompl.plans.result import PlanResult, PlanStatus
 from ft_ompl.selfmotion.manifolds import SelfMotionManifold
 from ft_ompl.selfmotion.scenario_manifolds import recovery_goal

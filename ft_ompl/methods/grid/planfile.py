@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ft_ompl.planfile.reader import (SAME_TOL, CommonPart, Inconsistency, PlanMethod, ReadOut, Reader, compare_paths, stated_resolution)
+from ft_ompl.plans.reader import (SAME_TOL, CommonPart, Inconsistency, PlanMethod, ReadOut, Reader, compare_paths, stated_resolution)
 from ft_ompl.plans.result import PlanResult
 
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from ft_ompl.checking.validation import densify
 from ft_ompl.methods.grid.planner import GridPlan, recovery_path
-from ft_ompl.runtime.certified_path import CertifiedPath, HookContext
+from ft_ompl.plans.certified_path import CertifiedPath, HookContext
 
 __all__ = ["hook"]
 

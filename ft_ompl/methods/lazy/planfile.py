@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from ft_ompl.methods.lazy.certificate import LazyPlan
-from ft_ompl.planfile.reader import PlanMethod, CommonPart, ReadOut, Reader, compare_paths, stated_resolution
+from ft_ompl.plans.reader import PlanMethod, CommonPart, ReadOut, Reader, compare_paths, stated_resolution
 from ft_ompl.plans.result import PlanResult
 
 __all__ = ["CODEC", "write_lazy", "read_lazy"]

@@ -6,7 +6,7 @@ import numpy as np
 
 from ft_ompl.angles import torus_difference
 from ft_ompl.methods.lazy.certificate import LazyPlan
-from ft_ompl.runtime.certified_path import CertifiedPath, HookContext, from_measured
+from ft_ompl.plans.certified_path import CertifiedPath, HookContext, from_measured
 
 __all__ = ["hook"]
 

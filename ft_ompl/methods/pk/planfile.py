@@ -11,7 +11,7 @@ import numpy as np
 
 from ft_ompl.methods.pk.planner import PKPlan
 from ft_ompl.robot.kinematics import TaskPoint
-from ft_ompl.planfile.reader import (TASK_TOL, CommonPart, Inconsistency, PlanMethod, ReadOut, Reader, compare_paths, stated_resolution)
+from ft_ompl.plans.reader import (TASK_TOL, CommonPart, Inconsistency, PlanMethod, ReadOut, Reader, compare_paths, stated_resolution)
 from ft_ompl.plans.result import PlanResult
 
 

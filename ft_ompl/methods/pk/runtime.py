@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ft_ompl.methods.pk.certificate import PKPlan
-from ft_ompl.runtime.certified_path import CertifiedPath, HookContext, from_measured, lock_point
+from ft_ompl.plans.certified_path import CertifiedPath, HookContext, from_measured, lock_point
 
 __all__ = ["hook"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 
-from ft_ompl.planfile.reader import (CommonPart, PlanMethod, ReadOut, Reader)
+from ft_ompl.plans.reader import (CommonPart, PlanMethod, ReadOut, Reader)
 from ft_ompl.plans.result import PlanResult
 
 

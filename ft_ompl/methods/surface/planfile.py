@@ -13,7 +13,7 @@ import numpy as np
 
 from ft_ompl.checking.monotonic import Shapes, is_monotone_region
 from ft_ompl.methods.surface.certificate import FailurePlan
-from ft_ompl.planfile.reader import (SAME_TOL, CommonPart, PlanMethod, ReadOut, Reader, compare_paths, stated_resolution)
+from ft_ompl.plans.reader import (SAME_TOL, CommonPart, PlanMethod, ReadOut, Reader, compare_paths, stated_resolution)
 from ft_ompl.plans.result import PlanResult
 from ft_ompl.methods.surface.failure_surface import FailureSurface
 

@@ -7,7 +7,7 @@ import numpy as np
 
 from ft_ompl.methods.surface.certificate import FailurePlan
 from ft_ompl.methods.surface.level_walk import LevelWalker
-from ft_ompl.runtime.certified_path import CertifiedPath, HookContext, from_measured, lock_point
+from ft_ompl.plans.certified_path import CertifiedPath, HookContext, from_measured, lock_point
 
 __all__ = ["hook", "surface_paths", "level_walker", "warm_up"]
 
