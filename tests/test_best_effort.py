@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from ft_ompl.methods.best_effort import joint_shares, plan_best_effort
+from ft_ompl.protection.best_effort import joint_shares, plan_best_effort
 from ft_ompl.planfile.format import PlanFileError, plan_to_json, read_plan_data
 from ft_ompl.plans.result import PlanStatus
 from ft_ompl.plans.validator import make_validator
@@ -170,7 +170,7 @@ def test_the_viewer_colours_the_nominal_path_by_the_joints_covered(half_turn):
 
 
 def test_best_effort_goes_on_after_a_budget_stop_and_does_not_call_a_stopped_set_impossible(half_turn):
-    from ft_ompl.methods.best_effort import best_effort
+    from ft_ompl.protection.best_effort import best_effort
     from ft_ompl.methods.run import plan
     from ft_ompl.plans.result import PlanResult
 

@@ -3,7 +3,7 @@
 For `per` scenes of each obstacle count 0, 2, …, 10 of the spatial study (seed 0, the robot's
 default geometry), the surface method plans each scene with a 1 s budget per plan, first for
 every failure-prone joint and then, where that finds no plan, by best effort
-(`ft_ompl.methods.best_effort`). Reported: how many scenes have a free start and goal
+(`ft_ompl.protection.best_effort`). Reported: how many scenes have a free start and goal
 configuration, how many are certified, how many partial, and among the scenes with a free start
 and goal the share whose plan tolerates every failure-prone joint but at most one (the target is
 at least half); the mean number of tolerated joints of the partial plans; the mean stated
@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from ft_ompl.methods.best_effort import plan_best_effort
+from ft_ompl.protection.best_effort import plan_best_effort
 from ft_ompl.plans.result import PlanStatus
 from ft_ompl.plans.validator import make_validator
 from ft_ompl.selfmotion.scenario_manifolds import scenario_manifolds

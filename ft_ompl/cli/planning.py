@@ -61,7 +61,7 @@ def _plan(args: argparse.Namespace, helper: WarmUpHelper | None) -> tuple[dict, 
     if args.best_effort:
         sc = sc.with_planner(best_effort=True)
     if sc.planner.best_effort:
-        from ft_ompl.methods.best_effort import BEST_EFFORT_METHODS, plan_best_effort
+        from ft_ompl.protection.best_effort import BEST_EFFORT_METHODS, plan_best_effort
 
         if args.method not in BEST_EFFORT_METHODS:
             raise InputError(f"best effort (--best-effort, [planner] best_effort) goes with --method "

@@ -34,7 +34,7 @@ class PlannerSettings:
     time_limit: wall-clock budget of one plan (s).
     seed: seed of every random choice (IK seeds, samplers), for reproducible plans.
     best_effort: when no plan tolerates every failure-prone joint, plan the largest set of them
-        that can be tolerated (status `partial`; `ft_ompl.methods.best_effort`). Off by default.
+        that can be tolerated (status `partial`; `ft_ompl.protection.best_effort`). Off by default.
     """
 
     manifold_step: float = 2.0 * _DEG

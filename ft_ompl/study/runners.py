@@ -139,7 +139,7 @@ def _record_injections(prefix: str, method: str, rec: dict, steps: dict, res: Pl
 
 
 def _record_best_effort(method: str, ctx, res: PlanResult, identity: dict, index: int, rec: dict, steps: dict) -> None:
-    """Best protection (`ft_ompl.methods.best_effort`) after a method found no plan tolerating
+    """Best protection (`ft_ompl.protection.best_effort`) after a method found no plan tolerating
     every failure-prone joint: smaller sets planned on the same setup, each within the method's
     CPU budget. Recorded: `{method}_tolerated` (how many failure-prone joints its plan
     tolerates: all when certified, 0 without a plan), `_tolerated_joints` (1-based), `_partial`,
@@ -147,7 +147,7 @@ def _record_best_effort(method: str, ctx, res: PlanResult, identity: dict, index
     left out) and, with injections, `_partial_verdict` and `_partial_survived` (`verify` of
     `injections` locks on the tolerated joints) and `_injected_coverage` (joint -> the share of as many random locks
     of it that a replan recovers)."""
-    from ft_ompl.methods.best_effort import best_effort
+    from ft_ompl.protection.best_effort import best_effort
     from ft_ompl.methods.run import run_method
     from ft_ompl.verification.verify import verify_plan
 

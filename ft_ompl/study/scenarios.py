@@ -50,7 +50,7 @@ class StudySpec:
     ("pose", "axis", "position": the same scenes; methods that cannot plan the task's redundancy
     are skipped, and their record says why); best_effort: where surface, pk or lazy plans no
     path tolerating every failure-prone joint, the plan tolerating the largest set they can
-    (`ft_ompl.methods.best_effort`, each smaller set within the method's budget), its stated
+    (`ft_ompl.protection.best_effort`, each smaller set within the method's budget), its stated
     coverage of the other joints and, with injections, that coverage measured by injection.
     """
 
