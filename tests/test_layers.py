@@ -25,7 +25,7 @@ FORBIDDEN_IN_CORE = ("ompl", "meshcat", "matplotlib")
 NON_CORE_PACKAGES = ("ft_ompl.ompl_bridge", "ft_ompl.viz", "ft_ompl.cli", "ft_ompl.bench")
 NON_CORE_MODULES = {
     "ft_ompl.methods.run",  # runs the methods as OMPL planners
-    "ft_ompl.methods.best_effort",  # plans smaller joint sets, samples coverage with RRTConnect replans
+    "ft_ompl.protection.best_effort",  # plans smaller joint sets, samples coverage with RRTConnect replans
     "ft_ompl.methods.lazy.planner",  # lazy recoverability replans every recovery with OMPL
     "ft_ompl.verification.verify",  # fault injection replans with OMPL's RRTConnect
     "ft_ompl.verification.dynamic",  # locks at speed: run-time recoveries seeded through OMPL
@@ -54,10 +54,11 @@ def _is_type_checking(node: ast.If) -> bool:
 
 class ImportGraph:
     """The imports of every module of a package, read with `ast`: {"top": names imported when
-    the module is imported, "function": inside functions}. Imports under `if TYPE_CHECKING:`
-    never run and are left out."""
+    the module is imported, "function": inside functions, "types": under `if TYPE_CHECKING:`,
+    for annotations only (they never run, so no depth below includes them unless asked)}."""
 
     def __init__(self, package: Path) -> None:
+        self.package = package
         self.modules = {_module_name(p, package): p for p in sorted(package.rglob("*.py"))}
         self.imports = {m: self._imports(m) for m in self.modules}
 
@@ -75,17 +76,18 @@ class ImportGraph:
 
     def _imports(self, module: str) -> dict[str, set[str]]:
         tree = ast.parse(self.modules[module].read_text(encoding="utf-8"))
-        out: dict[str, set[str]] = {"top": set(), "function": set()}
+        out: dict[str, set[str]] = {"top": set(), "function": set(), "types": set()}
 
         def visit(node: ast.AST, where: str) -> None:
             for child in ast.iter_child_nodes(node):
                 if isinstance(child, ast.If) and _is_type_checking(child):
-                    for sub in child.orelse:
-                        visit(sub, where)
+                    visit(ast.Module(body=child.body, type_ignores=[]), "types")
+                    visit(ast.Module(body=child.orelse, type_ignores=[]), where)
                     continue
                 if isinstance(child, (ast.Import, ast.ImportFrom)):
                     out[where].update(self._targets(child, module))
-                inner = "function" if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)) else where
+                inner = "function" if where != "types" and isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef,
+                                                                              ast.Lambda)) else where
                 visit(child, inner)
 
         visit(tree, "top")
@@ -101,38 +103,57 @@ class ImportGraph:
         return {t for w in where for n in self.imports[module][w] if (t := self.internal(n)) is not None and t != module}
 
     def cycles(self, where: tuple[str, ...] = ("top", "function")) -> list[list[str]]:
-        """Strongly connected groups of more than one module (Tarjan), following the explicit
-        imports at the given depths; the implicit import of a parent package is not an edge
-        (Python has started it before the module that imports it back)."""
-        graph = {m: sorted(self.edges(m, where)) for m in self.modules}
-        index: dict[str, int] = {}
-        low: dict[str, int] = {}
-        stack: list[str] = []
-        found: list[list[str]] = []
+        """Strongly connected groups of more than one module, following the explicit imports at
+        the given depths; the implicit import of a parent package is not an edge (Python has
+        started it before the module that imports it back)."""
+        return _strongly_connected({m: sorted(self.edges(m, where)) for m in self.modules})
 
-        def strongconnect(v: str) -> None:
-            index[v] = low[v] = len(index)
-            stack.append(v)
-            for w in graph[v]:
-                if w not in index:
-                    strongconnect(w)
-                    low[v] = min(low[v], low[w])
-                elif w in stack:
-                    low[v] = min(low[v], index[w])
-            if low[v] == index[v]:
-                comp = []
-                while True:
-                    w = stack.pop()
-                    comp.append(w)
-                    if w == v:
-                        break
-                if len(comp) > 1:
-                    found.append(sorted(comp))
+    def folder(self, module: str) -> str:
+        """The layer a module belongs to: its folder under the package (`ft_ompl.methods.lazy.ompl`
+        -> `methods`), or the module itself when it sits at the package's root."""
+        parts = module.split(".")
+        return parts[1] if len(parts) > 1 and (self.package / parts[1]).is_dir() else module
 
-        for v in graph:
-            if v not in index:
-                strongconnect(v)
-        return found
+    def folder_cycles(self, where: tuple[str, ...] = ("top", "function", "types")) -> list[list[str]]:
+        """Strongly connected groups of more than one folder (type-only imports included: a
+        folder that names another's types depends on it as much)."""
+        graph: dict[str, set[str]] = {}
+        for m in self.modules:
+            graph.setdefault(self.folder(m), set()).update(
+                f for t in self.edges(m, where) if (f := self.folder(t)) != self.folder(m))
+        return _strongly_connected({f: sorted(ts) for f, ts in graph.items()})
+
+
+def _strongly_connected(graph: dict[str, list[str]]) -> list[list[str]]:
+    """Tarjan's strongly connected components of more than one node, each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def strongconnect(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                strongconnect(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                found.append(sorted(comp))
+
+    for v in graph:
+        if v not in index:
+            strongconnect(v)
+    return found
 
 
 GRAPH = ImportGraph(PACKAGE)
@@ -181,6 +202,28 @@ def test_no_import_cycle_at_any_depth():
     """No module imports one that imports it back, whether the imports run when a module is
     imported or inside a function (a function-level import only delays the cycle)."""
     assert not GRAPH.cycles(), f"import cycles: {GRAPH.cycles()}"
+
+
+def test_no_cycle_between_folders():
+    """Each folder is one layer (docs/design.md §17): no folder imports, through any chain and
+    counting imports for annotations only, a folder that imports it back."""
+    assert not GRAPH.folder_cycles(), f"folder cycles: {GRAPH.folder_cycles()}"
+
+
+def test_the_folder_check_sees_type_only_imports(tmp_path):
+    """The check itself: two folders tied by a module-level import one way and an import for
+    annotations only the other way are a cycle of folders, though no cycle of modules."""
+    pkg = tmp_path / "pkg"
+    for folder in ("low", "high"):
+        (pkg / folder).mkdir(parents=True)
+        (pkg / folder / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text("")
+    (pkg / "high" / "a.py").write_text("from pkg.low.b import g\n")
+    (pkg / "low" / "b.py").write_text("def g():\n    return 1\n")
+    assert ImportGraph(pkg).folder_cycles() == []
+    (pkg / "low" / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from pkg.high.a import g\n")
+    assert ImportGraph(pkg).cycles() == []
+    assert ImportGraph(pkg).folder_cycles() == [["high", "low"]]
 
 
 def test_the_cycle_check_sees_function_level_imports(tmp_path):
