@@ -124,6 +124,43 @@ def test_null_basis_rank_threshold():
     assert small_linalg.null_basis(np.zeros((2, 3))).shape == (3, 3)
 
 
+@settings(max_examples=80, deadline=None)
+@given(st.integers(min_value=1, max_value=7), st.integers(min_value=1, max_value=4), st.data())
+def test_null_spaces_span_the_svd_null_space(n, r, data):
+    """A batch of (k, n) matrices of rank n − r, with k rows from n − r (independent) to n − r + 2
+    (zero or repeated rows anywhere, like the axis task's six rows of rank five) and any scale:
+    each basis is r
+    orthonormal columns that the matrix maps to zero and that span numpy's last r right singular
+    vectors. At lower rank (a singular configuration) the columns still lie in the null space."""
+    from ft_ompl.kernels.entries import null_spaces
+
+    m = n - r
+    if m < 0:
+        return
+    extra = data.draw(st.integers(min_value=0 if m else 1, max_value=2))
+    rank = data.draw(st.sampled_from([m, max(m - 1, 0)]))
+    rng = np.random.default_rng(data.draw(SEEDS))
+
+    def dependent_rows() -> np.ndarray:
+        # m rows of the rank, and `extra` rows that add nothing (zero, or a multiple of a row),
+        # anywhere: a tool axis along a base axis zeroes one of the axis task's tilt rows
+        rows = list(_with_rank(rng, max(m, 1), n, rank, scale=rng.uniform(1e-3, 1e3)))
+        for _ in range(extra):
+            rows.insert(int(rng.integers(0, len(rows) + 1)),
+                        rng.uniform(-2, 2) * rows[int(rng.integers(0, len(rows)))] * rng.integers(0, 2))
+        return np.array(rows)
+
+    a = np.stack([dependent_rows() for _ in range(5)])
+    basis = null_spaces(a, r)
+    assert basis.shape == (5, n, r)
+    for jac, b in zip(a, basis):
+        np.testing.assert_allclose(b.T @ b, np.eye(r), atol=1e-12)
+        np.testing.assert_allclose(jac @ b, 0.0, atol=1e-12 * max(1.0, np.abs(jac).max()))
+        if rank == m:
+            expected = np.linalg.svd(jac, full_matrices=True)[2][m:]
+            np.testing.assert_allclose(_projector(b.T), _projector(expected), atol=1e-10)
+
+
 def _cofactor_vector(jac):
     n = jac.shape[1]
     return np.array([(-1) ** i * np.linalg.det(np.delete(jac, i, axis=1)) for i in range(n)])

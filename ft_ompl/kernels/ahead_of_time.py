@@ -113,6 +113,7 @@ def _signature_specs() -> dict[str, list[str]]:
         "neighbours.close_pairs": ["F2 B1 f8"],
         "neighbours.sample_grid": ["F2 B1 f8"],
         "neighbours.near_grid": ["F2 I1 I1 F1 F1 I1 I1 I1 I1 F2 B1 f8"],
+        "small_linalg.null_spaces": ["F3 i8"],
     }
     for kernel, own in _OWN.items():
         specs[f"collision.{kernel}"] = [f"{own} {_points(planar, extra)} {_scene(pairs, caps, boxes)}"

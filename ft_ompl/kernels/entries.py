@@ -7,8 +7,8 @@ from __future__ import annotations
 from ft_ompl.kernels.ahead_of_time import Entry
 
 __all__ = ["trace_run", "initial_tangent", "limit_crossing", "near_polyline", "chain_frames_batch",
-           "robot_points_batch", "greedy_keep", "close_pairs", "sample_grid", "near_grid", "states_clearance",
-           "states_link_clearance", "paths_free", "monotone_paths_free"]
+           "robot_points_batch", "greedy_keep", "close_pairs", "sample_grid", "near_grid", "null_spaces",
+           "states_clearance", "states_link_clearance", "paths_free", "monotone_paths_free"]
 
 trace_run = Entry("chain.trace_run")
 initial_tangent = Entry("chain.initial_tangent")
@@ -20,6 +20,7 @@ greedy_keep = Entry("neighbours.greedy_keep")
 close_pairs = Entry("neighbours.close_pairs")
 sample_grid = Entry("neighbours.sample_grid")
 near_grid = Entry("neighbours.near_grid")
+null_spaces = Entry("small_linalg.null_spaces")
 states_clearance = Entry("collision.states_clearance")
 states_link_clearance = Entry("collision.states_link_clearance")
 paths_free = Entry("collision.paths_free")

@@ -15,6 +15,8 @@ compiling, most of it in these wrappers).
 - `null_basis`: an orthonormal basis of the right null space of a (m, n) matrix, by one-sided
   (Hestenes) Jacobi SVD; rank as `np.linalg.svd` callers count it: singular values above
   1e-8 · s_max.
+- `null_spaces`: bases of the null spaces of a batch of Jacobians of known nullity r, by
+  Householder QR with column pivoting (the self-motion set sampler's, for r >= 2).
 
 Results agree with numpy.linalg to rounding (the order of the floating-point operations differs
 from LAPACK's, so not bit for bit); tested in tests/test_small_linalg.py.
@@ -25,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["dot", "dist2", "lu_factor", "lu_solve", "lu_det", "det_into", "null_basis", "RANK_RTOL"]
+__all__ = ["dot", "dist2", "lu_factor", "lu_solve", "lu_det", "det_into", "null_basis", "null_spaces", "RANK_RTOL"]
 
 RANK_RTOL = 1e-8  # singular values at most RANK_RTOL · s_max count as zero (null_basis)
 _JACOBI_TOL = 1e-15  # columns are orthogonal when |a_p · a_q| <= tol · |a_p| |a_q|
@@ -205,3 +207,75 @@ def null_basis(a):
                 basis[r, i] = v[i, j]
             r += 1
     return basis
+
+
+@njit(cache=True)
+def null_spaces(jac, r):
+    """(N, n, r): for each matrix of `jac` (N, k, n) whose rows span at most n − r dimensions,
+    an orthonormal basis (columns) of its right null space — the span of the last r right
+    singular vectors of `np.linalg.svd`, in another basis. The self-motion set sampler
+    (`ft_ompl.selfmotion.sets`) steps along these for thousands of Jacobians each round.
+
+    Householder QR with column pivoting of Jᵀ (n, k), n − r steps: each step takes the column
+    with the longest part below the rows done, so the first n − r columns of Q span the rows of
+    J (k may exceed n − r when rows are dependent, as the axis task's six rows of rank five), and
+    Q's last r columns, orthonormal by construction, are orthogonal to them. A step whose columns
+    are all done (zero below) reflects nothing. About 1,000 flops for a 6 × 7 Jacobian, against
+    a full SVD's U and V."""
+    count, k, n = jac.shape
+    m = n - r
+    steps = min(m, k)
+    out = np.empty((count, n, r))
+    a = np.empty((n, k))
+    hv = np.zeros((max(steps, 1), n))
+    beta = np.zeros(max(steps, 1))
+    e = np.empty(n)
+    for s in range(count):
+        for i in range(n):
+            for j in range(k):
+                a[i, j] = jac[s, j, i]
+        for j in range(steps):
+            best, best_norm = j, -1.0
+            for c in range(j, k):
+                t = 0.0
+                for i in range(j, n):
+                    t += a[i, c] * a[i, c]
+                if t > best_norm:
+                    best, best_norm = c, t
+            if best != j:
+                for i in range(n):
+                    a[i, j], a[i, best] = a[i, best], a[i, j]
+            beta[j] = 0.0
+            if best_norm <= 0.0:
+                continue
+            x0 = a[j, j]
+            v0 = x0 + (np.sqrt(best_norm) if x0 >= 0.0 else -np.sqrt(best_norm))
+            for i in range(j):
+                hv[j, i] = 0.0
+            hv[j, j] = v0
+            for i in range(j + 1, n):
+                hv[j, i] = a[i, j]
+            beta[j] = 2.0 / (v0 * v0 + best_norm - x0 * x0)
+            for c in range(j, k):
+                d = 0.0
+                for i in range(j, n):
+                    d += hv[j, i] * a[i, c]
+                d *= beta[j]
+                for i in range(j, n):
+                    a[i, c] -= d * hv[j, i]
+        for col in range(r):  # Q e_(m + col) = H_0 (H_1 (... H_(steps-1) e_(m + col)))
+            for i in range(n):
+                e[i] = 0.0
+            e[m + col] = 1.0
+            for j in range(steps - 1, -1, -1):
+                if beta[j] == 0.0:
+                    continue
+                d = 0.0
+                for i in range(j, n):
+                    d += hv[j, i] * e[i]
+                d *= beta[j]
+                for i in range(j, n):
+                    e[i] -= d * hv[j, i]
+            for i in range(n):
+                out[s, i, col] = e[i]
+    return out

@@ -38,7 +38,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ft_ompl.angles import TWO_PI, circle_union_length, nearest_representative, union_length
-from ft_ompl.kernels.entries import close_pairs, greedy_keep, near_grid, sample_grid
+from ft_ompl.kernels.entries import close_pairs, greedy_keep, near_grid, null_spaces, sample_grid
 from ft_ompl.robot.kinematics import TaskPoint, jacobians_batch, solve_ik_batch, task_errors_batch
 from ft_ompl.robot.model import Robot, TaskKind
 from ft_ompl.selfmotion.manifolds import discover_seeds
@@ -95,11 +95,9 @@ def task_jacobians(robot: Robot, q: np.ndarray) -> np.ndarray:
 
 
 def null_bases(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """(N, n, r) orthonormal bases of the task Jacobians' null spaces (the last r right singular
-    vectors)."""
-    jac = task_jacobians(robot, q)
-    _, _, vt = np.linalg.svd(jac, full_matrices=True)
-    return vt[:, robot.m:, :].transpose(0, 2, 1)
+    """(N, n, r) orthonormal bases of the task Jacobians' null spaces (the span of the last r
+    right singular vectors; compiled, `kernels.small_linalg.null_spaces`)."""
+    return null_spaces(np.ascontiguousarray(task_jacobians(robot, q), dtype=float), robot.r)
 
 
 def circular_range(values: np.ndarray, gap: float) -> tuple[float, float]:
