@@ -133,7 +133,11 @@ def test_unreachable_and_blocked_scenarios_get_a_status_not_an_exception():
         assert plan(far, method).status is PlanStatus.UNREACHABLE
     # Within reach of the links but not of the joint limits.
     limited = _planar([-150, 0], physical_limits_deg=[[-30, 30], [-30, 30], [-30, 30]])
-    assert plan(limited).status is PlanStatus.UNREACHABLE
+    result = plan(limited)
+    assert result.status is PlanStatus.UNREACHABLE
+    # the reason says what the search found, not that no solution exists (here the planar 3R's
+    # closed form; other arms search from random IK seeds)
+    assert result.reason == "no inverse-kinematics solution of the start was found within the limits"
     # The whole start manifold is in collision (a disk over the base).
     blocked = _planar([100, 50], obstacles=[((0, 0), 30)])
     result = plan(blocked)

@@ -43,7 +43,7 @@ class PlanStatus(str, enum.Enum):
     CERTIFIED = "certified"  # a failure surface was found: the plan is failure tolerant
     NO_SURFACE = "no_surface"  # the necessary condition held but no surface was found
     NO_FEASIBLE_START = "no_feasible_start"  # no free start sample satisfies the necessary condition
-    UNREACHABLE = "unreachable"  # the start or goal has no self-motion manifold (no IK solution)
+    UNREACHABLE = "unreachable"  # no IK solution of the start or goal was found (a proof only in closed form)
     UNPROTECTED = "unprotected"  # a plain path (e.g. RRTConnect) without a failure-tolerance certificate
     NO_PATH = "no_path"  # a plain planner found no path
     NO_TOLERANT_PATH = "no_tolerant_path"  # the fixed-path baseline (pk) found no failure-tolerant joint path

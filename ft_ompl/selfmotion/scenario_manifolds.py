@@ -68,7 +68,7 @@ class ScenarioManifolds:
         if self.start.reachable and self.goal.reachable:
             return None
         which = "start" if not self.start.reachable else "goal"
-        return f"the {which} has no inverse-kinematics solution within the limits"
+        return f"no inverse-kinematics solution of the {which} was found within the limits"
 
 
 def scenario_manifolds(scenario: Scenario, validator: PathValidator,

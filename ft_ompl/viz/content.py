@@ -405,9 +405,9 @@ def view_content(scenario: Scenario, result=None, *, source: str = "<result>", f
         if goal_config is None:
             goal_config = _ik_configuration(scenario, scenario.goal, start_config, scenario.planner.seed + 1)
         if start_config is None:
-            notes.append("the start has no inverse-kinematics solution within the limits")
+            notes.append("no inverse-kinematics solution of the start was found within the limits")
         if goal_config is None:
-            notes.append("the goal has no inverse-kinematics solution within the limits")
+            notes.append("no inverse-kinematics solution of the goal was found within the limits")
     fv = None
     if path is not None and len(path) >= 2:
         if lock_at_speed is not None:

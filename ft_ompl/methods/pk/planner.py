@@ -194,8 +194,8 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
     "blocked" — some path point has no free posture; "intolerant" — free postures but none
     acceptable; "disconnected" — acceptable postures everywhere but no continuous acceptable
     motion joins them; "validation" — repairs exhausted), `budget_exhausted` (`pk_failure` "time limit":
-    the time limit ran out first), or `unreachable` (some
-    path point has no inverse-kinematics solution). The backward pass stops at the first path
+    the time limit ran out first), or `unreachable` (no inverse-kinematics solution was found
+    for some path point). The backward pass stops at the first path
     point without acceptable postures (`pk_blocked_at`: its fraction along the path)."""
     t_start = time.perf_counter()
     options = options or PKOptions()
@@ -248,7 +248,8 @@ def plan_pk(scenario: Scenario, *, validator: PathValidator | None = None, shoul
         t1 = time.perf_counter()
         timings["preimages"] += 1e3 * (t1 - t0)
         if len(pre) == 0:
-            return finish(PlanStatus.UNREACHABLE, f"path point {k} of {P} has no inverse-kinematics solution", "unreachable")
+            return finish(PlanStatus.UNREACHABLE, f"no inverse-kinematics solution of path point {k} of {P} was found",
+                          "unreachable")
         if stop():  # the preimage took the rest of the budget
             return finish(PlanStatus.BUDGET_EXHAUSTED, "time limit reached", "time limit")
         if k == P - 1:
