@@ -114,11 +114,12 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
-def axis_error(tool: np.ndarray, axis: np.ndarray) -> np.ndarray:
+def axis_error(tool: np.ndarray, axis: np.ndarray, *,
+               basis: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(..., 2) error of tool-axis directions (..., 3) against a target axis: -(b1·t, b2·t),
     zero where t is along the axis, and also where it points the opposite way (not a solution:
-    see `axis_facing`)."""
-    b1, b2 = axis_basis(axis)
+    see `axis_facing`). `basis`: the axis's `axis_basis`, when the caller already has it."""
+    b1, b2 = axis_basis(axis) if basis is None else basis
     return -np.stack([tool @ b1, tool @ b2], axis=-1)
 
 
@@ -457,7 +458,8 @@ def solve_ik_batch(
     err_norm = np.full(len(q), np.inf)
     if robot.task is TaskKind.AXIS:
         tool_axis = np.asarray(robot.tool_axis)
-        basis = np.stack(axis_basis(target.axis))  # (2, 3)
+        target_basis = axis_basis(target.axis)
+        basis = np.stack(target_basis)  # (2, 3)
     for _ in range(max_iterations + 1):
         idx = np.nonzero(active)[0]
         if idx.size == 0:
@@ -471,7 +473,7 @@ def solve_ik_batch(
         elif robot.task is TaskKind.AXIS:
             tool = rot @ tool_axis
             tilt = cross3(tool[:, None, :], basis[None, :, :])  # (N, 2, 3): (t × b_k)
-            err = np.concatenate([err, -np.stack([tool @ basis[0], tool @ basis[1]], axis=-1)], axis=1)  # axis_error
+            err = np.concatenate([err, axis_error(tool, target.axis, basis=target_basis)], axis=1)
             jac = np.concatenate([jac[:, :3], tilt @ jac[:, 3:]], axis=1)
         if rows is not None:
             jac[np.arange(idx.size), :, rows[idx]] = 0.0
