@@ -7,7 +7,7 @@ close (the thinning of every round) and which pairs of the whole set lie within 
 distance (its components). A KD-tree would be rebuilt every round over every kept sample and
 traversed in seven dimensions, for a set that is only two-dimensional.
 
-Here the samples are binned instead on a grid over three of the joints (`_grid`: those whose
+Here the samples are binned instead on a grid over three of the joints (`sample_grid`: those whose
 values fill the most cells), with cells at least as wide as the query distance: two points within
 it lie in the same or neighbouring cells of every joint, so a query compares a point only with
 the samples of its 27 neighbouring cells (fewer for a joint with one or two cells), and then
@@ -89,9 +89,10 @@ def _cell_unclamped(x, wraps, lo, per, cells):
 
 
 @njit(cache=True)
-def _grid(q, wraps, distance):
-    """The grid of the samples q (N, n): (joints (3,) int64, -1 for a dimension left out; cells
-    (3,) per dimension; lo (3,) and per (3,), the cells per radian; a hash table of the occupied cells'
+def sample_grid(q, wraps, distance):
+    """The grid of the samples q (N, n), for `close_pairs` and `near_grid` queries within
+    `distance` or less: (joints (3,) int64, -1 for a dimension left out; cells (3,) per
+    dimension; lo (3,) and per (3,), the cells per radian; a hash table of the occupied cells'
     keys (T,) and, per slot, the cell's index (T,); starts (U + 1,) where each cell begins in
     `order` (N,), the samples grouped by cell in index order). The three joints are those whose
     values fill the most cells of the query distance (counted on at most 4,096 samples: the
@@ -203,7 +204,7 @@ def _neighbour_cells(q, i, joints, wraps, lo, per, cells, out, first, count):
 def close_pairs(q, wraps, distance):
     """(P, 2) int64, every pair i < j of rows of q (N, n) within `distance` (max-norm; on the
     circle for the joints where `wraps`), in no particular order."""
-    joints, cells, lo, per, table, index, starts, order = _grid(q, wraps, distance)
+    joints, cells, lo, per, table, index, starts, order = sample_grid(q, wraps, distance)
     out = np.empty((max(16, 4 * len(q)), 2), np.int64)
     n_out = 0
     near, first, count = np.empty(27, np.int64), np.empty((3, 3), np.int64), np.empty(3, np.int64)
@@ -229,13 +230,6 @@ def close_pairs(q, wraps, distance):
                         out[n_out, 0], out[n_out, 1] = min(i, j), max(i, j)
                         n_out += 1
     return out[:n_out].copy()
-
-
-@njit(cache=True)
-def sample_grid(samples, wraps, distance):
-    """The grid of samples (N, n) for `near_grid` queries within `distance` or less: the tuple
-    of `_grid`."""
-    return _grid(samples, wraps, distance)
 
 
 @njit(cache=True)

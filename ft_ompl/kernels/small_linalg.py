@@ -227,7 +227,7 @@ def null_spaces(jac, r):
     steps = min(m, k)
     out = np.empty((count, n, r))
     a = np.empty((n, k))
-    hv = np.zeros((max(steps, 1), n))
+    hv = np.empty((max(steps, 1), n))
     beta = np.zeros(max(steps, 1))
     e = np.empty(n)
     for s in range(count):
@@ -250,9 +250,7 @@ def null_spaces(jac, r):
                 continue
             x0 = a[j, j]
             v0 = x0 + (np.sqrt(best_norm) if x0 >= 0.0 else -np.sqrt(best_norm))
-            for i in range(j):
-                hv[j, i] = 0.0
-            hv[j, j] = v0
+            hv[j, j] = v0  # rows below j only: every use of hv[j] reads i >= j
             for i in range(j + 1, n):
                 hv[j, i] = a[i, j]
             beta[j] = 2.0 / (v0 * v0 + best_norm - x0 * x0)

@@ -79,7 +79,6 @@ class SampleGrid:
         return near_grid(self.samples, *self._grid, np.ascontiguousarray(q, dtype=float), self.wraps, float(distance))
 
 
-
 def task_jacobians(robot: Robot, q: np.ndarray) -> np.ndarray:
     """(N, m, n) task Jacobians whose null space is the self-motion tangent: position rows, and
     for pose tasks the angular rows, for axis tasks the two tilt rows of the tool axis."""
