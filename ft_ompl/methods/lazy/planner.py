@@ -2,9 +2,11 @@
 
 `plan_lazy` repeats, until a candidate is certified or the termination condition fires:
 
-1. a candidate path by OMPL's RRTConnect from the free start samples to the goal manifold under
-   the necessary-condition checker (`FailureToleranceValidityChecker`) that also rejects every
-   forbidden ball (`ForbiddenBalls`), simplified by OMPL's path simplifier under the same checks;
+1. a candidate path: a straight one between start and goal samples, else by OMPL's RRTConnect
+   from the free start samples to the goal manifold under the necessary-condition checker
+   (`FailureToleranceValidityChecker`) that also rejects every forbidden ball (`ForbiddenBalls`),
+   in the box of the condition's intervals that holds the most start-goal pairs
+   (`_admissible_box`), simplified by OMPL's path simplifier under the same checks;
 2. densified at the collision resolution, every state checked for recoverability after a lock
    of every failure-prone joint (`ft_ompl.methods.lazy.check.RecoverabilityCheck`; its replans are
    RRTConnect in the reduced space, `reduced_setup`, each within `LazyOptions.recovery_time`
@@ -14,8 +16,8 @@
 
 A certified candidate is the nominal path of a `LazyPlan` (`ft_ompl.methods.lazy.certificate`). Statuses:
 `certified`; `no_feasible_start` (no free start sample meets the necessary condition);
-`no_tolerant_path` (RRTConnect found no candidate around the balls, or every feasible start lies
-in one); `budget_exhausted` (the budget ran out before a candidate was certified).
+`no_tolerant_path` (no start and goal sample share a box, so no candidate exists; RRTConnect found
+no candidate around the balls; or every feasible start lies in one); `budget_exhausted` (the budget ran out before a candidate was certified).
 
 `LazyRecoverabilityPlanner` is the OMPL `Planner` around it (like `FailureSurfacePlanner`).
 """
@@ -136,6 +138,64 @@ class _CandidateChecker(FailureToleranceValidityChecker):
         return bool(self.admissible(q)[0] and self.validator.states_valid(q)[0])
 
 
+_NO_BOX = "no box"
+_NO_BOX_REASON = ("no path from a start sample to a goal sample keeps the necessary condition at every state: "
+                  "for every pair, some limited failure-prone joint has its two values in intervals of the "
+                  "condition more than a resolution apart")
+
+
+def _admissible_box(checker: _CandidateChecker, bounds: np.ndarray, starts: np.ndarray, goals: np.ndarray,
+                    gap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | str | None:
+    """Bounds (n, 2) of the box the candidate search runs in, and which starts and goals lie in
+    it; None if the condition leaves every start-goal pair possible in the whole space;
+    `_NO_BOX` if it leaves none.
+
+    The necessary condition is a product over the failure-prone joints: each joint's value in
+    the union of the goal arcs' ranges for it. A candidate's states are at most `gap` (the
+    resolution) apart in every joint and each must pass the condition, so a limited joint stays
+    in one interval of that union, intervals closer than `gap` merged: a candidate joins a start
+    and a goal whose values share the interval of every such joint, and it lies in the box of
+    those intervals, where every configuration passes the condition. If no start shares a box
+    with any goal, no candidate exists (the caller says so instead of searching until the budget
+    ends). Sampling the box instead of the whole space matters on arms with tight limits, where
+    the condition leaves a sliver (a Panda elbow interval of 7° of its 172°). Of the boxes that
+    hold a start and a goal, the one with the most (start, goal) pairs. Wrapping joints keep
+    their bounds (their intervals are arcs of a circle)."""
+    limited = [f for f, j in enumerate(checker._joints) if not checker._wrap[f]]
+    if not limited or not len(starts) or not len(goals) or not len(checker._lo):
+        return None
+    box = np.array(bounds, dtype=float)
+    keys = []
+    pieces = []
+    for f in limited:
+        j = checker._joints[f]
+        order = np.argsort(checker._lo[:, f], kind="stable")
+        merged: list[list[float]] = []
+        for lo, span in zip(checker._lo[order, f], checker._span[order, f]):
+            if merged and lo <= merged[-1][1] + gap:
+                merged[-1][1] = max(merged[-1][1], lo + span)
+            else:
+                merged.append([float(lo), float(lo + span)])
+        edges = np.array(merged)
+        pieces.append(edges)
+        # The interval holding each value (every start and goal passes the condition, so one does).
+        keys.append([np.searchsorted(edges[:, 0], q[:, j], side="right") - 1 for q in (starts, goals)])
+    start_keys = np.stack([k[0] for k in keys], axis=1)
+    goal_keys = np.stack([k[1] for k in keys], axis=1)
+    found, inverse, counts = np.unique(np.vstack([start_keys, goal_keys]), axis=0, return_inverse=True,
+                                       return_counts=True)
+    inverse = inverse.reshape(-1)
+    in_starts = np.bincount(inverse[: len(starts)], minlength=len(found))
+    pairs = in_starts * (counts - in_starts)
+    if pairs.max() == 0:
+        return _NO_BOX
+    best = found[int(np.argmax(pairs))]
+    for f, edges, piece in zip(limited, pieces, best):
+        j = checker._joints[f]
+        box[j] = (max(box[j, 0], edges[piece, 0]), min(box[j, 1], edges[piece, 1]))
+    return box, (start_keys == best).all(axis=1), (goal_keys == best).all(axis=1)
+
+
 class _CandidateMotion(MonotonicMotionValidator):
     """The motion validator of candidate paths: every state at the resolution admissible
     (`_CandidateChecker.admissible`), tested coarse to fine (most motions a tree planner tries
@@ -153,6 +213,17 @@ class _CandidateMotion(MonotonicMotionValidator):
             if not self.checker.admissible(dense[::stride]).all():
                 return False
         return bool(self.core.check_motion(a, b))
+
+
+def _candidate_space(bounds: np.ndarray, validator: PathValidator, arcs, failure_prone,
+                     balls: ForbiddenBalls) -> tuple[ob.SpaceInformation, _CandidateChecker]:
+    """The space candidates are searched in (joint bounds (n, 2)) under the candidate checks."""
+    si = ob.SpaceInformation(joint_space(bounds))
+    checker = _CandidateChecker(si, validator, arcs, failure_prone, balls)
+    si.setStateValidityChecker(checker)
+    si.setMotionValidator(_CandidateMotion(si, validator, checker))
+    si.setup()
+    return si, checker
 
 
 def _path_array(ss: og.SimpleSetup, dim: int) -> np.ndarray:
@@ -257,14 +328,9 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
     result = PlanResult(status=PlanStatus.NO_TOLERANT_PATH, method="lazy", scenario=scenario,
                         start_manifolds=start_manifolds, goal_manifolds=goal_manifolds)
     balls = ForbiddenBalls()
-    space = joint_space(joint_bounds(robot, center=np.vstack([starts, goals]) if len(starts) and len(goals) else None,
-                                     wrap_span=math.pi))
-    si = ob.SpaceInformation(space)
-    checker = _CandidateChecker(si, validator, goal_manifolds.arcs, robot.failure_prone, balls)
-    motion = _CandidateMotion(si, validator, checker)
-    si.setStateValidityChecker(checker)
-    si.setMotionValidator(motion)
-    si.setup()
+    bounds = joint_bounds(robot, center=np.vstack([starts, goals]) if len(starts) and len(goals) else None,
+                          wrap_span=math.pi)
+    si, checker = _candidate_space(bounds, validator, goal_manifolds.arcs, robot.failure_prone, balls)
     feasible = starts[checker.admissible(starts) & validator.states_valid(starts)] if len(starts) else starts
     goal_ok = goals[checker.admissible(goals)] if len(goals) else goals
     timings = {"candidates": 0.0, "checks": 0.0}
@@ -277,9 +343,6 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
         if cut:  # the sampled ranges fall short of the sets': not a proof that no start exists
             result.reason += f" (on samples of the {' and '.join(cut)} set truncated at the sample limit)"
     else:
-        ss = og.SimpleSetup(si)
-        goal = SelfMotionGoal(si, robot, scenario.goal, goal_ok, seed=scenario.planner.seed)
-        ss.setGoal(goal)
         ptc = ob.PlannerTerminationCondition(lambda: bool(should_stop()))
         targets = goal_manifolds if isinstance(goal_manifolds, SelfMotionSet) else goal_manifolds.manifolds
         check = RecoverabilityCheck(scenario, validator, targets,
@@ -297,12 +360,21 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
                     result.status = PlanStatus.NO_TOLERANT_PATH
                     result.reason = f"every feasible start lies in one of {len(balls)} forbidden ball(s)"
                     break
-                ss.clearStartStates()
-                for q in allowed:
-                    st = si.allocState()
+                box = _admissible_box(checker, bounds, allowed, goal_ok, res)
+                if box is _NO_BOX:
+                    result.status = PlanStatus.NO_TOLERANT_PATH
+                    result.reason = _NO_BOX_REASON + (f" outside {len(balls)} forbidden ball(s)" if len(balls) else "")
+                    break
+                search, ends = (si, (allowed, goal_ok)) if box is None else (
+                    _candidate_space(box[0], validator, goal_manifolds.arcs, robot.failure_prone, balls)[0],
+                    (allowed[box[1]], goal_ok[box[2]]))
+                ss = og.SimpleSetup(search)
+                ss.setGoal(SelfMotionGoal(search, robot, scenario.goal, ends[1], seed=scenario.planner.seed))
+                for q in ends[0]:
+                    st = search.allocState()
                     set_state(st, q)
                     ss.addStartState(st)
-                ss.setPlanner(og.RRTConnect(si))
+                ss.setPlanner(og.RRTConnect(search))
                 solved = ss.solve(ptc)
                 if not (bool(solved) and ss.haveExactSolutionPath()):
                     timings["candidates"] += time.perf_counter() - tc
@@ -313,7 +385,7 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
                 if options.simplify_time > 0:
                     ss.simplifySolution(options.simplify_time)
                 path = densify(_path_array(ss, robot.n), res)
-                ss.getProblemDefinition().clearSolutionPaths()
+                del ss
             else:
                 counters.straight_candidates += 1
             tk = time.perf_counter()
@@ -329,7 +401,6 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
                 break
             balls.add(path[outcome.failed_state], options.ball_radius, options.ball_growth)
             result.reason = f"last candidate unrecoverable at {outcome.reason}; budget ran out"
-        del ss, goal
     counters.forbidden_balls = len(balls)
     result.stats = counters.to_json()
     result.timings_ms = {"total": 1e3 * (time.perf_counter() - t0), "cpu": 1e3 * (time.process_time() - c0),

@@ -1,0 +1,128 @@
+"""Lazy recoverability's candidate box: the intervals of the necessary condition that a candidate
+path must stay in (ft_ompl.methods.lazy.planner._admissible_box), against a brute force, and
+the two answers it gives on the Panda's axis task: no candidate at all, or a search in the box."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ft_ompl.methods.lazy.planner import _NO_BOX, _NO_BOX_REASON, _admissible_box
+
+
+def _joined(a: float, b: float, intervals: np.ndarray, gap: float) -> bool:
+    """Brute force: a path from a to b whose steps are at most `gap` can keep its value inside
+    the union of the intervals (each value of a and b in one of them)."""
+    a, b = min(a, b), max(a, b)
+    reach = a
+    grown = True
+    while grown and reach < b:
+        grown = False
+        for lo, hi in intervals:
+            if lo <= reach + gap and hi > reach:
+                reach, grown = hi, True
+    return reach >= b
+
+
+@st.composite
+def _problem(draw):
+    joints = draw(st.integers(1, 3))
+    arcs = draw(st.integers(1, 4))
+    lo = np.array(draw(st.lists(st.lists(st.floats(-3.0, 2.5), min_size=joints, max_size=joints),
+                                min_size=arcs, max_size=arcs)))
+    span = np.array(draw(st.lists(st.lists(st.floats(0.0, 1.5), min_size=joints, max_size=joints),
+                                  min_size=arcs, max_size=arcs)))
+    gap = draw(st.sampled_from([0.0, 0.05, 0.3]))
+
+    def points(count):  # each joint's value inside one of the arcs' ranges (the condition holds)
+        out = np.empty((count, joints))
+        for i in range(count):
+            for f in range(joints):
+                a = draw(st.integers(0, arcs - 1))
+                out[i, f] = lo[a, f] + draw(st.floats(0.0, 1.0)) * span[a, f]
+        return out
+
+    return lo, span, gap, points(draw(st.integers(1, 5))), points(draw(st.integers(1, 5)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(_problem())
+def test_box_against_brute_force(problem):
+    lo, span, gap, starts, goals = problem
+    joints = lo.shape[1]
+    checker = SimpleNamespace(_joints=list(range(joints)), _wrap=np.zeros(joints, dtype=bool), _lo=lo, _span=span)
+    bounds = np.tile([-10.0, 10.0], (joints, 1))
+    intervals = [np.stack([lo[:, f], lo[:, f] + span[:, f]], axis=1) for f in range(joints)]
+    joined = np.array([[all(_joined(s[f], g[f], intervals[f], gap) for f in range(joints)) for g in goals]
+                       for s in starts])
+    out = _admissible_box(checker, bounds, starts, goals, gap)
+    if not joined.any():
+        assert out is _NO_BOX
+        return
+    box, in_s, in_g = out
+    # Brute force: the class of start i is the starts and goals joined to it; the box is a class
+    # with the most (start, goal) pairs.
+    same = np.array([[all(_joined(a[f], b[f], intervals[f], gap) for f in range(joints)) for b in starts]
+                     for a in starts])
+    best = max(int(same[i].sum()) * int(joined[i].sum()) for i in range(len(starts)))
+    assert int(in_s.sum()) * int(in_g.sum()) == best > 0
+    first = int(np.argmax(in_s))
+    assert (in_s == same[first]).all() and (in_g == joined[first]).all()
+    inside = lambda q: ((q >= box[:, 0]) & (q <= box[:, 1])).all(axis=-1)  # noqa: E731
+    assert (inside(starts) == in_s).all() and (inside(goals) == in_g).all()
+    if gap == 0.0:  # then every configuration of the box passes the condition
+        rng = np.random.default_rng(0)
+        q = rng.uniform(box[:, 0], box[:, 1], (200, joints))
+        per_joint = ((q[:, None, :] >= lo) & (q[:, None, :] <= lo + span)).any(axis=1)
+        assert per_joint.all()
+
+
+def test_wrapping_joints_keep_the_whole_space():
+    checker = SimpleNamespace(_joints=[0], _wrap=np.array([True]), _lo=np.array([[0.0]]), _span=np.array([[0.5]]))
+    assert _admissible_box(checker, np.array([[-4.0, 4.0]]), np.array([[0.1]]), np.array([[0.4]]), 0.01) is None
+
+
+@pytest.fixture(scope="module")
+def panda_axis_scenes():
+    from ft_ompl.study.runners import _scene
+    from ft_ompl.study.scenarios import StudySpec
+
+    identity = StudySpec(counts=(0,), per_count=1, seed=0, methods=("lazy",), robot="panda", task="axis",
+                         injections=0).identity()
+    return lambda index: _scene(identity, 0, index)[0]
+
+
+def test_no_candidate_is_a_definite_answer(panda_axis_scenes):
+    """Study scene (0, 22): the start and goal samples share no box, so lazy answers at once
+    instead of searching until its budget ends (it did, with the whole space sampled)."""
+    from ft_ompl.methods.run import plan
+
+    res = plan(panda_axis_scenes(22), "lazy", time_limit=30.0)
+    assert res.status.value == "no_tolerant_path", (res.status, res.reason)
+    assert res.reason == _NO_BOX_REASON
+
+
+def test_a_gap_below_the_resolution_is_stepped_over(panda_axis_scenes):
+    """Study scene (0, 33): joint 3's intervals are less than a resolution apart and the certified
+    candidate steps across them, so its two ends must share a box (else the early answer would
+    wrongly say no candidate exists); with the intervals merged without that tolerance they do not."""
+    from ft_ompl.methods.lazy.planner import ForbiddenBalls, _candidate_space
+    from ft_ompl.methods.run import plan
+    from ft_ompl.plans.validator import make_validator
+
+    scenario = panda_axis_scenes(33)
+    res = plan(scenario, "lazy", time_limit=30.0)
+    assert res.status.value == "certified", (res.status, res.reason)
+    path, resolution = res.path, scenario.planner.collision_resolution
+    bounds = np.tile([-4.0, 4.0], (scenario.robot.n, 1))
+    _, checker = _candidate_space(bounds, make_validator(scenario, conservative=False), res.goal_manifolds.arcs,
+                                  scenario.robot.failure_prone, ForbiddenBalls())
+    assert checker.tolerant(path).all()
+    ends = path[:1], path[-1:]
+    assert _admissible_box(checker, bounds, *ends, resolution) is not _NO_BOX
+    assert _admissible_box(checker, bounds, *ends, 0.0) is _NO_BOX
+
