@@ -23,6 +23,7 @@ FIXTURE = Path(__file__).parent / "fixtures" / "plan_digests.json"
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = 64  # arrays with at most this many numbers are kept whole
 COUNTER_RTOL = 1e-3  # work counters of 1,000 and more (see `mismatches`)
+DIGEST_TIME_LIMIT = 300.0  # s of wall-clock time per digested plan (see `plan_digest`)
 
 
 def _numeric(x) -> np.ndarray | None:
@@ -109,7 +110,11 @@ def plan_digest(scenario_file: str, method: str) -> dict:
     from ft_ompl.planfile.format import plan_to_json
     from ft_ompl.scenario.definition import load_scenario
 
-    data = plan_to_json(plan(load_scenario(ROOT / "scenarios" / scenario_file), method), full=True)
+    scenario = load_scenario(ROOT / "scenarios" / scenario_file)
+    # The digest is of the plan, not of the machine's speed: a budget no busy machine runs out of
+    # (pa10_forward takes 17 s of its 30 s alone, and ran out with four processes on two cores).
+    data = plan_to_json(plan(scenario, method, time_limit=max(DIGEST_TIME_LIMIT, scenario.planner.time_limit)),
+                        full=True)
     data.pop("scenario", None)  # the scenario's source text: compared by the scenario files themselves
     data.pop("layout", None)  # which layout was digested is fixed here (full), not content
     return digest(json.loads(json.dumps(data)))
