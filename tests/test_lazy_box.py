@@ -8,81 +8,118 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from ft_ompl.angles import TWO_PI
 from ft_ompl.methods.lazy.planner import _NO_BOX, _NO_BOX_REASON, _admissible_box
 
 
-def _joined(a: float, b: float, intervals: np.ndarray, gap: float) -> bool:
+def _joined_on_line(a: float, b: float, intervals: np.ndarray, gap: float) -> bool:
     """Brute force: a path from a to b whose steps are at most `gap` can keep its value inside
     the union of the intervals (each value of a and b in one of them)."""
     a, b = min(a, b), max(a, b)
     reach = a
     grown = True
-    while grown and reach < b:
+    while grown and reach < b - _ROUNDING:
         grown = False
         for lo, hi in intervals:
-            if lo <= reach + gap and hi > reach:
+            if lo <= reach + gap + _ROUNDING and hi > reach:
                 reach, grown = hi, True
-    return reach >= b
+    return reach >= b - _ROUNDING
+
+
+_ROUNDING = 1e-9  # the brute force's values are shifted by whole turns, which rounds
+
+
+def _joined(a: float, b: float, intervals: np.ndarray, gap: float, wrap: bool) -> bool:
+    """As `_joined_on_line`; on the circle, the line through copies of the intervals shifted by
+    whole turns, to some representative of b."""
+    if not wrap:
+        return _joined_on_line(a, b, intervals, gap)
+    copies = np.vstack([intervals + k * TWO_PI for k in range(-6, 7)])
+    return any(_joined_on_line(a, b + k * TWO_PI, copies, gap) for k in range(-4, 5))
 
 
 @st.composite
 def _problem(draw):
+    """Ranges and values on a grid of 1/64 rad (exact in binary, so the brute force's rounding
+    tolerance never joins values the method keeps apart), gaps likewise."""
     joints = draw(st.integers(1, 3))
     arcs = draw(st.integers(1, 4))
-    lo = np.array(draw(st.lists(st.lists(st.floats(-3.0, 2.5), min_size=joints, max_size=joints),
+    grid = lambda lo, hi: st.integers(lo, hi).map(lambda k: k / 64)  # noqa: E731
+    wrap = np.array(draw(st.lists(st.booleans(), min_size=joints, max_size=joints)))
+    lo = np.array(draw(st.lists(st.lists(grid(-192, 160), min_size=joints, max_size=joints),
                                 min_size=arcs, max_size=arcs)))
-    span = np.array(draw(st.lists(st.lists(st.floats(0.0, 1.5), min_size=joints, max_size=joints),
+    span = np.array(draw(st.lists(st.lists(grid(0, 160), min_size=joints, max_size=joints),
                                   min_size=arcs, max_size=arcs)))
-    gap = draw(st.sampled_from([0.0, 0.05, 0.3]))
+    gap = draw(st.sampled_from([0.0, 1 / 32, 5 / 16]))
 
     def points(count):  # each joint's value inside one of the arcs' ranges (the condition holds)
         out = np.empty((count, joints))
         for i in range(count):
             for f in range(joints):
                 a = draw(st.integers(0, arcs - 1))
-                out[i, f] = lo[a, f] + draw(st.floats(0.0, 1.0)) * span[a, f]
+                out[i, f] = lo[a, f] + draw(grid(0, 64)) * span[a, f]
+                if wrap[f]:  # any representative of it
+                    out[i, f] += TWO_PI * draw(st.integers(-1, 1))
         return out
 
-    return lo, span, gap, points(draw(st.integers(1, 5))), points(draw(st.integers(1, 5)))
+    return wrap, lo, span, gap, points(draw(st.integers(1, 5))), points(draw(st.integers(1, 5)))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(_problem())
 def test_box_against_brute_force(problem):
-    lo, span, gap, starts, goals = problem
+    wrap, lo, span, gap, starts, goals = problem
     joints = lo.shape[1]
-    checker = SimpleNamespace(_joints=list(range(joints)), _wrap=np.zeros(joints, dtype=bool), _lo=lo, _span=span)
+    checker = SimpleNamespace(_joints=list(range(joints)), _wrap=wrap, _lo=lo, _span=span,
+                              _full=wrap & (span >= TWO_PI))
     bounds = np.tile([-10.0, 10.0], (joints, 1))
     intervals = [np.stack([lo[:, f], lo[:, f] + span[:, f]], axis=1) for f in range(joints)]
-    joined = np.array([[all(_joined(s[f], g[f], intervals[f], gap) for f in range(joints)) for g in goals]
-                       for s in starts])
+
+    def joined(a, b):
+        return all(_joined(a[f], b[f], intervals[f], gap, wrap[f]) for f in range(joints))
+
+    def passes(q):  # the necessary condition with `tolerant`'s arithmetic, which lazy filters by
+        t = q[:, None, :] - lo
+        rel = np.where(wrap, np.mod(t, TWO_PI), t)
+        return (checker._full | ((rel >= 0) & (rel <= span))).any(axis=1).all(axis=1)
+
+    starts, goals = starts[passes(starts)], goals[passes(goals)]
+    assume(len(starts) and len(goals))
+    pair = np.array([[joined(s, g) for g in goals] for s in starts])
     out = _admissible_box(checker, bounds, starts, goals, gap)
-    if not joined.any():
+    if out is None:  # nothing tells the points apart: only wrapping joints, each one interval
+        assert wrap.all() and pair.all()
+        return
+    if not pair.any():
         assert out is _NO_BOX
         return
     box, in_s, in_g = out
     # Brute force: the class of start i is the starts and goals joined to it; the box is a class
     # with the most (start, goal) pairs.
-    same = np.array([[all(_joined(a[f], b[f], intervals[f], gap) for f in range(joints)) for b in starts]
-                     for a in starts])
-    best = max(int(same[i].sum()) * int(joined[i].sum()) for i in range(len(starts)))
+    same = np.array([[joined(a, b) for b in starts] for a in starts])
+    best = max(int(same[i].sum()) * int(pair[i].sum()) for i in range(len(starts)))
     assert int(in_s.sum()) * int(in_g.sum()) == best > 0
     first = int(np.argmax(in_s))
-    assert (in_s == same[first]).all() and (in_g == joined[first]).all()
-    inside = lambda q: ((q >= box[:, 0]) & (q <= box[:, 1])).all(axis=-1)  # noqa: E731
-    assert (inside(starts) == in_s).all() and (inside(goals) == in_g).all()
-    if gap == 0.0:  # then every configuration of the box passes the condition
+    assert (in_s == same[first]).all() and (in_g == pair[first]).all()
+    limited = ~wrap
+    inside = lambda q: ((q >= box[:, 0]) & (q <= box[:, 1]))[:, limited].all(axis=-1)  # noqa: E731
+    assert inside(starts[in_s]).all() and inside(goals[in_g]).all()
+    assert (box[wrap] == bounds[wrap]).all()  # a wrapping joint's bounds stay
+    if limited.all():  # the box alone then tells the class apart
+        assert (inside(starts) == in_s).all() and (inside(goals) == in_g).all()
+    if gap == 0.0:  # every configuration of the box passes the condition on the limited joints
         rng = np.random.default_rng(0)
         q = rng.uniform(box[:, 0], box[:, 1], (200, joints))
         per_joint = ((q[:, None, :] >= lo) & (q[:, None, :] <= lo + span)).any(axis=1)
-        assert per_joint.all()
+        assert per_joint[:, limited].all()
 
 
 def test_wrapping_joints_keep_the_whole_space():
-    checker = SimpleNamespace(_joints=[0], _wrap=np.array([True]), _lo=np.array([[0.0]]), _span=np.array([[0.5]]))
+    checker = SimpleNamespace(_joints=[0], _wrap=np.array([True]), _lo=np.array([[0.0]]), _span=np.array([[0.5]]),
+                              _full=np.array([[False]]))
     assert _admissible_box(checker, np.array([[-4.0, 4.0]]), np.array([[0.1]]), np.array([[0.4]]), 0.01) is None
 
 

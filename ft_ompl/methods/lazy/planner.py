@@ -30,6 +30,8 @@ import time
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from ft_ompl.angles import TWO_PI, torus_difference
 from ft_ompl.methods.lazy.certificate import LazyOptions, LazyPlan
@@ -140,60 +142,70 @@ class _CandidateChecker(FailureToleranceValidityChecker):
 
 _NO_BOX = "no box"
 _NO_BOX_REASON = ("no path from a start sample to a goal sample keeps the necessary condition at every state: "
-                  "for every pair, some limited failure-prone joint has its two values in intervals of the "
-                  "condition more than a resolution apart")
+                  "for every pair, some failure-prone joint has its two values in intervals of the condition "
+                  "more than a resolution apart")
+
+
+def _interval_labels(lo: np.ndarray, span: np.ndarray, wrap: bool, gap: float) -> np.ndarray:
+    """(A,) labels of arcs' ranges [lo, lo + span] of one joint, equal for ranges that overlap
+    or lie less than `gap` apart, directly or through others (on the circle for a wrapping joint)."""
+    if wrap:
+        near = (np.mod(lo[None, :] - lo[:, None], TWO_PI) <= span[:, None] + gap)  # b starts inside a (+ gap)
+    else:
+        near = (lo[None, :] >= lo[:, None]) & (lo[None, :] <= lo[:, None] + span[:, None] + gap)
+    return connected_components(csr_matrix(near | near.T), directed=False)[1]
 
 
 def _admissible_box(checker: _CandidateChecker, bounds: np.ndarray, starts: np.ndarray, goals: np.ndarray,
                     gap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | str | None:
     """Bounds (n, 2) of the box the candidate search runs in, and which starts and goals lie in
-    it; None if the condition leaves every start-goal pair possible in the whole space;
-    `_NO_BOX` if it leaves none.
+    it; None if the condition does not tell any starts or goals apart; `_NO_BOX` if it leaves no
+    start-goal pair.
 
     The necessary condition is a product over the failure-prone joints: each joint's value in
     the union of the goal arcs' ranges for it. A candidate's states are at most `gap` (the
-    resolution) apart in every joint and each must pass the condition, so a limited joint stays
-    in one interval of that union, intervals closer than `gap` merged: a candidate joins a start
-    and a goal whose values share the interval of every such joint, and it lies in the box of
-    those intervals, where every configuration passes the condition. If no start shares a box
-    with any goal, no candidate exists (the caller says so instead of searching until the budget
-    ends). Sampling the box instead of the whole space matters on arms with tight limits, where
-    the condition leaves a sliver (a Panda elbow interval of 7° of its 172°). Of the boxes that
-    hold a start and a goal, the one with the most (start, goal) pairs. Wrapping joints keep
-    their bounds (their intervals are arcs of a circle)."""
-    limited = [f for f, j in enumerate(checker._joints) if not checker._wrap[f]]
-    if not limited or not len(starts) or not len(goals) or not len(checker._lo):
+    resolution) apart in every joint and each must pass the condition, so every failure-prone
+    joint stays in one interval of that union (on the circle for a wrapping joint), intervals
+    at most `gap` apart merged. A candidate therefore joins a start and a goal whose values
+    share the interval of every such joint, and it lies in the box of those intervals, where
+    every configuration passes the condition. If no start shares a box with any goal, no
+    candidate exists (the caller says so instead of searching until the budget ends). Sampling
+    the box instead of the whole space matters on arms with tight limits, where the condition
+    leaves a sliver (a Panda elbow interval of 7° of its 172°). Of the boxes that hold a start
+    and a goal, the one with the most (start, goal) pairs. A wrapping joint's bounds stay as
+    they are: its interval tells starts and goals apart but is an arc of the circle."""
+    if not len(starts) or not len(goals) or not len(checker._lo):
         return None
+    points = np.vstack([starts, goals])
     box = np.array(bounds, dtype=float)
-    keys = []
-    pieces = []
-    for f in limited:
-        j = checker._joints[f]
-        order = np.argsort(checker._lo[:, f], kind="stable")
-        merged: list[list[float]] = []
-        for lo, span in zip(checker._lo[order, f], checker._span[order, f]):
-            if merged and lo <= merged[-1][1] + gap:
-                merged[-1][1] = max(merged[-1][1], lo + span)
-            else:
-                merged.append([float(lo), float(lo + span)])
-        edges = np.array(merged)
-        pieces.append(edges)
-        # The interval holding each value (every start and goal passes the condition, so one does).
-        keys.append([np.searchsorted(edges[:, 0], q[:, j], side="right") - 1 for q in (starts, goals)])
-    start_keys = np.stack([k[0] for k in keys], axis=1)
-    goal_keys = np.stack([k[1] for k in keys], axis=1)
-    found, inverse, counts = np.unique(np.vstack([start_keys, goal_keys]), axis=0, return_inverse=True,
-                                       return_counts=True)
+    keys, narrowed = [], []  # narrowed: (index, joint, column of keys, arc labels) of the limited joints
+    for f, j in enumerate(checker._joints):
+        labels = _interval_labels(checker._lo[:, f], checker._span[:, f], bool(checker._wrap[f]), gap)
+        if labels.max() == 0 and checker._wrap[f]:
+            continue  # one interval on the circle: nothing to tell apart, no bound to narrow
+        t = points[:, j, None] - checker._lo[:, f]  # (N, A), as in `tolerant`
+        rel = np.mod(t, TWO_PI) if checker._wrap[f] else t
+        inside = checker._full[:, f] | ((rel >= 0) & (rel <= checker._span[:, f]))
+        # Every start and goal passes the condition, so some arc holds each value.
+        keys.append(labels[np.argmax(inside, axis=1)])
+        if not checker._wrap[f]:
+            narrowed.append((f, j, len(keys) - 1, labels))
+    if not keys:
+        return None
+    keys = np.stack(keys, axis=1)
+    found, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
     in_starts = np.bincount(inverse[: len(starts)], minlength=len(found))
     pairs = in_starts * (counts - in_starts)
     if pairs.max() == 0:
         return _NO_BOX
-    best = found[int(np.argmax(pairs))]
-    for f, edges, piece in zip(limited, pieces, best):
-        j = checker._joints[f]
-        box[j] = (max(box[j, 0], edges[piece, 0]), min(box[j, 1], edges[piece, 1]))
-    return box, (start_keys == best).all(axis=1), (goal_keys == best).all(axis=1)
+    best = int(np.argmax(pairs))
+    chosen = inverse == best
+    for f, j, column, labels in narrowed:
+        arcs = labels == found[best, column]
+        lo = checker._lo[arcs, f]
+        box[j] = (max(box[j, 0], lo.min()), min(box[j, 1], (lo + checker._span[arcs, f]).max()))
+    return box, chosen[: len(starts)], chosen[len(starts):]
 
 
 class _CandidateMotion(MonotonicMotionValidator):
