@@ -163,3 +163,13 @@ def test_a_gap_below_the_resolution_is_stepped_over(panda_axis_scenes):
     assert _admissible_box(checker, bounds, *ends, resolution) is not _NO_BOX
     assert _admissible_box(checker, bounds, *ends, 0.0) is _NO_BOX
 
+
+def test_the_box_holds_a_value_one_rounding_step_past_its_interval():
+    """v - lo <= span holds for this v although v > lo + span in floating point: the condition
+    admits it, so the box must hold it (OMPL would skip it as out of bounds)."""
+    lo, span, v = -2.135042323682198, 1.8972988942744877, -0.23774342940771007
+    assert v - lo <= span and v > lo + span
+    checker = SimpleNamespace(_joints=[0], _wrap=np.array([False]), _lo=np.array([[lo]]), _span=np.array([[span]]),
+                              _full=np.array([[False]]))
+    box, in_s, in_g = _admissible_box(checker, np.array([[-4.0, 4.0]]), np.array([[v]]), np.array([[lo]]), 0.01)
+    assert in_s.all() and in_g.all() and box[0, 0] <= lo and box[0, 1] >= v

@@ -203,8 +203,11 @@ def _admissible_box(checker: _CandidateChecker, bounds: np.ndarray, starts: np.n
     chosen = inverse == best
     for f, j, column, labels in narrowed:
         arcs = labels == found[best, column]
-        lo = checker._lo[arcs, f]
-        box[j] = (max(box[j, 0], lo.min()), min(box[j, 1], (lo + checker._span[arcs, f]).max()))
+        lo, hi = checker._lo[arcs, f].min(), (checker._lo[arcs, f] + checker._span[arcs, f]).max()
+        # The class's own values too: the condition tests v - lo <= span, which can hold for a
+        # value one rounding step past lo + span, and OMPL skips a start or goal out of bounds.
+        held = points[chosen, j]
+        box[j] = (max(box[j, 0], min(lo, held.min())), min(box[j, 1], max(hi, held.max())))
     return box, chosen[: len(starts)], chosen[len(starts):]
 
 
