@@ -12,7 +12,15 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from ft_ompl.angles import TWO_PI
-from ft_ompl.methods.lazy.planner import _NO_BOX, _NO_BOX_REASON, _admissible_box
+from ft_ompl.methods.lazy.planner import _NO_BOX, _NO_BOX_REASON, _admissible_box, _CandidateChecker
+
+
+class _Arcs(SimpleNamespace):
+    """The goal arcs' ranges of a `_CandidateChecker` (attributes as it holds them) with its own
+    test of which ranges hold a value, without an OMPL space around it."""
+
+    _offsets = _CandidateChecker._offsets
+    arcs_holding = _CandidateChecker.arcs_holding
 
 
 def _joined_on_line(a: float, b: float, intervals: np.ndarray, gap: float) -> bool:
@@ -73,7 +81,7 @@ def _problem(draw):
 def test_box_against_brute_force(problem):
     wrap, lo, span, gap, starts, goals = problem
     joints = lo.shape[1]
-    checker = SimpleNamespace(_joints=list(range(joints)), _wrap=wrap, _lo=lo, _span=span,
+    checker = _Arcs(_joints=list(range(joints)), _wrap=wrap, _lo=lo, _span=span,
                               _full=wrap & (span >= TWO_PI))
     bounds = np.tile([-10.0, 10.0], (joints, 1))
     intervals = [np.stack([lo[:, f], lo[:, f] + span[:, f]], axis=1) for f in range(joints)]
@@ -118,7 +126,7 @@ def test_box_against_brute_force(problem):
 
 
 def test_wrapping_joints_keep_the_whole_space():
-    checker = SimpleNamespace(_joints=[0], _wrap=np.array([True]), _lo=np.array([[0.0]]), _span=np.array([[0.5]]),
+    checker = _Arcs(_joints=[0], _wrap=np.array([True]), _lo=np.array([[0.0]]), _span=np.array([[0.5]]),
                               _full=np.array([[False]]))
     assert _admissible_box(checker, np.array([[-4.0, 4.0]]), np.array([[0.1]]), np.array([[0.4]]), 0.01) is None
 
@@ -169,7 +177,7 @@ def test_the_box_holds_a_value_one_rounding_step_past_its_interval():
     admits it, so the box must hold it (OMPL would skip it as out of bounds)."""
     lo, span, v = -2.135042323682198, 1.8972988942744877, -0.23774342940771007
     assert v - lo <= span and v > lo + span
-    checker = SimpleNamespace(_joints=[0], _wrap=np.array([False]), _lo=np.array([[lo]]), _span=np.array([[span]]),
+    checker = _Arcs(_joints=[0], _wrap=np.array([False]), _lo=np.array([[lo]]), _span=np.array([[span]]),
                               _full=np.array([[False]]))
     box, in_s, in_g = _admissible_box(checker, np.array([[-4.0, 4.0]]), np.array([[v]]), np.array([[lo]]), 0.01)
     assert in_s.all() and in_g.all() and box[0, 0] <= lo and box[0, 1] >= v

@@ -17,7 +17,8 @@
 A certified candidate is the nominal path of a `LazyPlan` (`ft_ompl.methods.lazy.certificate`). Statuses:
 `certified`; `no_feasible_start` (no free start sample meets the necessary condition);
 `no_tolerant_path` (no start and goal sample share a box, so no candidate exists; RRTConnect found
-no candidate around the balls; or every feasible start lies in one); `budget_exhausted` (the budget ran out before a candidate was certified).
+no candidate around the balls; or every feasible start lies in one); `budget_exhausted` (the
+budget ran out before a candidate was certified).
 
 `LazyRecoverabilityPlanner` is the OMPL `Planner` around it (like `FailureSurfacePlanner`).
 """
@@ -104,16 +105,24 @@ class _CandidateChecker(FailureToleranceValidityChecker):
         self._wrap = np.asarray(self.wraps)[joints]
         self._full = self._wrap & (self._span >= TWO_PI)
 
+    def _offsets(self, q: np.ndarray) -> np.ndarray:
+        """(N, A, F) each failure-prone coordinate of q (N, n) past each goal arc's range start
+        (on the circle, in [0, 2π), for a wrapping joint)."""
+        t = q[:, None, self._joints] - self._lo
+        return np.where(self._wrap, np.mod(t, TWO_PI), t)
+
+    def arcs_holding(self, q: np.ndarray) -> np.ndarray:
+        """(N, A, F) bool: goal arc a's range holds failure-prone coordinate f of q (N, n)."""
+        rel = self._offsets(q)
+        return self._full | ((rel >= 0) & (rel <= self._span))
+
     def tolerant(self, q: np.ndarray) -> np.ndarray:
         q = np.atleast_2d(q)
         if not self._joints:
             return np.ones(len(q), dtype=bool)
         if not len(self._lo):
             return np.zeros(len(q), dtype=bool)
-        t = q[:, None, self._joints] - self._lo  # (N, A, F)
-        rel = np.where(self._wrap, np.mod(t, TWO_PI), t)
-        inside = self._full | ((rel >= 0) & (rel <= self._span))
-        return inside.any(axis=1).all(axis=1)
+        return self.arcs_holding(q).any(axis=1).all(axis=1)
 
     def margin(self, q: np.ndarray) -> np.ndarray:
         """(N,) how deep (rad) the shallowest failure-prone coordinate of q lies inside the best
@@ -121,8 +130,7 @@ class _CandidateChecker(FailureToleranceValidityChecker):
         q = np.atleast_2d(q)
         if not self._joints or not len(self._lo):
             return np.full(len(q), np.pi if not self._joints else -np.inf)
-        t = q[:, None, self._joints] - self._lo
-        rel = np.where(self._wrap, np.mod(t, TWO_PI), t)
+        rel = self._offsets(q)
         depth = np.where(self._full, np.pi, np.minimum(rel, self._span - rel))
         return depth.max(axis=1).min(axis=1)
 
@@ -148,7 +156,7 @@ _NO_BOX_REASON = ("no path from a start sample to a goal sample keeps the necess
 
 def _interval_labels(lo: np.ndarray, span: np.ndarray, wrap: bool, gap: float) -> np.ndarray:
     """(A,) labels of arcs' ranges [lo, lo + span] of one joint, equal for ranges that overlap
-    or lie less than `gap` apart, directly or through others (on the circle for a wrapping joint)."""
+    or lie at most `gap` apart, directly or through others (on the circle for a wrapping joint)."""
     if wrap:
         near = (np.mod(lo[None, :] - lo[:, None], TWO_PI) <= span[:, None] + gap)  # b starts inside a (+ gap)
     else:
@@ -177,17 +185,15 @@ def _admissible_box(checker: _CandidateChecker, bounds: np.ndarray, starts: np.n
     if not len(starts) or not len(goals) or not len(checker._lo):
         return None
     points = np.vstack([starts, goals])
+    holding = checker.arcs_holding(points)  # (N, A, F), the condition's own arithmetic
     box = np.array(bounds, dtype=float)
     keys, narrowed = [], []  # narrowed: (index, joint, column of keys, arc labels) of the limited joints
     for f, j in enumerate(checker._joints):
         labels = _interval_labels(checker._lo[:, f], checker._span[:, f], bool(checker._wrap[f]), gap)
         if labels.max() == 0 and checker._wrap[f]:
             continue  # one interval on the circle: nothing to tell apart, no bound to narrow
-        t = points[:, j, None] - checker._lo[:, f]  # (N, A), as in `tolerant`
-        rel = np.mod(t, TWO_PI) if checker._wrap[f] else t
-        inside = checker._full[:, f] | ((rel >= 0) & (rel <= checker._span[:, f]))
         # Every start and goal passes the condition, so some arc holds each value.
-        keys.append(labels[np.argmax(inside, axis=1)])
+        keys.append(labels[np.argmax(holding[:, :, f], axis=1)])
         if not checker._wrap[f]:
             narrowed.append((f, j, len(keys) - 1, labels))
     if not keys:
@@ -380,12 +386,14 @@ def plan_lazy(scenario: Scenario, *, validator: PathValidator | None = None, sho
                     result.status = PlanStatus.NO_TOLERANT_PATH
                     result.reason = _NO_BOX_REASON + (f" outside {len(balls)} forbidden ball(s)" if len(balls) else "")
                     break
-                search, ends = (si, (allowed, goal_ok)) if box is None else (
-                    _candidate_space(box[0], validator, goal_manifolds.arcs, robot.failure_prone, balls)[0],
-                    (allowed[box[1]], goal_ok[box[2]]))
+                if box is None:
+                    search, search_starts, search_goals = si, allowed, goal_ok
+                else:
+                    search = _candidate_space(box[0], validator, goal_manifolds.arcs, robot.failure_prone, balls)[0]
+                    search_starts, search_goals = allowed[box[1]], goal_ok[box[2]]
                 ss = og.SimpleSetup(search)
-                ss.setGoal(SelfMotionGoal(search, robot, scenario.goal, ends[1], seed=scenario.planner.seed))
-                for q in ends[0]:
+                ss.setGoal(SelfMotionGoal(search, robot, scenario.goal, search_goals, seed=scenario.planner.seed))
+                for q in search_starts:
                     st = search.allocState()
                     set_state(st, q)
                     ss.addStartState(st)
